@@ -1,0 +1,11 @@
+"""Plug-in agents: vehicle controllers and pedestrian policies, behind one protocol."""
+
+from negotiation.agents.protocol import (
+    Action,
+    Agent,
+    AgentFactory,
+    pedestrian_action,
+    vehicle_action,
+)
+
+__all__ = ["Action", "Agent", "AgentFactory", "pedestrian_action", "vehicle_action"]

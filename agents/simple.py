@@ -1,0 +1,81 @@
+"""Two simple agents: a cruising vehicle and a constant-speed pedestrian."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from negotiation.agents.protocol import Action, pedestrian_action, vehicle_action
+from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
+from negotiation.scenarios.base import Scenario
+from negotiation.validation import require_non_negative, require_positive
+
+
+@dataclass(frozen=True, slots=True)
+class CruiseParams:
+    """Gains of the cruise controller."""
+
+    target_speed: float = 6.0  # [m/s] the paper's initial vehicle speed
+    gain: float = 1.0  # [1/s] proportional gain on the speed error
+
+    def __post_init__(self) -> None:
+        require_non_negative("CruiseParams.target_speed", self.target_speed, "m/s")
+        require_positive("CruiseParams.gain", self.gain, "1/s")
+
+
+class CruiseVehicle:
+    """P-control of the speed to ``target_speed``; ignores pedestrians, signals GO."""
+
+    def __init__(self, scenario: Scenario, params: CruiseParams | None = None) -> None:
+        self.scenario = scenario
+        self.params = params or CruiseParams()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Nothing to forget."""
+
+    def act(self, observation: Mapping[str, Any]) -> Action:
+        """Accelerate towards the target speed and publish the constant-speed plan."""
+        x, speed, _ = observation["vehicle"]
+        v = self.scenario.vehicle
+        acceleration = float(
+            np.clip(self.params.gain * (self.params.target_speed - speed),
+                    v.min_acceleration, v.max_acceleration)
+        )
+        horizon = self.scenario.plan_horizon
+        times = self.scenario.dt * np.arange(1, horizon + 1)
+        plan = np.column_stack([x + speed * times, np.full(horizon, speed)])
+        return vehicle_action(
+            acceleration, ehmi=Ehmi.OFF, decision=VehicleDecision.GO, plan=plan, horizon=horizon
+        )
+
+
+class ConstantSpeedPedestrian:
+    """Walks straight on with its initial velocity; shows its intention on the cooperation level."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self._velocity: np.ndarray | None = None
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the velocity of the last episode."""
+        self._velocity = None
+
+    def act(self, observation: Mapping[str, Any]) -> Action:
+        """Keep the first observed velocity."""
+        own = observation["self"]
+        if self._velocity is None:
+            self._velocity = np.array(own[2:4], dtype=np.float64)
+        persona = observation["persona"]
+        horizon = self.scenario.plan_horizon
+        times = self.scenario.dt * np.arange(1, horizon + 1)
+        plan = own[None, 0:2] + times[:, None] * self._velocity[None, :]
+        return pedestrian_action(
+            self._velocity,
+            intention=float(persona[1]),
+            decision=PedestrianDecision.CROSS if self._velocity[1] > 0 else PedestrianDecision.WAIT,
+            plan=plan,
+            horizon=horizon,
+        )

@@ -1,0 +1,78 @@
+"""The signal bus: delivers each signal only while its level is open on the channel.
+
+The channel between the vehicle and pedestrian ``k`` follows pedestrian ``k``'s
+zone at the moment the signal is sent. What is not delivered is dropped: the
+receiver sees the silent value (NONE, OFF, intention 0, no plan) and
+``channel_open`` tells it the level was closed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.actions import PedestrianSignals, VehicleSignals
+from negotiation.levels.signals import Level
+
+COOPERATION = int(Level.COOPERATION)
+STRATEGIC = int(Level.STRATEGIC)
+TACTICAL = int(Level.TACTICAL)
+OPERATIONAL = int(Level.OPERATIONAL)
+
+
+@dataclass(frozen=True, slots=True)
+class Delivery:
+    """What reached each side in one step.
+
+    Attributes:
+        channel_open: ``(N, 4)`` levels open on each vehicle-pedestrian channel.
+        intention: ``(N,)`` intentions that reached the vehicle [-].
+        pedestrian_decision: ``(N,)`` pedestrian decisions that reached the vehicle.
+        pedestrian_plan: ``(N, H, 2)`` pedestrian plans that reached the vehicle.
+        pedestrian_plan_length: ``(N,)`` valid rows of those plans.
+        ehmi: ``(N,)`` the vehicle's eHMI state as each pedestrian received it.
+        vehicle_decision: ``(N,)`` the vehicle's decision as each pedestrian received it.
+        vehicle_plan_length: ``(N,)`` valid rows of the vehicle's plan as received.
+    """
+
+    channel_open: NDArray[np.bool_]
+    intention: NDArray[np.float64]
+    pedestrian_decision: NDArray[np.int64]
+    pedestrian_plan: NDArray[np.float64]
+    pedestrian_plan_length: NDArray[np.int64]
+    ehmi: NDArray[np.int64]
+    vehicle_decision: NDArray[np.int64]
+    vehicle_plan_length: NDArray[np.int64]
+
+
+def deliver(
+    gating_table: NDArray[np.bool_],
+    zones: NDArray[np.int64],
+    vehicle: VehicleSignals,
+    pedestrians: PedestrianSignals,
+) -> Delivery:
+    """Route one step's signals through the channels.
+
+    Args:
+        gating_table: ``[zone, level] -> open``, shape ``(3, 4)``.
+        zones: ``(N,)`` zones of the pedestrians when the signals were sent.
+        vehicle: the vehicle's signals.
+        pedestrians: the pedestrians' signals.
+    """
+    open_ = gating_table[zones]
+    cooperation = open_[:, COOPERATION]
+    strategic = open_[:, STRATEGIC]
+    tactical = open_[:, TACTICAL]
+    plan_length = np.where(tactical, pedestrians.plan_length, 0)
+    return Delivery(
+        channel_open=open_,
+        intention=np.where(cooperation, pedestrians.intention, 0.0),
+        pedestrian_decision=np.where(strategic, pedestrians.decision, 0),
+        pedestrian_plan=pedestrians.plan * tactical[:, None, None],
+        pedestrian_plan_length=plan_length,
+        ehmi=np.where(cooperation, vehicle.ehmi, 0),
+        vehicle_decision=np.where(strategic, vehicle.decision, 0),
+        vehicle_plan_length=np.where(tactical, vehicle.plan_length, 0),
+    )

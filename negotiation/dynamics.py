@@ -1,0 +1,145 @@
+"""Pure dynamics of the vehicle and the pedestrians.
+
+The vehicle is a double integrator along +x on ``y = 0`` (paper eq. (3), first
+two rows); the same model serves the simulator and the MPC's prediction.
+Pedestrians are point masses that follow a commanded velocity up to a speed cap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.validation import require_ordered, require_positive
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleParams:
+    """Shape and limits of the automated vehicle."""
+
+    length: float = 4.0  # [m] footprint along x, centred on the vehicle's position
+    width: float = 1.8  # [m] footprint along y, centred on the road
+    min_speed: float = 0.0  # [m/s] no reversing
+    max_speed: float = 10.0  # [m/s] models.md: speed in [0, 10] m/s
+    min_acceleration: float = -6.0  # [m/s^2] models.md: acceleration in [-6, 2] m/s^2
+    max_acceleration: float = 2.0  # [m/s^2]
+    emergency_deceleration: float = 8.0  # [m/s^2] applied when the emergency flag is set
+
+    def __post_init__(self) -> None:
+        require_positive("VehicleParams.length", self.length, "m")
+        require_positive("VehicleParams.width", self.width, "m")
+        require_ordered(
+            "VehicleParams.min_speed", self.min_speed, "max_speed", self.max_speed, "m/s"
+        )
+        if self.min_speed < 0.0:
+            raise ValueError(
+                f"VehicleParams.min_speed must be >= 0 m/s (no reversing), got {self.min_speed!r}"
+            )
+        require_ordered(
+            "VehicleParams.min_acceleration",
+            self.min_acceleration,
+            "max_acceleration",
+            self.max_acceleration,
+            "m/s^2",
+        )
+        require_positive(
+            "VehicleParams.emergency_deceleration", self.emergency_deceleration, "m/s^2"
+        )
+
+    @property
+    def half_length(self) -> float:
+        """Half the footprint length [m]."""
+        return 0.5 * self.length
+
+    @property
+    def half_width(self) -> float:
+        """Half the footprint width [m]."""
+        return 0.5 * self.width
+
+
+@dataclass(frozen=True, slots=True)
+class PedestrianParams:
+    """Body and limits of a pedestrian."""
+
+    radius: float = 0.27  # [m] Yang et al. 2020
+    max_speed: float = 2.5  # [m/s] Yang et al. 2020
+
+    def __post_init__(self) -> None:
+        require_positive("PedestrianParams.radius", self.radius, "m")
+        require_positive("PedestrianParams.max_speed", self.max_speed, "m/s")
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """State of the vehicle: position [m], speed [m/s], applied acceleration [m/s^2]."""
+
+    x: float
+    speed: float
+    acceleration: float = 0.0
+
+
+def vehicle_step(
+    state: VehicleState,
+    acceleration: float,
+    emergency_brake: bool,
+    params: VehicleParams,
+    dt: float,
+) -> VehicleState:
+    """Advance the double integrator by ``dt`` [s] (paper eq. (3), rows 1-2).
+
+    The commanded acceleration [m/s^2] is clipped to the bounds; the emergency
+    flag replaces it by ``-emergency_deceleration``. The speed stays within
+    ``[min_speed, max_speed]``; the applied acceleration is the one that
+    realises the clipped speed change.
+    """
+    if emergency_brake:
+        command = -params.emergency_deceleration
+    else:
+        command = min(max(acceleration, params.min_acceleration), params.max_acceleration)
+    speed = min(max(state.speed + command * dt, params.min_speed), params.max_speed)
+    applied = (speed - state.speed) / dt
+    x = state.x + state.speed * dt + 0.5 * applied * dt * dt
+    return VehicleState(x=x, speed=speed, acceleration=applied)
+
+
+def pedestrian_step(
+    positions: NDArray[np.float64],
+    commanded_velocities: NDArray[np.float64],
+    params: PedestrianParams,
+    dt: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Move pedestrians with their commanded velocities, capped at ``max_speed``.
+
+    Args:
+        positions: ``(N, 2)`` positions [m].
+        commanded_velocities: ``(N, 2)`` velocities [m/s].
+        params: body and limits.
+        dt: step [s].
+
+    Returns:
+        new positions ``(N, 2)`` [m] and applied velocities ``(N, 2)`` [m/s].
+    """
+    speed = np.sqrt(np.einsum("ij,ij->i", commanded_velocities, commanded_velocities))
+    scale = np.minimum(1.0, params.max_speed / np.maximum(speed, 1e-12))
+    velocities = commanded_velocities * scale[:, None]
+    return positions + velocities * dt, velocities
+
+
+def footprint_clearance(
+    vehicle_x: float, params: VehicleParams, positions: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Distance from each point to the vehicle's rectangular footprint.
+
+    Args:
+        vehicle_x: centre of the footprint on ``y = 0`` [m].
+        params: vehicle shape.
+        positions: ``(N, 2)`` points [m].
+
+    Returns:
+        ``(N,)`` distances [m], 0 for points inside the footprint.
+    """
+    dx = np.maximum(np.abs(positions[:, 0] - vehicle_x) - params.half_length, 0.0)
+    dy = np.maximum(np.abs(positions[:, 1]) - params.half_width, 0.0)
+    return np.sqrt(dx * dx + dy * dy)

@@ -1,0 +1,329 @@
+"""The shared-space env: one vehicle and N pedestrians as a PettingZoo parallel env.
+
+A step reads as a pipeline: check the actions, route the signals through the
+bus (gated by each pedestrian's zone), advance the dynamics, detect contact,
+update the metrics, record, observe.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from pettingzoo import ParallelEnv
+
+from negotiation.actions import (
+    VEHICLE,
+    PedestrianSignals,
+    VehicleSignals,
+    check_pedestrian_actions,
+    check_vehicle_action,
+    pedestrian_name,
+)
+from negotiation.bus import Delivery, deliver
+from negotiation.metrics import EpisodeMetrics, MetricsTracker
+from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.base import InitialState
+from negotiation.spaces import (
+    pedestrian_action_space,
+    pedestrian_observation_space,
+    vehicle_action_space,
+    vehicle_observation_space,
+)
+from negotiation.world import Contact, WorldState, contact, initial_world, world_step
+
+if TYPE_CHECKING:
+    from negotiation.recording import Recorder
+
+Observation = dict[str, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class StepRecord:
+    """What one step sent, delivered and moved: the recorder's input."""
+
+    scenario: Scenario
+    world: WorldState  # after the step
+    zones_at_send: NDArray[np.int64]  # (N,) zones that gated this step's signals
+    vehicle: VehicleSignals
+    pedestrians: PedestrianSignals
+    delivery: Delivery
+    ttc: NDArray[np.float64]  # (N,) [s] after the step
+    clearance: NDArray[np.float64]  # (N,) [m] after the step
+
+
+def _frozen(array: NDArray[Any]) -> NDArray[Any]:
+    array.flags.writeable = False
+    return array
+
+
+class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
+    """An automated vehicle and pedestrians negotiating an unsignalized crossing.
+
+    Agents: ``vehicle`` and ``pedestrian_0`` … ``pedestrian_{N-1}``. The episode
+    ends for all of them when the vehicle has passed every pedestrian or hit
+    one (termination) or at the scenario's time limit (truncation). The vehicle's
+    reward is ``J_overall`` on the last step and 0 before; the pedestrians' is 0.
+    The last step's infos carry the episode metrics under ``"metrics"``.
+
+    Observations share read-only arrays between agents; copy before mutating.
+    """
+
+    metadata = {"name": "shared_space_v0", "render_modes": []}
+
+    def __init__(
+        self,
+        scenario: Scenario | str = "crossing",
+        *,
+        n_pedestrians: int | None = None,
+        recorder: Recorder | None = None,
+    ) -> None:
+        """Build the env.
+
+        Args:
+            scenario: a scenario or the name of a registered one.
+            n_pedestrians: overrides the scenario's number of pedestrians.
+            recorder: where to stream the run (Rerun); ``None`` records nothing.
+        """
+        if isinstance(scenario, str):
+            scenario = get_scenario(scenario)
+        if n_pedestrians is not None:
+            if not isinstance(n_pedestrians, int) or n_pedestrians < 1:
+                raise ValueError(f"n_pedestrians must be an integer >= 1, got {n_pedestrians!r}")
+            scenario = dataclasses.replace(scenario, n_pedestrians=n_pedestrians)
+        self.scenario = scenario
+        self.recorder = recorder
+        self.pedestrian_agents = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
+        self.possible_agents = [VEHICLE, *self.pedestrian_agents]
+        self.agents = []
+        self._action_spaces: dict[str, spaces.Space[Any]] = {VEHICLE: vehicle_action_space(scenario)}
+        self._observation_spaces: dict[str, spaces.Space[Any]] = {
+            VEHICLE: vehicle_observation_space(scenario)
+        }
+        pedestrian_action = pedestrian_action_space(scenario)
+        pedestrian_observation = pedestrian_observation_space(scenario)
+        for name in self.pedestrian_agents:
+            self._action_spaces[name] = pedestrian_action
+            self._observation_spaces[name] = pedestrian_observation
+        self._gating_table = _frozen(scenario.gating.table)
+        self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
+        self._rng = np.random.default_rng()
+        self._world: WorldState | None = None
+        self._initial: InitialState | None = None
+        self._metrics: EpisodeMetrics | None = None
+
+    # -- PettingZoo API -------------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> spaces.Space[Any]:
+        """The observation space of ``agent`` (the same object on every call)."""
+        return self._observation_spaces[self._known(agent)]
+
+    def action_space(self, agent: str) -> spaces.Space[Any]:
+        """The action space of ``agent`` (the same object on every call)."""
+        return self._action_spaces[self._known(agent)]
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Observation], dict[str, dict[str, Any]]]:
+        """Start an episode; every random draw comes from the generator seeded here."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        initial = self.scenario.sample(self._rng)
+        self._initial = initial
+        self._world = initial_world(initial, self.scenario)
+        self._tracker = MetricsTracker(self.scenario.scoring)
+        self._steps = 0
+        self._metrics = None
+        self.agents = self.possible_agents[:]
+        self._personas = [
+            _frozen(
+                np.array(
+                    [
+                        initial.desired_speeds[k],
+                        initial.intentions[k],
+                        float(initial.crossing_intent[k]),
+                        initial.goals[k, 0],
+                        initial.goals[k, 1],
+                    ]
+                )
+            )
+            for k in range(self.scenario.n_pedestrians)
+        ]
+        silent = deliver(
+            self._gating_table,
+            self._world.zones,
+            VehicleSignals(0.0, False, 0, 0, self._silent_plan, 0),
+            PedestrianSignals(
+                np.zeros((self.scenario.n_pedestrians, 2)),
+                np.zeros(self.scenario.n_pedestrians),
+                np.zeros(self.scenario.n_pedestrians, dtype=np.int64),
+                np.zeros((self.scenario.n_pedestrians, self.scenario.plan_horizon, 2)),
+                np.zeros(self.scenario.n_pedestrians, dtype=np.int64),
+            ),
+        )
+        if self.recorder is not None:
+            self.recorder.log_scenario(self.scenario, self._world)
+        observations = self._observe(self._world, silent, self._silent_plan, False)
+        return observations, {agent: {} for agent in self.agents}
+
+    def step(
+        self, actions: Mapping[str, Mapping[str, Any]]
+    ) -> tuple[
+        dict[str, Observation],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Advance one step of ``scenario.dt`` seconds."""
+        if self._world is None or not self.agents:
+            raise RuntimeError("step() needs a running episode: call reset() first")
+        world = self._world
+        missing = [agent for agent in self.agents if agent not in actions]
+        if missing:
+            raise ValueError(f"actions lack the live agents {missing}")
+        vehicle = check_vehicle_action(actions[VEHICLE], self.scenario)
+        live = [k for k, name in enumerate(self.pedestrian_agents) if name in actions]
+        pedestrians = check_pedestrian_actions(actions, live, self.scenario)
+
+        delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
+        sent_zones = world.zones
+        world = world_step(
+            world,
+            vehicle.acceleration,
+            vehicle.emergency_brake,
+            pedestrians.velocity,
+            self.scenario,
+        )
+        touch = contact(world, self.scenario)
+        self._tracker.update(
+            world.vehicle.x,
+            world.vehicle.speed,
+            world.vehicle.acceleration,
+            world.positions,
+            touch.conflict_ahead,
+            touch.clearance,
+        )
+        self._world = world
+        self._steps += 1
+        terminated = touch.collided or touch.passed
+        truncated = not terminated and self._steps >= self.scenario.max_steps
+        if self.recorder is not None:
+            self.recorder.log_step(
+                StepRecord(
+                    scenario=self.scenario,
+                    world=world,
+                    zones_at_send=sent_zones,
+                    vehicle=vehicle,
+                    pedestrians=pedestrians,
+                    delivery=delivery,
+                    ttc=self._tracker.last_ttc,
+                    clearance=touch.clearance,
+                )
+            )
+
+        agents = self.agents
+        plan = vehicle.plan
+        plan.flags.writeable = False
+        observations = self._observe(world, delivery, plan, vehicle.emergency_brake)
+        rewards = dict.fromkeys(agents, 0.0)
+        infos: dict[str, dict[str, Any]] = {agent: {} for agent in agents}
+        if terminated or truncated:
+            self._metrics = self._finish(touch, world, truncated)
+            rewards[VEHICLE] = self._metrics.j_overall
+            summary = self._metrics.as_dict()
+            for agent in agents:
+                infos[agent]["metrics"] = summary
+            self.agents = []
+        done_terminated = dict.fromkeys(agents, terminated)
+        done_truncated = dict.fromkeys(agents, truncated)
+        return observations, rewards, done_terminated, done_truncated, infos
+
+    # -- views for scripts -------------------------------------------------------------
+
+    @property
+    def world(self) -> WorldState:
+        """The current world state."""
+        if self._world is None:
+            raise RuntimeError("no world yet: call reset() first")
+        return self._world
+
+    @property
+    def initial_state(self) -> InitialState:
+        """The sampled initial state of the current episode."""
+        if self._initial is None:
+            raise RuntimeError("no episode yet: call reset() first")
+        return self._initial
+
+    @property
+    def episode_metrics(self) -> EpisodeMetrics | None:
+        """Metrics of the last finished episode, ``None`` while it runs."""
+        return self._metrics
+
+    # -- internals -------------------------------------------------------------------
+
+    def _known(self, agent: str) -> str:
+        if agent not in self._action_spaces:
+            raise ValueError(f"unknown agent {agent!r}; agents: {self.possible_agents}")
+        return agent
+
+    def _finish(self, touch: Contact, world: WorldState, truncated: bool) -> EpisodeMetrics:
+        return self._tracker.result(
+            total_time=world.time,
+            collided=touch.collided,
+            passed=touch.passed,
+            truncated=truncated,
+        )
+
+    def _observe(
+        self,
+        world: WorldState,
+        delivery: Delivery,
+        vehicle_plan: NDArray[np.float64],
+        emergency_brake: bool,
+    ) -> dict[str, Observation]:
+        vehicle = world.vehicle
+        time = _frozen(np.array([world.time]))
+        vehicle_state = _frozen(np.array([vehicle.x, vehicle.speed, vehicle.acceleration]))
+        states = _frozen(np.hstack([world.positions, world.velocities]))
+        zones = _frozen(world.zones.copy())
+        channel_open = _frozen(delivery.channel_open.astype(np.int8))
+        observations: dict[str, Observation] = {}
+        if VEHICLE in self.agents:
+            observations[VEHICLE] = {
+                "time": time,
+                "vehicle": vehicle_state,
+                "pedestrians": states,
+                "zones": zones,
+                "channel_open": channel_open,
+                "intention": delivery.intention,
+                "decision": delivery.pedestrian_decision,
+                "plan": delivery.pedestrian_plan,
+                "plan_length": delivery.pedestrian_plan_length,
+            }
+        emergency = int(emergency_brake)
+        tactical = delivery.vehicle_plan_length
+        for k, name in enumerate(self.pedestrian_agents):
+            if name not in self.agents:
+                continue
+            observations[name] = {
+                "time": time,
+                "self": states[k],
+                "persona": self._personas[k],
+                "zone": int(zones[k]),
+                "vehicle": vehicle_state,
+                "pedestrians": states,
+                "zones": zones,
+                "channel_open": channel_open[k],
+                "ehmi": int(delivery.ehmi[k]),
+                "decision": int(delivery.vehicle_decision[k]),
+                "plan": vehicle_plan if tactical[k] else self._silent_plan,
+                "plan_length": int(tactical[k]),
+                "emergency_brake": emergency,
+            }
+        return observations

@@ -1,0 +1,53 @@
+"""Run one episode: agents act, the env steps, act times are measured."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from negotiation.actions import VEHICLE
+from negotiation.agents.protocol import Agent
+from negotiation.env import SharedSpaceEnv
+from negotiation.metrics import EpisodeMetrics
+
+
+def run_episode(
+    env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int | None
+) -> EpisodeMetrics:
+    """Play one episode and return its metrics, with each agent's act time.
+
+    Args:
+        env: the env; its recorder, if any, records the episode.
+        agents: one agent for every seat in ``env.possible_agents``.
+        seed: seeds the env and every agent (``None``: fresh entropy).
+
+    A vehicle controller may count the steps on which it fell back to a safe
+    plan in an attribute ``fallbacks``; it is copied into the metrics.
+    """
+    missing = [name for name in env.possible_agents if name not in agents]
+    if missing:
+        raise ValueError(f"no agent for the seats {missing}")
+    observations, _ = env.reset(seed=seed)
+    for offset, name in enumerate(env.possible_agents):
+        agents[name].reset(None if seed is None else seed + offset)
+    act_times: dict[str, list[float]] = {name: [] for name in env.possible_agents}
+    clock = time.perf_counter
+    while env.agents:
+        actions = {}
+        for name in env.agents:
+            start = clock()
+            actions[name] = agents[name].act(observations[name])
+            act_times[name].append(clock() - start)
+        observations, *_ = env.step(actions)
+    metrics = env.episode_metrics
+    assert metrics is not None  # the loop ends only when the episode has ended
+    compute = {
+        name: (float(np.mean(times)), float(np.percentile(times, 99)))
+        for name, times in act_times.items()
+        if times
+    }
+    fallbacks = int(getattr(agents[VEHICLE], "fallbacks", 0))
+    return dataclasses.replace(metrics, compute_time=compute, fallbacks=fallbacks)

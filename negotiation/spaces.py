@@ -1,0 +1,94 @@
+"""Action and observation spaces of the vehicle and the pedestrians.
+
+Every signal of every level is a field of the action, so learning agents can
+negotiate too; see ``negotiation.levels.signals`` for the vocabulary.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
+from negotiation.scenarios.base import Scenario
+from negotiation.zones import Zone
+
+UNBOUNDED = np.inf
+
+
+def _box(shape: tuple[int, ...], low: float = -UNBOUNDED, high: float = UNBOUNDED) -> spaces.Box:
+    return spaces.Box(low=low, high=high, shape=shape, dtype=np.float64)
+
+
+def vehicle_action_space(scenario: Scenario) -> spaces.Dict:
+    """The vehicle's action: operational command plus its signals."""
+    v = scenario.vehicle
+    horizon = scenario.plan_horizon
+    return spaces.Dict(
+        {
+            "acceleration": _box((1,), v.min_acceleration, v.max_acceleration),  # [m/s^2]
+            "emergency_brake": spaces.Discrete(2),
+            "ehmi": spaces.Discrete(len(Ehmi)),
+            "decision": spaces.Discrete(len(VehicleDecision)),
+            "plan": _box((horizon, 2)),  # rows (x [m], v [m/s])
+            "plan_length": spaces.Discrete(horizon + 1),
+        }
+    )
+
+
+def pedestrian_action_space(scenario: Scenario) -> spaces.Dict:
+    """A pedestrian's action: velocity plus its signals."""
+    v_max = scenario.pedestrian.max_speed
+    horizon = scenario.plan_horizon
+    return spaces.Dict(
+        {
+            "velocity": _box((2,), -v_max, v_max),  # [m/s]
+            "intention": _box((1,), 0.0, 1.0),  # I_ped [-]
+            "decision": spaces.Discrete(len(PedestrianDecision)),
+            "plan": _box((horizon, 2)),  # rows (x [m], y [m])
+            "plan_length": spaces.Discrete(horizon + 1),
+        }
+    )
+
+
+def vehicle_observation_space(scenario: Scenario) -> spaces.Dict:
+    """What the vehicle observes: states, zones and the pedestrians' delivered signals."""
+    n = scenario.n_pedestrians
+    horizon = scenario.plan_horizon
+    return spaces.Dict(
+        {
+            "time": _box((1,), 0.0),  # [s]
+            "vehicle": _box((3,)),  # x [m], speed [m/s], acceleration [m/s^2]
+            "pedestrians": _box((n, 4)),  # x, y [m], vx, vy [m/s]
+            "zones": spaces.MultiDiscrete(np.full(n, len(Zone))),
+            "channel_open": spaces.MultiBinary((n, len(Level))),
+            "intention": _box((n,), 0.0, 1.0),
+            "decision": spaces.MultiDiscrete(np.full(n, len(PedestrianDecision))),
+            "plan": _box((n, horizon, 2)),
+            "plan_length": spaces.MultiDiscrete(np.full(n, horizon + 1)),
+        }
+    )
+
+
+def pedestrian_observation_space(scenario: Scenario) -> spaces.Dict:
+    """What a pedestrian observes: itself, the others, and the vehicle's delivered signals."""
+    n = scenario.n_pedestrians
+    horizon = scenario.plan_horizon
+    return spaces.Dict(
+        {
+            "time": _box((1,), 0.0),  # [s]
+            "self": _box((4,)),  # x, y [m], vx, vy [m/s]
+            # desired speed [m/s], intention I_ped [-], crossing intent {0, 1}, goal x, y [m]
+            "persona": _box((5,)),
+            "zone": spaces.Discrete(len(Zone)),
+            "vehicle": _box((3,)),
+            "pedestrians": _box((n, 4)),
+            "zones": spaces.MultiDiscrete(np.full(n, len(Zone))),
+            "channel_open": spaces.MultiBinary(len(Level)),
+            "ehmi": spaces.Discrete(len(Ehmi)),
+            "decision": spaces.Discrete(len(VehicleDecision)),
+            "plan": _box((horizon, 2)),
+            "plan_length": spaces.Discrete(horizon + 1),
+            "emergency_brake": spaces.Discrete(2),
+        }
+    )

@@ -1,0 +1,38 @@
+"""Checks for parameter objects: each raises ``ValueError`` naming the value and the allowed range."""
+
+from __future__ import annotations
+
+import math
+
+
+def require_finite(name: str, value: float, unit: str) -> None:
+    """Reject NaN and infinities."""
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number [{unit}], got {value!r}")
+
+
+def require_positive(name: str, value: float, unit: str) -> None:
+    """Require a finite value > 0."""
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+
+
+def require_non_negative(name: str, value: float, unit: str) -> None:
+    """Require a finite value >= 0."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{name} must be a finite number >= 0 [{unit}], got {value!r}")
+
+
+def require_in_range(name: str, value: float, low: float, high: float, unit: str) -> None:
+    """Require ``low <= value <= high``."""
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ValueError(f"{name} must lie in [{low}, {high}] [{unit}], got {value!r}")
+
+
+def require_ordered(low_name: str, low: float, high_name: str, high: float, unit: str) -> None:
+    """Require ``low < high``."""
+    if not low < high:
+        raise ValueError(
+            f"{low_name} must be below {high_name} [{unit}], got {low_name}={low!r} >= "
+            f"{high_name}={high!r}"
+        )

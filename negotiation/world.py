@@ -1,0 +1,100 @@
+"""The world: the state of every body and one step of pure dynamics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.dynamics import (
+    VehicleState,
+    footprint_clearance,
+    pedestrian_step,
+    vehicle_step,
+)
+from negotiation.scenarios.base import InitialState, Scenario
+
+
+@dataclass(frozen=True, slots=True)
+class WorldState:
+    """Everything that moves.
+
+    Attributes:
+        time: simulation time [s].
+        vehicle: the vehicle's state.
+        positions: ``(N, 2)`` pedestrian positions [m].
+        velocities: ``(N, 2)`` pedestrian velocities [m/s].
+        zones: ``(N,)`` pedestrian zones (``Zone`` codes).
+    """
+
+    time: float
+    vehicle: VehicleState
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    zones: NDArray[np.int64]
+
+
+@dataclass(frozen=True, slots=True)
+class Contact:
+    """How the vehicle and the pedestrians stand relative to each other.
+
+    Attributes:
+        clearance: ``(N,)`` gap between footprint and each pedestrian's body [m].
+        collided: the footprint touches a pedestrian.
+        passed: the vehicle's rear is past every pedestrian.
+        conflict_ahead: ``(N,)`` the crossing conflict with pedestrian ``k`` still lies ahead.
+    """
+
+    clearance: NDArray[np.float64]
+    collided: bool
+    passed: bool
+    conflict_ahead: NDArray[np.bool_]
+
+
+def initial_world(initial: InitialState, scenario: Scenario) -> WorldState:
+    """The world at time 0."""
+    return WorldState(
+        time=0.0,
+        vehicle=initial.vehicle,
+        positions=initial.positions.copy(),
+        velocities=initial.velocities.copy(),
+        zones=scenario.zones.zones_of(initial.positions[:, 1]),
+    )
+
+
+def world_step(
+    world: WorldState,
+    acceleration: float,
+    emergency_brake: bool,
+    pedestrian_velocities: NDArray[np.float64],
+    scenario: Scenario,
+) -> WorldState:
+    """Advance every body by ``scenario.dt``: vehicle, pedestrians, then zones."""
+    dt = scenario.dt
+    vehicle = vehicle_step(world.vehicle, acceleration, emergency_brake, scenario.vehicle, dt)
+    positions, velocities = pedestrian_step(
+        world.positions, pedestrian_velocities, scenario.pedestrian, dt
+    )
+    return WorldState(
+        time=world.time + dt,
+        vehicle=vehicle,
+        positions=positions,
+        velocities=velocities,
+        zones=scenario.zones.zones_of(positions[:, 1]),
+    )
+
+
+def contact(world: WorldState, scenario: Scenario) -> Contact:
+    """Clearances, collision, passing and open conflicts of a world state."""
+    radius = scenario.pedestrian.radius
+    clearance = footprint_clearance(world.vehicle.x, scenario.vehicle, world.positions) - radius
+    rear = world.vehicle.x - scenario.vehicle.half_length
+    behind = rear > world.positions[:, 0] + radius
+    not_cleared = world.positions[:, 1] - radius <= scenario.zones.road_half_width
+    return Contact(
+        clearance=np.maximum(clearance, 0.0),
+        collided=bool((clearance <= 0.0).any()),
+        passed=bool(behind.all()),
+        conflict_ahead=~behind & not_cleared,
+    )

@@ -1,0 +1,77 @@
+"""Zones of the shared space: the road, the near zone beside it, the safe zone beyond.
+
+The vehicle drives along +x on ``y = 0``. Zones are bands parallel to the road,
+symmetric about it, so a pedestrian's zone depends on ``|y|`` only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+class Zone(IntEnum):
+    """Where a pedestrian stands relative to the road."""
+
+    ROAD = 0
+    NEAR = 1
+    SAFE = 2
+
+
+@dataclass(frozen=True, slots=True)
+class ZoneGeometry:
+    """Sizes of the road and of the near zone.
+
+    Attributes:
+        road_width: width of the road, centred on ``y = 0`` [m].
+        near_zone_depth: depth of the near-zone band on each side of the road [m].
+    """
+
+    road_width: float = 3.0  # [m] Varga's public crossing simulator
+    near_zone_depth: float = 2.0  # [m] a pedestrian at the paper's 3.5 m starts at its edge
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.road_width) and self.road_width > 0.0):
+            raise ValueError(f"road_width must be a finite number > 0 m, got {self.road_width!r}")
+        if not (math.isfinite(self.near_zone_depth) and self.near_zone_depth > 0.0):
+            raise ValueError(
+                "near_zone_depth must be a finite number > 0 m (the near zone may not "
+                f"overlap or vanish into the road), got {self.near_zone_depth!r}"
+            )
+
+    @property
+    def road_half_width(self) -> float:
+        """Distance from the road centre to the kerb [m]."""
+        return 0.5 * self.road_width
+
+    @property
+    def near_zone_edge(self) -> float:
+        """Distance from the road centre to the outer edge of the near zone [m]."""
+        return self.road_half_width + self.near_zone_depth
+
+    def zone_of(self, position: ArrayLike) -> Zone:
+        """Zone of one position ``(x, y)`` [m]; the boundaries belong to the inner zone."""
+        y = abs(float(np.asarray(position, dtype=float).reshape(-1)[1]))
+        if y <= self.road_half_width:
+            return Zone.ROAD
+        if y <= self.near_zone_edge:
+            return Zone.NEAR
+        return Zone.SAFE
+
+    def zones_of(self, y: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Zones of many lateral positions.
+
+        Args:
+            y: lateral positions, shape ``(N,)`` [m].
+
+        Returns:
+            zone codes (``Zone`` values), shape ``(N,)``.
+        """
+        distance = np.abs(y)
+        return (distance > self.road_half_width).astype(np.int64) + (
+            distance > self.near_zone_edge
+        ).astype(np.int64)

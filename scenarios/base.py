@@ -1,0 +1,160 @@
+"""A scenario: geometry, agents' bodies, time and the distribution of initial states."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.dynamics import PedestrianParams, VehicleParams, VehicleState
+from negotiation.levels.gating import GatingRule
+from negotiation.metrics import ScoreParams
+from negotiation.validation import (
+    require_finite,
+    require_in_range,
+    require_non_negative,
+    require_positive,
+)
+from negotiation.zones import ZoneGeometry
+
+
+@dataclass(frozen=True, slots=True)
+class InitialStateDistribution:
+    """The paper's perturbations of the initial state (Sec. IV-B).
+
+    The pedestrian's distance to the vehicle's path is the paper's
+    ``y_ped_init``; the pedestrian starts at ``y = -distance`` and walks along +y.
+    """
+
+    vehicle_x: float = -12.5  # [m] paper: vehicle starts at (-12.5, 0)
+    vehicle_speed_mean: float = 6.0  # [m/s] paper: 6.0 + N(0, 0.5)
+    vehicle_speed_std: float = 0.5  # [m/s]
+    pedestrian_x_mean: float = 0.0  # [m] paper: 0.0 + N(0, 1)
+    pedestrian_x_std: float = 1.0  # [m]
+    pedestrian_distance_mean: float = 3.5  # [m] paper: max(3.5 + N(0, 0.5), 2.0)
+    pedestrian_distance_std: float = 0.5  # [m]
+    pedestrian_distance_min: float = 2.0  # [m]
+    pedestrian_speed_mean: float = 1.4  # [m/s] paper: 1.4 + N(0, 0.1)
+    pedestrian_speed_std: float = 0.1  # [m/s]
+    intent_probability: float = 0.5  # [-] paper leaves it open; both cases equally often
+    intention_with_intent: tuple[float, float] = (0.5, 1.0)  # [-] paper: U(0.5, 1)
+    intention_without_intent: tuple[float, float] = (0.0, 0.5)  # [-] paper: U(0, 0.5)
+    pedestrian_spacing: float = 1.5  # [m] along x between neighbours when N > 1
+
+    def __post_init__(self) -> None:
+        name = "InitialStateDistribution"
+        require_finite(f"{name}.vehicle_x", self.vehicle_x, "m")
+        require_non_negative(f"{name}.vehicle_speed_mean", self.vehicle_speed_mean, "m/s")
+        require_finite(f"{name}.pedestrian_x_mean", self.pedestrian_x_mean, "m")
+        for std in (
+            "vehicle_speed_std", "pedestrian_x_std", "pedestrian_distance_std",
+            "pedestrian_speed_std", "pedestrian_spacing",
+        ):
+            require_non_negative(f"{name}.{std}", getattr(self, std), "m or m/s")
+        require_positive(f"{name}.pedestrian_distance_min", self.pedestrian_distance_min, "m")
+        require_positive(f"{name}.pedestrian_distance_mean", self.pedestrian_distance_mean, "m")
+        require_non_negative(f"{name}.pedestrian_speed_mean", self.pedestrian_speed_mean, "m/s")
+        require_in_range(f"{name}.intent_probability", self.intent_probability, 0.0, 1.0, "-")
+        for attr in ("intention_with_intent", "intention_without_intent"):
+            low, high = getattr(self, attr)
+            require_in_range(f"{name}.{attr}[0]", low, 0.0, 1.0, "-")
+            require_in_range(f"{name}.{attr}[1]", high, low, 1.0, "-")
+
+
+@dataclass(frozen=True, slots=True)
+class InitialState:
+    """One sampled initial state.
+
+    Attributes:
+        vehicle: the vehicle's state.
+        positions: ``(N, 2)`` pedestrian positions [m].
+        velocities: ``(N, 2)`` pedestrian velocities [m/s].
+        desired_speeds: ``(N,)`` speeds the pedestrians want to walk at [m/s].
+        crossing_intent: ``(N,)`` whether each pedestrian intends to cross.
+        intentions: ``(N,)`` intention ``I_ped`` in [0, 1] each pedestrian shows.
+        goals: ``(N, 2)`` where each pedestrian walks to [m].
+    """
+
+    vehicle: VehicleState
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    desired_speeds: NDArray[np.float64]
+    crossing_intent: NDArray[np.bool_]
+    intentions: NDArray[np.float64]
+    goals: NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """Everything that defines an episode apart from the agents' decisions."""
+
+    name: str
+    description: str = ""
+    n_pedestrians: int = 1  # [-]
+    dt: float = 0.1  # [s] simulation step, the paper's MPC step
+    time_limit: float = 20.0  # [s] truncation; the paper's runs pass in well under 10 s
+    plan_horizon: int = 30  # [steps] rows of a tactical plan, the MPC horizon
+    zones: ZoneGeometry = field(default_factory=ZoneGeometry)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    pedestrian: PedestrianParams = field(default_factory=PedestrianParams)
+    initial: InitialStateDistribution = field(default_factory=InitialStateDistribution)
+    gating: GatingRule = field(default_factory=GatingRule)
+    scoring: ScoreParams = field(default_factory=ScoreParams)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_pedestrians, int) or self.n_pedestrians < 1:
+            raise ValueError(
+                f"n_pedestrians must be an integer >= 1, got {self.n_pedestrians!r}"
+            )
+        require_in_range("Scenario.dt", self.dt, 1e-3, 1.0, "s")
+        if self.time_limit < self.dt:
+            raise ValueError(
+                f"Scenario.time_limit must be at least dt={self.dt} s, got {self.time_limit!r}"
+            )
+        if not isinstance(self.plan_horizon, int) or self.plan_horizon < 1:
+            raise ValueError(
+                f"Scenario.plan_horizon must be an integer >= 1, got {self.plan_horizon!r}"
+            )
+
+    @property
+    def max_steps(self) -> int:
+        """Steps until the time limit truncates the episode."""
+        return int(round(self.time_limit / self.dt))
+
+    def sample(self, rng: np.random.Generator) -> InitialState:
+        """Draw an initial state from the scenario's distribution, using only ``rng``."""
+        d = self.initial
+        n = self.n_pedestrians
+        vehicle_speed = float(
+            np.clip(
+                d.vehicle_speed_mean + d.vehicle_speed_std * rng.standard_normal(),
+                self.vehicle.min_speed,
+                self.vehicle.max_speed,
+            )
+        )
+        offsets = (np.arange(n) - 0.5 * (n - 1)) * d.pedestrian_spacing
+        x = d.pedestrian_x_mean + offsets + d.pedestrian_x_std * rng.standard_normal(n)
+        distance = np.maximum(
+            d.pedestrian_distance_mean + d.pedestrian_distance_std * rng.standard_normal(n),
+            d.pedestrian_distance_min,
+        )
+        speed = np.clip(
+            d.pedestrian_speed_mean + d.pedestrian_speed_std * rng.standard_normal(n),
+            0.0,
+            self.pedestrian.max_speed,
+        )
+        intent = rng.random(n) < d.intent_probability
+        low = np.where(intent, d.intention_with_intent[0], d.intention_without_intent[0])
+        high = np.where(intent, d.intention_with_intent[1], d.intention_without_intent[1])
+        intention = low + (high - low) * rng.random(n)
+        positions = np.column_stack([x, -distance])
+        return InitialState(
+            vehicle=VehicleState(x=d.vehicle_x, speed=vehicle_speed),
+            positions=positions,
+            velocities=np.column_stack([np.zeros(n), speed]),
+            desired_speeds=speed,
+            crossing_intent=intent,
+            intentions=intention,
+            goals=np.column_stack([x, distance]),
+        )
