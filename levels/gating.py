@@ -35,6 +35,7 @@ class GatingRule:
     Attributes:
         open_in: for each level, the zones of the pedestrian in which the
             channel between it and the vehicle carries that level.
+
     """
 
     open_in: dict[Level, frozenset[Zone]] = field(default_factory=_paper_table)
@@ -58,6 +59,7 @@ class GatingRule:
 
         Returns:
             ``mask[k, level]`` is True where the level is open, shape ``(N, 4)``.
+
         """
         return self.table[zones]
 

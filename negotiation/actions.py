@@ -1,13 +1,15 @@
 """Check the agents' actions against their spaces and gather them into arrays.
 
-A signal field may be left out of an action (it is then silent: NONE, OFF, no
-plan); the operational command may not. Anything else outside the space,
-NaN included, is a ``ValueError`` naming the agent, the field and the value.
+A signal field may be left out of an action (it is then silent: NONE, OFF,
+intention 0, no plan); the operational command may not. Anything else outside
+the space, NaN included, is a ``ValueError`` naming the agent, the field and
+the value. Scalars are checked per agent in plain Python (cheapest for small
+values); tactical plans are stacked and checked at once.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +25,6 @@ VEHICLE_FIELDS = frozenset(
     {"acceleration", "emergency_brake", "ehmi", "decision", "plan", "plan_length"}
 )
 PEDESTRIAN_FIELDS = frozenset({"velocity", "intention", "decision", "plan", "plan_length"})
-
 
 def pedestrian_name(index: int) -> str:
     """Agent name of pedestrian ``index``."""
@@ -49,115 +50,136 @@ class PedestrianSignals:
     velocity: NDArray[np.float64]  # (N, 2) [m/s]
     intention: NDArray[np.float64]  # (N,) [-]
     decision: NDArray[np.int64]  # (N,) PedestrianDecision
-    plan: NDArray[np.float64]  # (N, H, 2) rows (x, y) [m]
+    plan: NDArray[np.float64]  # (N, H, 2) rows (x, y) [m]; rows past plan_length are 0
     plan_length: NDArray[np.int64]  # (N,)
 
 
-def _reject_unknown(agent: str, action: Mapping[str, Any], allowed: frozenset[str]) -> None:
-    unknown = set(action) - allowed
-    if unknown:
+def _check_fields(name: str, action: Any, allowed: frozenset[str], command: str) -> None:
+    if not (type(action) is dict or isinstance(action, Mapping)):
+        raise ValueError(f"action of {name} must be a mapping of fields, got {action!r}")
+    if not action.keys() <= allowed:
+        unknown = sorted(set(action) - allowed)
         raise ValueError(
-            f"action of {agent} has unknown fields {sorted(unknown)}; allowed: {sorted(allowed)}"
+            f"action of {name} has unknown fields {unknown}; allowed: {sorted(allowed)}"
         )
+    if command not in action:
+        raise ValueError(f"action of {name} lacks its operational command {command!r}")
 
 
-def _scalar(agent: str, name: str, value: Any, low: float, high: float) -> float:
-    array = np.asarray(value, dtype=np.float64)
-    if array.size != 1:
-        raise ValueError(f"{agent}.{name} must hold one number, got shape {array.shape}")
-    number = float(array.reshape(-1)[0])
+def _number(name: str, field: str, value: Any, low: float, high: float) -> float:
+    """One number of a Box of shape (1,) (a bare scalar is accepted too)."""
+    if isinstance(value, np.ndarray):
+        if value.size != 1 or value.dtype.kind not in "fiub":
+            raise ValueError(f"{name}.{field} must hold one number, got {value!r}")
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name}.{field} must be a number in [{low}, {high}], got {value!r}")
+    number = float(value)
     if not low <= number <= high:  # also rejects NaN
-        raise ValueError(f"{agent}.{name} must lie in [{low}, {high}], got {number!r}")
+        raise ValueError(f"{name}.{field} must lie in [{low}, {high}], got {number!r}")
     return number
 
 
-def _choice(agent: str, name: str, value: Any, n: int) -> int:
-    array = np.asarray(value)
-    if array.size != 1 or not np.issubdtype(array.dtype, np.integer):
-        if array.size == 1 and np.issubdtype(array.dtype, np.bool_):
-            return int(array.reshape(-1)[0])
-        raise ValueError(f"{agent}.{name} must be an integer in [0, {n - 1}], got {value!r}")
-    number = int(array.reshape(-1)[0])
-    if not 0 <= number < n:
-        raise ValueError(f"{agent}.{name} must be an integer in [0, {n - 1}], got {number!r}")
-    return number
+def _choice(name: str, field: str, value: Any, n: int) -> int:
+    """One value of a Discrete(n) space."""
+    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iub":
+        value = value.item()
+    if not isinstance(value, (int, np.integer)) or not 0 <= value < n:
+        raise ValueError(f"{name}.{field} must be an integer in [0, {n - 1}], got {value!r}")
+    return int(value)
 
 
-def _plan(
-    agent: str, action: Mapping[str, Any], horizon: int
-) -> tuple[NDArray[np.float64], int]:
-    length = _choice(agent, "plan_length", action.get("plan_length", 0), horizon + 1)
-    plan = np.zeros((horizon, 2))
-    if length:
-        given = np.asarray(action.get("plan"), dtype=np.float64)
-        if given.shape != (horizon, 2):
+def _velocity(name: str, value: Any, limit: float) -> tuple[float, float]:
+    """A velocity (vx, vy) inside the Box [-limit, limit]^2 [m/s]."""
+    array = np.asarray(value, dtype=np.float64) if not isinstance(value, np.ndarray) else value
+    if array.shape != (2,) or array.dtype.kind not in "fiu":
+        raise ValueError(f"{name}.velocity must be two numbers (vx, vy), got {value!r}")
+    vx, vy = array.tolist()
+    if not (-limit <= vx <= limit and -limit <= vy <= limit):  # also rejects NaN
+        raise ValueError(
+            f"{name}.velocity components must lie in [{-limit}, {limit}] m/s, got {[vx, vy]}"
+        )
+    return vx, vy
+
+
+def _plans(
+    names: Sequence[str], actions: Sequence[Mapping[str, Any]], horizon: int
+) -> tuple[NDArray[np.float64], list[int]]:
+    """Tactical plans ``(len, H, 2)`` with rows past ``plan_length`` zeroed, and the lengths."""
+    lengths = [
+        _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
+        for name, action in zip(names, actions, strict=True)
+    ]
+    sending = [i for i, length in enumerate(lengths) if length]
+    if not sending:
+        return np.zeros((len(names), horizon, 2)), lengths
+    given = [actions[i].get("plan", ()) for i in sending]
+    for i, plan in zip(sending, given, strict=True):
+        if np.shape(plan) != (horizon, 2):
             raise ValueError(
-                f"{agent}.plan must have shape ({horizon}, 2), got {given.shape}"
+                f"{names[i]}.plan must have shape ({horizon}, 2) when plan_length is "
+                f"{lengths[i]}, got {np.shape(plan)}"
             )
-        rows = given[:length]
-        if not np.isfinite(rows).all():
-            raise ValueError(f"{agent}.plan holds a non-finite value in its first {length} rows")
-        plan[:length] = rows
-    return plan, length
+    stacked = np.array(given, dtype=np.float64)
+    if min(lengths[i] for i in sending) < horizon:
+        valid = np.arange(horizon)[None, :, None] < np.array([lengths[i] for i in sending])[
+            :, None, None
+        ]
+        stacked = np.where(valid, stacked, 0.0)
+    if not np.isfinite(stacked).all():
+        finite = np.isfinite(stacked).all(axis=(1, 2))
+        bad = sending[int(np.flatnonzero(~finite)[0])]
+        raise ValueError(
+            f"{names[bad]}.plan holds a non-finite value in its first {lengths[bad]} rows"
+        )
+    if len(sending) == len(names):
+        return stacked, lengths
+    plans = np.zeros((len(names), horizon, 2))
+    plans[sending] = stacked
+    return plans, lengths
 
 
 def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> VehicleSignals:
     """Check the vehicle's action and return it as typed signals."""
-    if not isinstance(action, Mapping):
-        raise ValueError(f"action of {VEHICLE} must be a mapping of fields, got {action!r}")
-    _reject_unknown(VEHICLE, action, VEHICLE_FIELDS)
-    if "acceleration" not in action:
-        raise ValueError(f"action of {VEHICLE} lacks its operational command 'acceleration'")
+    _check_fields(VEHICLE, action, VEHICLE_FIELDS, "acceleration")
     v = scenario.vehicle
-    plan, length = _plan(VEHICLE, action, scenario.plan_horizon)
+    plans, lengths = _plans([VEHICLE], [action], scenario.plan_horizon)
+    get = action.get
     return VehicleSignals(
-        acceleration=_scalar(
+        acceleration=_number(
             VEHICLE, "acceleration", action["acceleration"], v.min_acceleration,
             v.max_acceleration,
         ),
-        emergency_brake=bool(_choice(VEHICLE, "emergency_brake", action.get("emergency_brake", 0), 2)),
-        ehmi=_choice(VEHICLE, "ehmi", action.get("ehmi", Ehmi.OFF), len(Ehmi)),
-        decision=_choice(
-            VEHICLE, "decision", action.get("decision", VehicleDecision.NONE), len(VehicleDecision)
-        ),
-        plan=plan,
-        plan_length=length,
+        emergency_brake=bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2)),
+        ehmi=_choice(VEHICLE, "ehmi", get("ehmi", 0), len(Ehmi)),
+        decision=_choice(VEHICLE, "decision", get("decision", 0), len(VehicleDecision)),
+        plan=plans[0],
+        plan_length=lengths[0],
     )
 
 
 def check_pedestrian_actions(
-    actions: Mapping[str, Mapping[str, Any]], indices: list[int], scenario: Scenario
+    actions: Mapping[str, Mapping[str, Any]], scenario: Scenario
 ) -> PedestrianSignals:
-    """Check the live pedestrians' actions; absent (finished) pedestrians stand still."""
-    n = scenario.n_pedestrians
+    """Check the actions of all pedestrians and stack them in pedestrian order."""
     horizon = scenario.plan_horizon
     v_max = scenario.pedestrian.max_speed
-    velocity = np.zeros((n, 2))
-    intention = np.zeros(n)
-    decision = np.zeros(n, dtype=np.int64)
-    plan = np.zeros((n, horizon, 2))
-    plan_length = np.zeros(n, dtype=np.int64)
-    for k in indices:
-        agent = pedestrian_name(k)
-        action = actions[agent]
-        if not isinstance(action, Mapping):
-            raise ValueError(f"action of {agent} must be a mapping of fields, got {action!r}")
-        _reject_unknown(agent, action, PEDESTRIAN_FIELDS)
-        if "velocity" not in action:
-            raise ValueError(f"action of {agent} lacks its operational command 'velocity'")
-        commanded = np.asarray(action["velocity"], dtype=np.float64)
-        if commanded.shape != (2,):
-            raise ValueError(f"{agent}.velocity must have shape (2,), got {commanded.shape}")
-        if not (np.abs(commanded) <= v_max).all():  # also rejects NaN
-            raise ValueError(
-                f"{agent}.velocity components must lie in [{-v_max}, {v_max}] m/s, "
-                f"got {commanded.tolist()}"
-            )
-        velocity[k] = commanded
-        intention[k] = _scalar(agent, "intention", action.get("intention", 0.0), 0.0, 1.0)
-        decision[k] = _choice(
-            agent, "decision", action.get("decision", PedestrianDecision.NONE),
-            len(PedestrianDecision),
-        )
-        plan[k], plan_length[k] = _plan(agent, action, horizon)
-    return PedestrianSignals(velocity, intention, decision, plan, plan_length)
+    names = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
+    given = [actions[name] for name in names]
+    velocities = []
+    intentions = []
+    decisions = []
+    n_decisions = len(PedestrianDecision)
+    for name, action in zip(names, given, strict=True):
+        _check_fields(name, action, PEDESTRIAN_FIELDS, "velocity")
+        velocities.append(_velocity(name, action["velocity"], v_max))
+        intentions.append(_number(name, "intention", action.get("intention", 0.0), 0.0, 1.0))
+        decisions.append(_choice(name, "decision", action.get("decision", 0), n_decisions))
+    plans, lengths = _plans(names, given, horizon)
+    return PedestrianSignals(
+        velocity=np.array(velocities),
+        intention=np.array(intentions),
+        decision=np.array(decisions, dtype=np.int64),
+        plan=plans,
+        plan_length=np.array(lengths, dtype=np.int64),
+    )

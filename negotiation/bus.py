@@ -35,6 +35,7 @@ class Delivery:
         ehmi: ``(N,)`` the vehicle's eHMI state as each pedestrian received it.
         vehicle_decision: ``(N,)`` the vehicle's decision as each pedestrian received it.
         vehicle_plan_length: ``(N,)`` valid rows of the vehicle's plan as received.
+
     """
 
     channel_open: NDArray[np.bool_]
@@ -60,19 +61,20 @@ def deliver(
         zones: ``(N,)`` zones of the pedestrians when the signals were sent.
         vehicle: the vehicle's signals.
         pedestrians: the pedestrians' signals.
+
     """
     open_ = gating_table[zones]
     cooperation = open_[:, COOPERATION]
     strategic = open_[:, STRATEGIC]
     tactical = open_[:, TACTICAL]
-    plan_length = np.where(tactical, pedestrians.plan_length, 0)
+    # multiplying by the open mask silences what a closed level would carry
     return Delivery(
         channel_open=open_,
-        intention=np.where(cooperation, pedestrians.intention, 0.0),
-        pedestrian_decision=np.where(strategic, pedestrians.decision, 0),
+        intention=pedestrians.intention * cooperation,
+        pedestrian_decision=pedestrians.decision * strategic,
         pedestrian_plan=pedestrians.plan * tactical[:, None, None],
-        pedestrian_plan_length=plan_length,
-        ehmi=np.where(cooperation, vehicle.ehmi, 0),
-        vehicle_decision=np.where(strategic, vehicle.decision, 0),
-        vehicle_plan_length=np.where(tactical, vehicle.plan_length, 0),
+        pedestrian_plan_length=pedestrians.plan_length * tactical,
+        ehmi=cooperation * vehicle.ehmi,
+        vehicle_decision=strategic * vehicle.decision,
+        vehicle_plan_length=tactical * vehicle.plan_length,
     )

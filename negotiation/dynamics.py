@@ -120,10 +120,13 @@ def pedestrian_step(
 
     Returns:
         new positions ``(N, 2)`` [m] and applied velocities ``(N, 2)`` [m/s].
+
     """
-    speed = np.sqrt(np.einsum("ij,ij->i", commanded_velocities, commanded_velocities))
-    scale = np.minimum(1.0, params.max_speed / np.maximum(speed, 1e-12))
-    velocities = commanded_velocities * scale[:, None]
+    velocities = commanded_velocities
+    speed_squared = (velocities * velocities).sum(axis=1)
+    if speed_squared.max() > params.max_speed**2:
+        speed = np.sqrt(speed_squared)
+        velocities = velocities * np.minimum(1.0, params.max_speed / speed)[:, None]
     return positions + velocities * dt, velocities
 
 
@@ -139,7 +142,8 @@ def footprint_clearance(
 
     Returns:
         ``(N,)`` distances [m], 0 for points inside the footprint.
+
     """
-    dx = np.maximum(np.abs(positions[:, 0] - vehicle_x) - params.half_length, 0.0)
-    dy = np.maximum(np.abs(positions[:, 1]) - params.half_width, 0.0)
-    return np.sqrt(dx * dx + dy * dy)
+    offset = np.abs(positions - (vehicle_x, 0.0)) - (params.half_length, params.half_width)
+    gap = np.maximum(offset, 0.0)
+    return np.sqrt((gap * gap).sum(axis=1))

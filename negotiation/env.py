@@ -89,6 +89,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             scenario: a scenario or the name of a registered one.
             n_pedestrians: overrides the scenario's number of pedestrians.
             recorder: where to stream the run (Rerun); ``None`` records nothing.
+
         """
         if isinstance(scenario, str):
             scenario = get_scenario(scenario)
@@ -100,8 +101,10 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self.recorder = recorder
         self.pedestrian_agents = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
         self.possible_agents = [VEHICLE, *self.pedestrian_agents]
-        self.agents = []
-        self._action_spaces: dict[str, spaces.Space[Any]] = {VEHICLE: vehicle_action_space(scenario)}
+        self.agents: list[str] = []
+        self._action_spaces: dict[str, spaces.Space[Any]] = {
+            VEHICLE: vehicle_action_space(scenario)
+        }
         self._observation_spaces: dict[str, spaces.Space[Any]] = {
             VEHICLE: vehicle_observation_space(scenario)
         }
@@ -188,8 +191,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         if missing:
             raise ValueError(f"actions lack the live agents {missing}")
         vehicle = check_vehicle_action(actions[VEHICLE], self.scenario)
-        live = [k for k, name in enumerate(self.pedestrian_agents) if name in actions]
-        pedestrians = check_pedestrian_actions(actions, live, self.scenario)
+        pedestrians = check_pedestrian_actions(actions, self.scenario)
 
         delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
         sent_zones = world.zones
@@ -290,7 +292,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         vehicle = world.vehicle
         time = _frozen(np.array([world.time]))
         vehicle_state = _frozen(np.array([vehicle.x, vehicle.speed, vehicle.acceleration]))
-        states = _frozen(np.hstack([world.positions, world.velocities]))
+        states = _frozen(np.concatenate((world.positions, world.velocities), axis=1))
         zones = _frozen(world.zones.copy())
         channel_open = _frozen(delivery.channel_open.astype(np.int8))
         observations: dict[str, Observation] = {}

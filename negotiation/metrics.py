@@ -68,12 +68,15 @@ def time_to_collision(
 
     Returns:
         ``(N,)`` TTC [s] in ``[0, ttc_cap]``.
+
     """
-    t_vehicle = np.maximum(pedestrian_positions[:, 0] - vehicle_x, 0.0) / max(
-        vehicle_speed, params.speed_floor
-    )
-    t_pedestrian = np.maximum(-pedestrian_positions[:, 1], 0.0) / params.pedestrian_reference_speed
-    return np.minimum(np.abs(t_vehicle - t_pedestrian), params.ttc_cap)
+    t_vehicle = np.maximum(pedestrian_positions[:, 0] - vehicle_x, 0.0)
+    t_vehicle *= 1.0 / max(vehicle_speed, params.speed_floor)
+    t_pedestrian = np.maximum(pedestrian_positions[:, 1], 0.0)  # only counts while y_ped < 0
+    t_pedestrian -= pedestrian_positions[:, 1]
+    t_pedestrian *= 1.0 / params.pedestrian_reference_speed
+    gap = np.abs(t_vehicle - t_pedestrian)
+    return np.minimum(gap, params.ttc_cap, out=gap)
 
 
 def score(
@@ -127,20 +130,21 @@ class MetricsTracker:
     ) -> None:
         """Fold one step in: state after the step, which conflicts lie ahead, clearances [m]."""
         ttc = time_to_collision(vehicle_x, vehicle_speed, positions, self.params)
-        self.last_ttc = np.where(conflict_ahead, ttc, self.params.ttc_cap)
-        self.ttc_min = min(self.ttc_min, float(self.last_ttc.min()))
+        ttc[~conflict_ahead] = self.params.ttc_cap
+        self.last_ttc = ttc
+        self.ttc_min = min(self.ttc_min, ttc.min())
         self.max_abs_acceleration = max(self.max_abs_acceleration, abs(vehicle_acceleration))
-        self.min_clearance = min(self.min_clearance, float(clearance.min()))
+        self.min_clearance = min(self.min_clearance, clearance.min())
 
     def result(
         self, total_time: float, collided: bool, passed: bool, truncated: bool
     ) -> EpisodeMetrics:
         """The episode's metrics and score."""
         return EpisodeMetrics(
-            ttc_min=self.ttc_min,
-            total_time=total_time,
-            max_abs_acceleration=self.max_abs_acceleration,
-            min_clearance=self.min_clearance,
+            ttc_min=float(self.ttc_min),
+            total_time=float(total_time),
+            max_abs_acceleration=float(self.max_abs_acceleration),
+            min_clearance=float(self.min_clearance),
             collided=collided,
             passed=passed,
             truncated=truncated,

@@ -26,6 +26,7 @@ def run_episode(
 
     A vehicle controller may count the steps on which it fell back to a safe
     plan in an attribute ``fallbacks``; it is copied into the metrics.
+
     """
     missing = [name for name in env.possible_agents if name not in agents]
     if missing:

@@ -1,4 +1,4 @@
-"""Checks for parameter objects: each raises ``ValueError`` naming the value and the allowed range."""
+"""Checks for parameter objects: each raises ``ValueError`` naming the value and its range."""
 
 from __future__ import annotations
 

@@ -26,6 +26,7 @@ class WorldState:
         positions: ``(N, 2)`` pedestrian positions [m].
         velocities: ``(N, 2)`` pedestrian velocities [m/s].
         zones: ``(N,)`` pedestrian zones (``Zone`` codes).
+
     """
 
     time: float
@@ -44,6 +45,7 @@ class Contact:
         collided: the footprint touches a pedestrian.
         passed: the vehicle's rear is past every pedestrian.
         conflict_ahead: ``(N,)`` the crossing conflict with pedestrian ``k`` still lies ahead.
+
     """
 
     clearance: NDArray[np.float64]
@@ -88,13 +90,15 @@ def world_step(
 def contact(world: WorldState, scenario: Scenario) -> Contact:
     """Clearances, collision, passing and open conflicts of a world state."""
     radius = scenario.pedestrian.radius
-    clearance = footprint_clearance(world.vehicle.x, scenario.vehicle, world.positions) - radius
+    positions = world.positions
+    gap = footprint_clearance(world.vehicle.x, scenario.vehicle, positions) - radius
     rear = world.vehicle.x - scenario.vehicle.half_length
-    behind = rear > world.positions[:, 0] + radius
-    not_cleared = world.positions[:, 1] - radius <= scenario.zones.road_half_width
+    ahead = positions[:, 0] >= rear - radius  # the rear has not passed the pedestrian
+    collided = bool(gap.min() <= 0.0)
     return Contact(
-        clearance=np.maximum(clearance, 0.0),
-        collided=bool((clearance <= 0.0).any()),
-        passed=bool(behind.all()),
-        conflict_ahead=~behind & not_cleared,
+        clearance=np.maximum(gap, 0.0) if collided else gap,
+        collided=collided,
+        passed=not ahead.any(),
+        # ... and the pedestrian has not cleared the far edge of the road
+        conflict_ahead=ahead & (positions[:, 1] <= scenario.zones.road_half_width + radius),
     )

@@ -29,6 +29,7 @@ class ZoneGeometry:
     Attributes:
         road_width: width of the road, centred on ``y = 0`` [m].
         near_zone_depth: depth of the near-zone band on each side of the road [m].
+
     """
 
     road_width: float = 3.0  # [m] Varga's public crossing simulator
@@ -70,8 +71,7 @@ class ZoneGeometry:
 
         Returns:
             zone codes (``Zone`` values), shape ``(N,)``.
+
         """
-        distance = np.abs(y)
-        return (distance > self.road_half_width).astype(np.int64) + (
-            distance > self.near_zone_edge
-        ).astype(np.int64)
+        # searchsorted puts a value equal to a bound into the inner zone
+        return np.searchsorted((self.road_half_width, self.near_zone_edge), np.abs(y))

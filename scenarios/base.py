@@ -74,6 +74,7 @@ class InitialState:
         crossing_intent: ``(N,)`` whether each pedestrian intends to cross.
         intentions: ``(N,)`` intention ``I_ped`` in [0, 1] each pedestrian shows.
         goals: ``(N, 2)`` where each pedestrian walks to [m].
+
     """
 
     vehicle: VehicleState

@@ -1,0 +1,208 @@
+import dataclasses
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+from negotiation.env import SharedSpaceEnv
+from negotiation.levels import Level, PedestrianDecision, VehicleDecision
+from negotiation.scenarios import InitialStateDistribution, Scenario, get_scenario
+from negotiation.zones import Zone
+from tests.conftest import cruise, walk
+
+
+@pytest.mark.parametrize("n_pedestrians", [1, 3])
+def test_pettingzoo_parallel_api(n_pedestrians: int) -> None:
+    parallel_api_test(SharedSpaceEnv(n_pedestrians=n_pedestrians), num_cycles=300)
+
+
+@pytest.mark.parametrize("n_pedestrians", [1, 3])
+def test_pettingzoo_parallel_seed(n_pedestrians: int) -> None:
+    parallel_seed_test(lambda: SharedSpaceEnv(n_pedestrians=n_pedestrians), num_cycles=300)
+
+
+def test_defaults_give_the_crossing_scenario() -> None:
+    env = SharedSpaceEnv()
+    assert env.scenario == get_scenario("crossing")
+    assert env.possible_agents == ["vehicle", "pedestrian_0"]
+
+
+def pedestrian_at(distance: float) -> Scenario:
+    """Deterministic crossing with the pedestrian ``distance`` m from the vehicle's path."""
+    base = get_scenario("crossing-deterministic")
+    return dataclasses.replace(
+        base, initial=dataclasses.replace(base.initial, pedestrian_distance_mean=distance)
+    )
+
+
+def exchange_decisions(distance: float) -> tuple[dict, dict]:
+    env = SharedSpaceEnv(pedestrian_at(distance))
+    env.reset(seed=0)
+    observations, *_ = env.step(
+        {
+            "vehicle": cruise(decision=VehicleDecision.YIELD),
+            "pedestrian_0": walk(decision=PedestrianDecision.CROSS),
+        }
+    )
+    return observations["vehicle"], observations["pedestrian_0"]
+
+
+def test_strategic_signal_is_dropped_in_the_safe_zone() -> None:
+    vehicle_obs, pedestrian_obs = exchange_decisions(distance=6.0)
+    assert pedestrian_obs["zone"] == Zone.SAFE
+    assert pedestrian_obs["decision"] == VehicleDecision.NONE
+    assert vehicle_obs["decision"][0] == PedestrianDecision.NONE
+    assert vehicle_obs["channel_open"][0, Level.STRATEGIC] == 0
+    # the cooperation level is open from the safe zone on
+    assert vehicle_obs["intention"][0] == pytest.approx(0.8)
+
+
+def test_strategic_signal_is_delivered_in_the_near_zone() -> None:
+    vehicle_obs, pedestrian_obs = exchange_decisions(distance=2.5)
+    assert pedestrian_obs["zone"] == Zone.NEAR
+    assert pedestrian_obs["decision"] == VehicleDecision.YIELD
+    assert vehicle_obs["decision"][0] == PedestrianDecision.CROSS
+    assert vehicle_obs["channel_open"][0].tolist() == [1, 1, 1, 1]
+
+
+def test_channels_follow_each_pedestrians_zone() -> None:
+    base = get_scenario("crossing-deterministic")
+    scenario = dataclasses.replace(base, n_pedestrians=2)
+    env = SharedSpaceEnv(scenario)
+    env.reset(seed=0)
+    positions = env.world.positions.copy()
+    positions[1, 1] = -8.0  # the second pedestrian stands in the safe zone
+    env._world = dataclasses.replace(  # a test-only rearrangement of the world
+        env.world, positions=positions, zones=scenario.zones.zones_of(positions[:, 1])
+    )
+    observations, *_ = env.step(
+        {"vehicle": cruise(decision=VehicleDecision.GO),
+         "pedestrian_0": walk(), "pedestrian_1": walk()}
+    )
+    assert observations["pedestrian_0"]["decision"] == VehicleDecision.GO
+    assert observations["pedestrian_1"]["decision"] == VehicleDecision.NONE
+
+
+def run_fixed(env: SharedSpaceEnv, vehicle: dict, pedestrian: dict, seed: int = 0) -> dict:
+    env.reset(seed=seed)
+    infos: dict = {}
+    while env.agents:
+        _, _, _, _, infos = env.step(
+            {agent: vehicle if agent == "vehicle" else pedestrian for agent in env.agents}
+        )
+    return infos["vehicle"]["metrics"]
+
+
+def test_vehicle_driving_into_a_crossing_pedestrian_collides() -> None:
+    metrics = run_fixed(SharedSpaceEnv("crossing-deterministic"), cruise(0.0), walk(vy=1.4))
+    assert metrics["collided"] and not metrics["passed"]
+    assert metrics["min_clearance"] == 0.0
+    assert metrics["j_overall"] < -90.0
+
+
+def test_vehicle_passes_a_pedestrian_who_waits() -> None:
+    metrics = run_fixed(SharedSpaceEnv("crossing-deterministic"), cruise(0.0), walk(vy=0.0))
+    assert metrics["passed"] and not metrics["collided"]
+    # rear (x - 2 m) past the pedestrian (x = 0, radius 0.27 m): 12.5 + 2.27 m at 6 m/s
+    assert metrics["total_time"] == pytest.approx(2.5, abs=0.051)
+    assert metrics["min_clearance"] > 1.0
+
+
+def test_time_limit_truncates_the_episode() -> None:
+    scenario = dataclasses.replace(get_scenario("crossing-deterministic"), time_limit=1.0)
+    env = SharedSpaceEnv(scenario)
+    env.reset(seed=0)
+    truncations: dict = {}
+    steps = 0
+    while env.agents:
+        _, _, _, truncations, _ = env.step({"vehicle": cruise(-6.0), "pedestrian_0": walk()})
+        steps += 1
+    assert steps == 10 and all(truncations.values())
+    assert env.agents == []
+
+
+def test_identical_seeds_give_identical_episodes() -> None:
+    def episode(seed: int) -> list:
+        env = SharedSpaceEnv(n_pedestrians=3)
+        observations, _ = env.reset(seed=seed)
+        trace = [observations["vehicle"]["pedestrians"].copy()]
+        while env.agents:
+            observations, *_ = env.step(
+                {agent: cruise(0.5) if agent == "vehicle" else walk(vy=1.0)
+                 for agent in env.agents}
+            )
+            trace.append(observations["vehicle"]["pedestrians"].copy())
+        return trace
+
+    first, second, other = episode(7), episode(7), episode(8)
+    assert len(first) == len(second)
+    assert all(np.array_equal(a, b) for a, b in zip(first, second, strict=True))
+    assert not np.array_equal(first[0], other[0])
+
+
+def test_observations_lie_in_their_spaces() -> None:
+    env = SharedSpaceEnv(n_pedestrians=2)
+    observations, _ = env.reset(seed=3)
+    for _ in range(5):
+        for agent, observation in observations.items():
+            assert env.observation_space(agent).contains(observation), agent
+        observations, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
+@pytest.mark.parametrize(
+    ("vehicle", "pedestrian", "message"),
+    [
+        (cruise(5.0), walk(), r"vehicle.acceleration must lie in \[-6.0, 2.0\], got 5.0"),
+        (cruise(float("nan")), walk(), r"vehicle.acceleration must lie in .*got nan"),
+        (cruise(), walk(vy=float("nan")), r"pedestrian_0.velocity components must lie in"),
+        (cruise(), walk(vy=9.0), r"pedestrian_0.velocity components must lie in \[-2.5, 2.5\]"),
+        (cruise(decision=7), walk(), r"vehicle.decision must be an integer in \[0, 2\], got 7"),
+        ({"acceleration": [0.0], "horn": 1}, walk(), r"unknown fields \['horn'\]"),
+        ({"ehmi": 1}, walk(), "lacks its operational command 'acceleration'"),
+        (cruise(), walk(intention=1.5), r"pedestrian_0.intention must lie in \[0.0, 1.0\]"),
+    ],
+)
+def test_actions_outside_the_space_are_rejected(vehicle: dict, pedestrian: dict,
+                                                message: str) -> None:
+    env = SharedSpaceEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step({"vehicle": vehicle, "pedestrian_0": pedestrian})
+
+
+def test_plan_with_nan_is_rejected() -> None:
+    env = SharedSpaceEnv()
+    env.reset(seed=0)
+    plan = np.zeros((30, 2))
+    plan[3, 1] = np.nan
+    with pytest.raises(ValueError, match="vehicle.plan holds a non-finite value"):
+        env.step({"vehicle": cruise(plan=plan), "pedestrian_0": walk()})
+
+
+def test_missing_actions_are_rejected() -> None:
+    env = SharedSpaceEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions lack the live agents \['pedestrian_0'\]"):
+        env.step({"vehicle": cruise()})
+
+
+@pytest.mark.parametrize("n", [0, -2])
+def test_zero_pedestrians_are_rejected(n: int) -> None:
+    with pytest.raises(ValueError, match=f"n_pedestrians must be an integer >= 1, got {n}"):
+        SharedSpaceEnv(n_pedestrians=n)
+
+
+def test_negative_dt_is_rejected() -> None:
+    with pytest.raises(ValueError, match=r"Scenario.dt must lie in \[0.001, 1.0\] \[s\], got -0.1"):
+        dataclasses.replace(get_scenario("crossing"), dt=-0.1)
+
+
+def test_unknown_scenario_is_rejected() -> None:
+    with pytest.raises(ValueError, match="unknown scenario 'roundabout'; known scenarios: "
+                       "crossing, crossing-deterministic"):
+        SharedSpaceEnv("roundabout")
+
+
+def test_bad_initial_distribution_is_rejected() -> None:
+    with pytest.raises(ValueError, match=r"intent_probability must lie in \[0.0, 1.0\]"):
+        InitialStateDistribution(intent_probability=1.5)
