@@ -75,6 +75,19 @@ def pedestrian_action(
     }
 
 
+def straight_path(
+    position: ArrayLike, velocity: ArrayLike, dt: float, horizon: int
+) -> np.ndarray:
+    """Tactical path of a walker keeping ``velocity`` [m/s] from ``position`` [m].
+
+    Returns:
+        ``(horizon, 2)`` positions at ``t + dt, …, t + horizon dt`` [m].
+    """
+    times = dt * np.arange(1, horizon + 1)
+    start = np.asarray(position, dtype=np.float64).reshape(1, 2)
+    return start + times[:, None] * np.asarray(velocity, dtype=np.float64).reshape(1, 2)
+
+
 def _plan_rows(plan: ArrayLike | None, horizon: int) -> tuple[np.ndarray, int]:
     rows = np.zeros((horizon, 2))
     if plan is None:

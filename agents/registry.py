@@ -2,16 +2,20 @@
 
 A name resolves, in this order, to a factory in the built-in registry, to an
 entry point of the group (``negotiation.vehicles`` or ``negotiation.pedestrians``),
-or, if it contains a colon, to ``module:attribute``. The attribute is a factory
-``(agent_name, scenario) -> Agent`` (a class with that constructor works too).
+to a built-in agent with an argument (pedestrians: ``scripted:PATH`` or
+``replay:PATH``, a script in TOML), or, if it contains a colon, to
+``module:attribute``. The attribute is a factory ``(agent_name, scenario) -> Agent``
+(a class with that constructor works too).
 """
 
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from importlib.metadata import entry_points
 
 from negotiation.agents.protocol import AgentFactory
+from negotiation.agents.scripted import ScriptedPedestrian, load_script
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.scenarios.base import Scenario
 
@@ -34,7 +38,28 @@ PEDESTRIANS: dict[str, AgentFactory] = {"constant-speed": _constant_speed}
 """Built-in pedestrian policies by name."""
 
 
-def resolve(name: str, registry: dict[str, AgentFactory], group: str) -> AgentFactory:
+def _scripted(path: str) -> AgentFactory:
+    script = load_script(path)
+
+    def factory(agent_name: str, scenario: Scenario) -> ScriptedPedestrian:
+        return ScriptedPedestrian(scenario, script)
+
+    return factory
+
+
+PARAMETRISED_PEDESTRIANS: dict[str, Callable[[str], AgentFactory]] = {
+    "scripted": _scripted,
+    "replay": _scripted,  # a saved human run is a script
+}
+"""Built-in pedestrians that take an argument, named ``kind:argument``."""
+
+
+def resolve(
+    name: str,
+    registry: dict[str, AgentFactory],
+    group: str,
+    parametrised: dict[str, Callable[[str], AgentFactory]] | None = None,
+) -> AgentFactory:
     """The factory called ``name``: built-in, entry point, or ``module:attribute``."""
     if name in registry:
         return registry[name]
@@ -42,6 +67,9 @@ def resolve(name: str, registry: dict[str, AgentFactory], group: str) -> AgentFa
         if entry.name == name:
             loaded: AgentFactory = entry.load()
             return loaded
+    kind, _, argument = name.partition(":")
+    if argument and parametrised and kind in parametrised:
+        return parametrised[kind](argument)
     if ":" in name:
         module_name, _, attribute = name.partition(":")
         try:
@@ -69,4 +97,4 @@ def vehicle_factory(name: str) -> AgentFactory:
 
 def pedestrian_factory(name: str) -> AgentFactory:
     """The pedestrian policy called ``name``."""
-    return resolve(name, PEDESTRIANS, PEDESTRIAN_GROUP)
+    return resolve(name, PEDESTRIANS, PEDESTRIAN_GROUP, PARAMETRISED_PEDESTRIANS)

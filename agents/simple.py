@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from negotiation.agents.protocol import Action, pedestrian_action, vehicle_action
+from negotiation.agents.protocol import Action, pedestrian_action, straight_path, vehicle_action
 from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
 from negotiation.scenarios.base import Scenario
 from negotiation.validation import require_non_negative, require_positive
@@ -70,8 +70,7 @@ class ConstantSpeedPedestrian:
             self._velocity = np.array(own[2:4], dtype=np.float64)
         persona = observation["persona"]
         horizon = self.scenario.plan_horizon
-        times = self.scenario.dt * np.arange(1, horizon + 1)
-        plan = own[None, 0:2] + times[:, None] * self._velocity[None, :]
+        plan = straight_path(own[0:2], self._velocity, self.scenario.dt, horizon)
         return pedestrian_action(
             self._velocity,
             intention=float(persona[1]),

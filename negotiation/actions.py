@@ -67,7 +67,9 @@ def _check_fields(name: str, action: Any, allowed: frozenset[str], command: str)
 
 
 def _number(name: str, field: str, value: Any, low: float, high: float) -> float:
-    """One number of a Box of shape (1,) (a bare scalar is accepted too)."""
+    """One number of a Box of shape (1,) (a bare scalar or a one-item list is accepted too)."""
+    if isinstance(value, (list, tuple)):
+        value = np.asarray(value)
     if isinstance(value, np.ndarray):
         if value.size != 1 or value.dtype.kind not in "fiub":
             raise ValueError(f"{name}.{field} must hold one number, got {value!r}")
