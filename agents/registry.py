@@ -11,12 +11,13 @@ to a built-in agent with an argument (pedestrians: ``scripted:PATH`` or
 from __future__ import annotations
 
 import importlib
+import dataclasses
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
 from negotiation.agents.protocol import AgentFactory
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
-from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
+from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseParams, CruiseVehicle
 from negotiation.scenarios.base import Scenario
 
 VEHICLE_GROUP = "negotiation.vehicles"
@@ -24,7 +25,8 @@ PEDESTRIAN_GROUP = "negotiation.pedestrians"
 
 
 def _cruise(agent_name: str, scenario: Scenario) -> CruiseVehicle:
-    return CruiseVehicle(scenario)
+    params = dataclasses.replace(CruiseParams(), **scenario.overrides_for("cruise"))
+    return CruiseVehicle(scenario, params)
 
 
 def _constant_speed(agent_name: str, scenario: Scenario) -> ConstantSpeedPedestrian:
@@ -32,7 +34,12 @@ def _constant_speed(agent_name: str, scenario: Scenario) -> ConstantSpeedPedestr
 
 
 VEHICLES: dict[str, AgentFactory] = {"cruise": _cruise}
-"""Built-in vehicle controllers by name."""
+"""Built-in vehicle controllers by name. Each reads its overrides from the scenario."""
+
+TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
+    "cruise": {"gain": (0.1, 5.0, True)},
+}
+"""Per controller: parameter -> (low, high, log scale) searched by ``negotiation tune``."""
 
 PEDESTRIANS: dict[str, AgentFactory] = {"constant-speed": _constant_speed}
 """Built-in pedestrian policies by name."""

@@ -19,7 +19,8 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = get_scenario(args.scenario)
     vehicle = vehicle_factory(args.vehicle)
-    pedestrian = pedestrian_factory(args.pedestrian)
+    pedestrian_name = args.pedestrian or scenario.pedestrian_model
+    pedestrian = pedestrian_factory(pedestrian_name)
     recorder = None
     if args.rrd or args.spawn:
         from negotiation.recording import Recorder
@@ -37,7 +38,7 @@ def _run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     else:
         print(f"scenario {scenario.name}, seed {args.seed}, vehicle {args.vehicle}, "
-              f"pedestrian {args.pedestrian} x{env.scenario.n_pedestrians}")
+              f"pedestrian {pedestrian_name} x{env.scenario.n_pedestrians}")
         for key, value in summary.items():
             if key == "compute_time":
                 for agent, (mean, p99) in metrics.compute_time.items():
@@ -87,8 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     run.add_argument("--vehicle", default="cruise",
                      help="vehicle controller: registry name, entry point or module:attribute")
-    run.add_argument("--pedestrian", default="constant-speed",
-                     help="pedestrian policy: registry name, entry point or module:attribute")
+    run.add_argument("--pedestrian", default=None,
+                     help="pedestrian policy: registry name, entry point, scripted:PATH, "
+                          "replay:PATH or module:attribute (default: the scenario's model)")
     run.add_argument("--pedestrians", type=int, default=None, metavar="N",
                      help="number of pedestrians (default: the scenario's)")
     target = run.add_mutually_exclusive_group()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -102,6 +103,9 @@ class Scenario:
     initial: InitialStateDistribution = field(default_factory=InitialStateDistribution)
     gating: GatingRule = field(default_factory=GatingRule)
     scoring: ScoreParams = field(default_factory=ScoreParams)
+    pedestrian_model: str = "constant-speed"  # registry name of the simulated pedestrians
+    controller_overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    """Per vehicle-controller name, parameter values (e.g. tuned weights) replacing defaults."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_pedestrians, int) or self.n_pedestrians < 1:
@@ -117,6 +121,10 @@ class Scenario:
             raise ValueError(
                 f"Scenario.plan_horizon must be an integer >= 1, got {self.plan_horizon!r}"
             )
+
+    def overrides_for(self, controller: str) -> dict[str, float]:
+        """Parameter overrides of ``controller`` in this scenario (empty if none)."""
+        return dict(self.controller_overrides.get(controller, {}))
 
     @property
     def max_steps(self) -> int:
