@@ -10,8 +10,8 @@ to a built-in agent with an argument (pedestrians: ``scripted:PATH`` or
 
 from __future__ import annotations
 
-import importlib
 import dataclasses
+import importlib
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
