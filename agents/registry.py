@@ -16,6 +16,7 @@ from collections.abc import Callable
 from importlib.metadata import entry_points
 
 from negotiation.agents.protocol import AgentFactory
+from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseParams, CruiseVehicle
 from negotiation.scenarios.base import Scenario
@@ -33,11 +34,22 @@ def _constant_speed(agent_name: str, scenario: Scenario) -> ConstantSpeedPedestr
     return ConstantSpeedPedestrian(scenario)
 
 
-VEHICLES: dict[str, AgentFactory] = {"cruise": _cruise}
+def _rule_based(agent_name: str, scenario: Scenario) -> RuleBasedVehicle:
+    params = dataclasses.replace(RuleParams(), **scenario.overrides_for("rule-based"))
+    return RuleBasedVehicle(scenario, params)
+
+
+VEHICLES: dict[str, AgentFactory] = {"cruise": _cruise, "rule-based": _rule_based}
 """Built-in vehicle controllers by name. Each reads its overrides from the scenario."""
 
 TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     "cruise": {"gain": (0.1, 5.0, True)},
+    "rule-based": {
+        "target_speed": (4.0, 10.0, False),
+        "high_intention": (0.3, 1.0, False),
+        "medium_intention": (0.0, 0.6, False),
+        "stop_gain": (2.0, 20.0, True),
+    },
 }
 """Per controller: parameter -> (low, high, log scale) searched by ``negotiation tune``."""
 

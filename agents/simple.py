@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from negotiation.agents.protocol import Action, pedestrian_action, straight_path, vehicle_action
-from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
+from negotiation.agents.protocol import Action, pedestrian_action, straight_path
+from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
+from negotiation.levels.signals import PedestrianDecision
 from negotiation.scenarios.base import Scenario
 from negotiation.validation import require_non_negative, require_positive
 
@@ -44,12 +45,8 @@ class CruiseVehicle:
             np.clip(self.params.gain * (self.params.target_speed - speed),
                     v.min_acceleration, v.max_acceleration)
         )
-        horizon = self.scenario.plan_horizon
-        times = self.scenario.dt * np.arange(1, horizon + 1)
-        plan = np.column_stack([x + speed * times, np.full(horizon, speed)])
-        return vehicle_action(
-            acceleration, ehmi=Ehmi.OFF, decision=VehicleDecision.GO, plan=plan, horizon=horizon
-        )
+        plan = constant_acceleration_plan(x, speed, 0.0, self.scenario)
+        return signalled_action(acceleration, plan, False, False, self.scenario)
 
 
 class ConstantSpeedPedestrian:

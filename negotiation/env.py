@@ -140,7 +140,6 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._initial = initial
         self._world = initial_world(initial, self.scenario)
         self._tracker = MetricsTracker(self.scenario.scoring)
-        self._steps = 0
         self._metrics = None
         self.agents = self.possible_agents[:]
         self._personas = [
@@ -212,9 +211,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             touch.clearance,
         )
         self._world = world
-        self._steps += 1
         terminated = touch.collided or touch.passed
-        truncated = not terminated and self._steps >= self.scenario.max_steps
+        truncated = not terminated and world.step >= self.scenario.max_steps
         if self.recorder is not None:
             self.recorder.log_step(
                 StepRecord(

@@ -21,7 +21,8 @@ class WorldState:
     """Everything that moves.
 
     Attributes:
-        time: simulation time [s].
+        step: steps since the start.
+        time: simulation time [s], ``step * dt`` (no accumulated rounding).
         vehicle: the vehicle's state.
         positions: ``(N, 2)`` pedestrian positions [m].
         velocities: ``(N, 2)`` pedestrian velocities [m/s].
@@ -29,6 +30,7 @@ class WorldState:
 
     """
 
+    step: int
     time: float
     vehicle: VehicleState
     positions: NDArray[np.float64]
@@ -57,6 +59,7 @@ class Contact:
 def initial_world(initial: InitialState, scenario: Scenario) -> WorldState:
     """The world at time 0."""
     return WorldState(
+        step=0,
         time=0.0,
         vehicle=initial.vehicle,
         positions=initial.positions.copy(),
@@ -79,7 +82,8 @@ def world_step(
         world.positions, pedestrian_velocities, scenario.pedestrian, dt
     )
     return WorldState(
-        time=world.time + dt,
+        step=world.step + 1,
+        time=(world.step + 1) * dt,
         vehicle=vehicle,
         positions=positions,
         velocities=velocities,

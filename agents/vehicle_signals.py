@@ -1,0 +1,53 @@
+"""What every vehicle controller says on the levels above the operational one."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.agents.protocol import Action, vehicle_action
+from negotiation.levels.signals import Ehmi, VehicleDecision
+from negotiation.scenarios.base import Scenario
+
+
+def constant_acceleration_plan(
+    x: float, speed: float, acceleration: float, scenario: Scenario
+) -> NDArray[np.float64]:
+    """Tactical plan ``(H, 2)`` of rows (x [m], v [m/s]) holding ``acceleration`` [m/s^2]."""
+    v = scenario.vehicle
+    horizon = scenario.plan_horizon
+    speeds = np.clip(
+        speed + acceleration * scenario.dt * np.arange(1, horizon + 1), v.min_speed, v.max_speed
+    )
+    positions = x + np.cumsum(0.5 * (np.concatenate(([speed], speeds[:-1])) + speeds)) * (
+        scenario.dt
+    )
+    return np.column_stack([positions, speeds])
+
+
+def signalled_action(
+    acceleration: float,
+    plan: NDArray[np.float64],
+    yielding: bool,
+    engaged: bool,
+    scenario: Scenario,
+    emergency_brake: bool = False,
+) -> Action:
+    """The vehicle's action on all four levels.
+
+    Args:
+        acceleration: operational command [m/s^2].
+        plan: tactical plan, rows (x [m], v [m/s]).
+        yielding: strategic decision: YIELD if True, else GO.
+        engaged: a pedestrian is within interaction range: the eHMI shows READY.
+        scenario: the running scenario.
+        emergency_brake: operational emergency flag.
+    """
+    return vehicle_action(
+        acceleration,
+        emergency_brake=emergency_brake,
+        ehmi=Ehmi.READY if engaged else Ehmi.OFF,
+        decision=VehicleDecision.YIELD if yielding else VehicleDecision.GO,
+        plan=plan,
+        horizon=scenario.plan_horizon,
+    )
