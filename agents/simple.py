@@ -12,6 +12,7 @@ from negotiation.agents.protocol import Action, pedestrian_action, straight_path
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
 from negotiation.levels.signals import PedestrianDecision
 from negotiation.scenarios.base import Scenario
+from negotiation.spaces import Persona
 from negotiation.validation import require_non_negative, require_positive
 
 
@@ -65,12 +66,12 @@ class ConstantSpeedPedestrian:
         own = observation["self"]
         if self._velocity is None:
             self._velocity = np.array(own[2:4], dtype=np.float64)
-        persona = observation["persona"]
+        persona = Persona.of(observation)
         horizon = self.scenario.plan_horizon
         plan = straight_path(own[0:2], self._velocity, self.scenario.dt, horizon)
         return pedestrian_action(
             self._velocity,
-            intention=float(persona[1]),
+            intention=persona.intention,
             decision=PedestrianDecision.CROSS if self._velocity[1] > 0 else PedestrianDecision.WAIT,
             plan=plan,
             horizon=horizon,

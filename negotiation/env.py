@@ -151,6 +151,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                         float(initial.crossing_intent[k]),
                         initial.goals[k, 0],
                         initial.goals[k, 1],
+                        float(initial.constant_speed[k]),
                     ]
                 )
             )
@@ -202,14 +203,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             self.scenario,
         )
         touch = contact(world, self.scenario)
-        self._tracker.update(
-            world.vehicle.x,
-            world.vehicle.speed,
-            world.vehicle.acceleration,
-            world.positions,
-            touch.conflict_ahead,
-            touch.clearance,
-        )
+        self._tracker.update(touch.ttc, world.vehicle.acceleration, touch.clearance)
         self._world = world
         terminated = touch.collided or touch.passed
         truncated = not terminated and world.step >= self.scenario.max_steps
@@ -222,7 +216,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                     vehicle=vehicle,
                     pedestrians=pedestrians,
                     delivery=delivery,
-                    ttc=self._tracker.last_ttc,
+                    ttc=touch.ttc,
                     clearance=touch.clearance,
                 )
             )

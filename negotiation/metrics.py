@@ -1,19 +1,20 @@
 """Episode metrics: time-to-collision, total time, peak acceleration, clearance and score.
 
-Time-to-collision (our reading of the paper's eq. (2)): the gap between the
-arrival times of the vehicle and the pedestrian at the conflict point
-``(x_ped, 0)``,
+Time-to-collision (metric; the paper's eq. (2) is an arrival-time gap that
+changes sign while a vehicle yields, so we use the kinematic TTC of the
+crossing conflict instead). With both keeping their current velocities, the
+vehicle's footprint covers the pedestrian's body along x during
 
-    t_veh = max(x_ped - x_veh, 0) / max(v_veh, speed_floor)
-    t_ped = max(-y_ped, 0) / pedestrian_reference_speed
-    TTC   = min(|t_veh - t_ped|, ttc_cap)
+    [t_v_in, t_v_out] = [(x_ped - r - x_front) / v, (x_ped + r - x_rear) / v]
 
-It is small when both arrive together, large when they are far apart in time,
-finite (``ttc_cap``) when the vehicle stands still, and it only counts while
-the conflict is still ahead: the vehicle's rear has not passed the pedestrian
-and the pedestrian has not cleared the far edge of the road.
-``TTC_min`` is the smallest value over the episode and all pedestrians, or
-``ttc_cap`` when no conflict was ever ahead.
+and the pedestrian's body is inside the vehicle's lateral band
+``|y| <= W/2 + r`` during ``[t_p_in, t_p_out]`` (from its lateral speed). If
+the two intervals overlap in the future, ``TTC`` is the time the overlap starts
+(0 if it has started); otherwise, or beyond ``ttc_cap``, it is ``ttc_cap``. A
+vehicle (or pedestrian) slower than its speed floor does not move into the
+conflict, so TTC is finite (``ttc_cap``) when the vehicle stands still. Only
+conflicts ahead count: intervals that lie in the past give ``ttc_cap``.
+``TTC_min`` is the smallest value over the episode and all pedestrians.
 
 Score (paper eq. (11)): ``J = k1 TTC_min - k2 t_tot - k3 |a_max| - collision_penalty``
 (the penalty only on collision).
@@ -38,45 +39,78 @@ class ScoreParams:
     k2: float = 1.0  # [1/s] weight of t_tot, paper: 1
     k3: float = 1.0  # [s^2/m] weight of |a_max|, paper: 1
     collision_penalty: float = 100.0  # [-] subtracted on collision; dominates any safe run
-    ttc_cap: float = 10.0  # [s] TTC of a conflict that is far away in time or frozen
-    speed_floor: float = 0.1  # [m/s] vehicle speed below which its arrival time is capped
-    pedestrian_reference_speed: float = 1.4  # [m/s] eq. (2)'s v_ped_ref, paper's mean speed
+    ttc_cap: float = 10.0  # [s] TTC when no collision lies ahead (or it is that far away)
+    speed_floor: float = 0.05  # [m/s] below this a body is taken to stand still
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "k3", "collision_penalty"):
             require_non_negative(f"ScoreParams.{name}", getattr(self, name), "-")
         require_positive("ScoreParams.ttc_cap", self.ttc_cap, "s")
         require_positive("ScoreParams.speed_floor", self.speed_floor, "m/s")
-        require_positive(
-            "ScoreParams.pedestrian_reference_speed", self.pedestrian_reference_speed, "m/s"
-        )
+
+
+def _occupancy(
+    distance_in: NDArray[np.float64], distance_out: NDArray[np.float64],
+    speed: NDArray[np.float64], floor: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """When a body moving at ``speed`` is between two signed distances ahead of it [s].
+
+    A body slower than ``floor`` stays where it is: inside for ever if it is
+    inside now, never otherwise.
+    """
+    moving = speed > floor
+    safe = np.where(moving, speed, 1.0)
+    inside = (distance_in <= 0.0) & (distance_out >= 0.0)
+    still_in = np.where(inside, -np.inf, np.inf)
+    still_out = np.where(inside, np.inf, -np.inf)
+    return (
+        np.where(moving, distance_in / safe, still_in),
+        np.where(moving, distance_out / safe, still_out),
+    )
 
 
 def time_to_collision(
     vehicle_x: float,
     vehicle_speed: float,
-    pedestrian_positions: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    half_length: float,
+    half_width: float,
+    radius: float,
     params: ScoreParams,
 ) -> NDArray[np.float64]:
-    """Arrival-time gap at each pedestrian's conflict point, capped.
+    """Kinematic TTC of the crossing conflict with each pedestrian, capped.
 
     Args:
         vehicle_x: vehicle position (centre) [m].
-        vehicle_speed: vehicle speed [m/s].
-        pedestrian_positions: ``(N, 2)`` positions [m].
+        vehicle_speed: vehicle speed along +x [m/s].
+        positions: ``(N, 2)`` pedestrian positions [m].
+        velocities: ``(N, 2)`` pedestrian velocities [m/s].
+        half_length: half the vehicle's length [m].
+        half_width: half the vehicle's width [m].
+        radius: pedestrian body radius [m].
         params: metric constants.
 
     Returns:
         ``(N,)`` TTC [s] in ``[0, ttc_cap]``.
-
     """
-    t_vehicle = np.maximum(pedestrian_positions[:, 0] - vehicle_x, 0.0)
-    t_vehicle *= 1.0 / max(vehicle_speed, params.speed_floor)
-    t_pedestrian = np.maximum(pedestrian_positions[:, 1], 0.0)  # only counts while y_ped < 0
-    t_pedestrian -= pedestrian_positions[:, 1]
-    t_pedestrian *= 1.0 / params.pedestrian_reference_speed
-    gap = np.abs(t_vehicle - t_pedestrian)
-    return np.minimum(gap, params.ttc_cap, out=gap)
+    x, y = positions[:, 0], positions[:, 1]
+    vy = velocities[:, 1]
+    speed = np.full_like(x, vehicle_speed)
+    vehicle_in, vehicle_out = _occupancy(
+        x - radius - (vehicle_x + half_length), x + radius - (vehicle_x - half_length), speed,
+        params.speed_floor,
+    )
+    band = half_width + radius
+    direction = np.where(vy >= 0.0, 1.0, -1.0)  # measure along the pedestrian's motion
+    pedestrian_in, pedestrian_out = _occupancy(
+        direction * (-band * direction - y), direction * (band * direction - y), np.abs(vy),
+        params.speed_floor,
+    )
+    start = np.maximum(np.maximum(vehicle_in, pedestrian_in), 0.0)
+    end = np.minimum(vehicle_out, pedestrian_out)
+    ttc = np.where(end >= start, start, params.ttc_cap)
+    return np.minimum(ttc, params.ttc_cap)
 
 
 def score(
@@ -117,21 +151,14 @@ class MetricsTracker:
         self.ttc_min = params.ttc_cap
         self.max_abs_acceleration = 0.0
         self.min_clearance = math.inf
-        self.last_ttc: NDArray[np.float64] = np.zeros(0)
 
     def update(
         self,
-        vehicle_x: float,
-        vehicle_speed: float,
+        ttc: NDArray[np.float64],
         vehicle_acceleration: float,
-        positions: NDArray[np.float64],
-        conflict_ahead: NDArray[np.bool_],
         clearance: NDArray[np.float64],
     ) -> None:
-        """Fold one step in: state after the step, which conflicts lie ahead, clearances [m]."""
-        ttc = time_to_collision(vehicle_x, vehicle_speed, positions, self.params)
-        ttc[~conflict_ahead] = self.params.ttc_cap
-        self.last_ttc = ttc
+        """Fold one step in: TTC [s], the vehicle's acceleration [m/s^2], clearances [m]."""
         self.ttc_min = min(self.ttc_min, ttc.min())
         self.max_abs_acceleration = max(self.max_abs_acceleration, abs(vehicle_acceleration))
         self.min_clearance = min(self.min_clearance, clearance.min())

@@ -6,6 +6,10 @@ negotiate too; see ``negotiation.levels.signals`` for the vocabulary.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 from gymnasium import spaces
 
@@ -14,6 +18,23 @@ from negotiation.scenarios.base import Scenario
 from negotiation.zones import Zone
 
 UNBOUNDED = np.inf
+
+
+@dataclass(frozen=True, slots=True)
+class Persona:
+    """What a pedestrian knows about itself: the ``persona`` field of its observation."""
+
+    desired_speed: float  # [m/s]
+    intention: float  # I_ped [-] it shows
+    crossing_intent: bool
+    goal: tuple[float, float]  # [m]
+    constant_speed: bool  # mixed model: walks at constant speed
+
+    @classmethod
+    def of(cls, observation: Mapping[str, Any]) -> Persona:
+        """Read the persona out of a pedestrian observation."""
+        speed, intention, intent, goal_x, goal_y, constant = observation["persona"].tolist()
+        return cls(speed, intention, bool(intent), (goal_x, goal_y), bool(constant))
 
 
 def _box(shape: tuple[int, ...], low: float = -UNBOUNDED, high: float = UNBOUNDED) -> spaces.Box:
@@ -78,8 +99,9 @@ def pedestrian_observation_space(scenario: Scenario) -> spaces.Dict:
         {
             "time": _box((1,), 0.0),  # [s]
             "self": _box((4,)),  # x, y [m], vx, vy [m/s]
-            # desired speed [m/s], intention I_ped [-], crossing intent {0, 1}, goal x, y [m]
-            "persona": _box((5,)),
+            # desired speed [m/s], intention I_ped [-], crossing intent {0, 1}, goal x, y [m],
+            # constant-speed walker {0, 1} (mixed model)
+            "persona": _box((6,)),
             "zone": spaces.Discrete(len(Zone)),
             "vehicle": _box((3,)),
             "pedestrians": _box((n, 4)),

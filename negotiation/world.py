@@ -13,6 +13,7 @@ from negotiation.dynamics import (
     pedestrian_step,
     vehicle_step,
 )
+from negotiation.metrics import time_to_collision
 from negotiation.scenarios.base import InitialState, Scenario
 
 
@@ -46,14 +47,14 @@ class Contact:
         clearance: ``(N,)`` gap between footprint and each pedestrian's body [m].
         collided: the footprint touches a pedestrian.
         passed: the vehicle's rear is past every pedestrian.
-        conflict_ahead: ``(N,)`` the crossing conflict with pedestrian ``k`` still lies ahead.
+        ttc: ``(N,)`` time-to-collision with each pedestrian [s] (see ``negotiation.metrics``).
 
     """
 
     clearance: NDArray[np.float64]
     collided: bool
     passed: bool
-    conflict_ahead: NDArray[np.bool_]
+    ttc: NDArray[np.float64]
 
 
 def initial_world(initial: InitialState, scenario: Scenario) -> WorldState:
@@ -97,12 +98,15 @@ def contact(world: WorldState, scenario: Scenario) -> Contact:
     positions = world.positions
     gap = footprint_clearance(world.vehicle.x, scenario.vehicle, positions) - radius
     rear = world.vehicle.x - scenario.vehicle.half_length
-    ahead = positions[:, 0] >= rear - radius  # the rear has not passed the pedestrian
+    behind = positions[:, 0] + radius < rear
     collided = bool(gap.min() <= 0.0)
+    vehicle = scenario.vehicle
     return Contact(
         clearance=np.maximum(gap, 0.0) if collided else gap,
         collided=collided,
-        passed=not ahead.any(),
-        # ... and the pedestrian has not cleared the far edge of the road
-        conflict_ahead=ahead & (positions[:, 1] <= scenario.zones.road_half_width + radius),
+        passed=bool(behind.all()),
+        ttc=time_to_collision(
+            world.vehicle.x, world.vehicle.speed, positions, world.velocities,
+            vehicle.half_length, vehicle.half_width, radius, scenario.scoring,
+        ),
     )

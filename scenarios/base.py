@@ -42,6 +42,7 @@ class InitialStateDistribution:
     intention_with_intent: tuple[float, float] = (0.5, 1.0)  # [-] paper: U(0.5, 1)
     intention_without_intent: tuple[float, float] = (0.0, 0.5)  # [-] paper: U(0, 0.5)
     pedestrian_spacing: float = 1.5  # [m] along x between neighbours when N > 1
+    constant_speed_probability: float = 0.0  # [-] mixed model: share of constant-speed walkers
 
     def __post_init__(self) -> None:
         name = "InitialStateDistribution"
@@ -57,6 +58,9 @@ class InitialStateDistribution:
         require_positive(f"{name}.pedestrian_distance_mean", self.pedestrian_distance_mean, "m")
         require_non_negative(f"{name}.pedestrian_speed_mean", self.pedestrian_speed_mean, "m/s")
         require_in_range(f"{name}.intent_probability", self.intent_probability, 0.0, 1.0, "-")
+        require_in_range(
+            f"{name}.constant_speed_probability", self.constant_speed_probability, 0.0, 1.0, "-"
+        )
         for attr in ("intention_with_intent", "intention_without_intent"):
             low, high = getattr(self, attr)
             require_in_range(f"{name}.{attr}[0]", low, 0.0, 1.0, "-")
@@ -85,6 +89,7 @@ class InitialState:
     crossing_intent: NDArray[np.bool_]
     intentions: NDArray[np.float64]
     goals: NDArray[np.float64]
+    constant_speed: NDArray[np.bool_]
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,6 +163,7 @@ class Scenario:
         high = np.where(intent, d.intention_with_intent[1], d.intention_without_intent[1])
         intention = low + (high - low) * rng.random(n)
         positions = np.column_stack([x, -distance])
+        constant_speed = rng.random(n) < d.constant_speed_probability  # drawn last: see README
         return InitialState(
             vehicle=VehicleState(x=d.vehicle_x, speed=vehicle_speed),
             positions=positions,
@@ -166,4 +172,5 @@ class Scenario:
             crossing_intent=intent,
             intentions=intention,
             goals=np.column_stack([x, distance]),
+            constant_speed=constant_speed,
         )

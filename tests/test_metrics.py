@@ -3,19 +3,41 @@ import pytest
 
 from negotiation.metrics import ScoreParams, score, time_to_collision
 
-
-def test_ttc_is_the_arrival_time_gap() -> None:
-    params = ScoreParams()
-    # vehicle 12 m away at 6 m/s: 2 s; pedestrian 2.8 m away at 1.4 m/s: 2 s
-    ttc = time_to_collision(-12.0, 6.0, np.array([[0.0, -2.8], [0.0, -5.6]]), params)
-    assert ttc == pytest.approx([0.0, 2.0])
+HALF_LENGTH, HALF_WIDTH, RADIUS = 2.0, 1.0, 0.5
 
 
-def test_ttc_is_finite_and_capped_with_the_vehicle_at_rest() -> None:
-    params = ScoreParams(ttc_cap=10.0)
-    ttc = time_to_collision(-12.0, 0.0, np.array([[0.0, -2.0]]), params)
-    assert np.isfinite(ttc).all()
-    assert ttc == pytest.approx([10.0])
+def ttc(vehicle_x: float, speed: float, positions: list, velocities: list,
+        params: ScoreParams | None = None) -> np.ndarray:
+    return time_to_collision(vehicle_x, speed, np.array(positions, dtype=float),
+                             np.array(velocities, dtype=float), HALF_LENGTH, HALF_WIDTH,
+                             RADIUS, params or ScoreParams())
+
+
+def test_ttc_is_when_the_occupancy_intervals_start_to_overlap() -> None:
+    # vehicle front at -10 + 2 = -8, reaches the body (x in [-0.5, 0.5]) after 7.5 m: 1.25 s
+    # at 6 m/s and leaves it after (0.5 + 12) / 6 = 2.08 s. The pedestrian enters the band
+    # |y| <= 1.5 after 1.5 m / 1.0 m/s = 1.5 s: the overlap starts at 1.5 s.
+    assert ttc(-10.0, 6.0, [[0.0, -3.0]], [[0.0, 1.0]]) == pytest.approx([1.5])
+    # a slower pedestrian (0.5 m/s) enters after 3 s, when the vehicle is gone: no collision
+    assert ttc(-10.0, 6.0, [[0.0, -3.0]], [[0.0, 0.5]]) == pytest.approx([10.0])
+
+
+def test_ttc_is_capped_with_the_vehicle_at_rest() -> None:
+    result = ttc(-12.0, 0.0, [[0.0, -2.0]], [[0.0, 1.4]])
+    assert np.isfinite(result).all()
+    assert result == pytest.approx([ScoreParams().ttc_cap])
+
+
+def test_ttc_of_a_standing_pedestrian_on_the_road_is_the_vehicle_arrival() -> None:
+    assert ttc(-10.0, 5.0, [[0.0, 0.0]], [[0.0, 0.0]]) == pytest.approx([7.5 / 5.0])
+
+
+def test_conflicts_behind_the_vehicle_do_not_count() -> None:
+    assert ttc(10.0, 5.0, [[0.0, 0.0]], [[0.0, 1.0]]) == pytest.approx([10.0])
+
+
+def test_ttc_is_zero_while_overlapping() -> None:
+    assert ttc(0.0, 5.0, [[1.0, 0.5]], [[0.0, 1.0]]) == pytest.approx([0.0])
 
 
 def test_score_penalises_collisions() -> None:
