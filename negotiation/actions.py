@@ -145,8 +145,14 @@ def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> Vehic
     """Check the vehicle's action and return it as typed signals."""
     _check_fields(VEHICLE, action, VEHICLE_FIELDS, "acceleration")
     v = scenario.vehicle
-    plans, lengths = _plans([VEHICLE], [action], scenario.plan_horizon)
     get = action.get
+    horizon = scenario.plan_horizon
+    length = _choice(VEHICLE, "plan_length", get("plan_length", 0), horizon + 1)
+    if length:
+        plans, _ = _plans([VEHICLE], [action], horizon)
+        plan = plans[0]
+    else:
+        plan = np.zeros((horizon, 2))
     return VehicleSignals(
         acceleration=_number(
             VEHICLE, "acceleration", action["acceleration"], v.min_acceleration,
@@ -155,8 +161,8 @@ def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> Vehic
         emergency_brake=bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2)),
         ehmi=_choice(VEHICLE, "ehmi", get("ehmi", 0), len(Ehmi)),
         decision=_choice(VEHICLE, "decision", get("decision", 0), len(VehicleDecision)),
-        plan=plans[0],
-        plan_length=lengths[0],
+        plan=plan,
+        plan_length=length,
     )
 
 

@@ -49,26 +49,6 @@ class ScoreParams:
         require_positive("ScoreParams.speed_floor", self.speed_floor, "m/s")
 
 
-def _occupancy(
-    distance_in: NDArray[np.float64], distance_out: NDArray[np.float64],
-    speed: NDArray[np.float64], floor: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """When a body moving at ``speed`` is between two signed distances ahead of it [s].
-
-    A body slower than ``floor`` stays where it is: inside for ever if it is
-    inside now, never otherwise.
-    """
-    moving = speed > floor
-    safe = np.where(moving, speed, 1.0)
-    inside = (distance_in <= 0.0) & (distance_out >= 0.0)
-    still_in = np.where(inside, -np.inf, np.inf)
-    still_out = np.where(inside, np.inf, -np.inf)
-    return (
-        np.where(moving, distance_in / safe, still_in),
-        np.where(moving, distance_out / safe, still_out),
-    )
-
-
 def time_to_collision(
     vehicle_x: float,
     vehicle_speed: float,
@@ -94,19 +74,27 @@ def time_to_collision(
     Returns:
         ``(N,)`` TTC [s] in ``[0, ttc_cap]``.
     """
-    x, y = positions[:, 0], positions[:, 1]
-    vy = velocities[:, 1]
-    speed = np.full_like(x, vehicle_speed)
-    vehicle_in, vehicle_out = _occupancy(
-        x - radius - (vehicle_x + half_length), x + radius - (vehicle_x - half_length), speed,
-        params.speed_floor,
-    )
+    x = positions[:, 0]
+    y = positions[:, 1]
+    front = vehicle_x + half_length + radius  # the footprint, grown by the body radius
+    rear = vehicle_x - half_length - radius
+    if vehicle_speed > params.speed_floor:
+        vehicle_in = (x - front) / vehicle_speed
+        vehicle_out = (x - rear) / vehicle_speed
+    else:  # standing: covers the body for ever if it does now, else never
+        covered = (x <= front) & (x >= rear)
+        vehicle_in = np.where(covered, -np.inf, np.inf)
+        vehicle_out = -vehicle_in
     band = half_width + radius
-    direction = np.where(vy >= 0.0, 1.0, -1.0)  # measure along the pedestrian's motion
-    pedestrian_in, pedestrian_out = _occupancy(
-        direction * (-band * direction - y), direction * (band * direction - y), np.abs(vy),
-        params.speed_floor,
-    )
+    vy = velocities[:, 1]
+    vy = np.where(np.abs(vy) > params.speed_floor, vy, 0.0)
+    # crossing times of the band's edges; with vy = 0 IEEE division gives the right
+    # infinities: (-inf, inf) for a body standing inside the band, empty otherwise
+    with np.errstate(divide="ignore", invalid="ignore"):
+        edge_low = (-band - y) / vy
+        edge_high = (band - y) / vy
+    pedestrian_in = np.fmin(edge_low, edge_high)  # fmin/fmax drop the NaN of 0/0
+    pedestrian_out = np.fmax(edge_low, edge_high)
     start = np.maximum(np.maximum(vehicle_in, pedestrian_in), 0.0)
     end = np.minimum(vehicle_out, pedestrian_out)
     ttc = np.where(end >= start, start, params.ttc_cap)
