@@ -18,6 +18,7 @@ from importlib.metadata import entry_points
 from negotiation.agents.protocol import AgentFactory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
+from negotiation.agents.sfm_pedestrian import MixedPedestrian, SocialForcePedestrian
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseParams, CruiseVehicle
 from negotiation.scenarios.base import Scenario
 
@@ -53,7 +54,11 @@ TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
 }
 """Per controller: parameter -> (low, high, log scale) searched by ``negotiation tune``."""
 
-PEDESTRIANS: dict[str, AgentFactory] = {"constant-speed": _constant_speed}
+PEDESTRIANS: dict[str, AgentFactory] = {
+    "constant-speed": _constant_speed,
+    "social-force": SocialForcePedestrian,
+    "mixed": MixedPedestrian,
+}
 """Built-in pedestrian policies by name."""
 
 

@@ -1,14 +1,24 @@
-"""Benchmarks that print figures: the env's step time."""
+"""Benchmarks that print figures: the env's step time, the social force model."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import pedestrian_action, vehicle_action
+from negotiation.agents.social_force import (
+    SfmState,
+    SocialForceParams,
+    VehicleSnapshot,
+    initial_state,
+    predict_positions,
+    sample_pedestrians,
+    sfm_step,
+)
 from negotiation.env import SharedSpaceEnv
 from negotiation.scenarios import get_scenario
 
@@ -51,3 +61,60 @@ def bench_env(n_pedestrians: int, steps: int = 20_000, seed: int = 0) -> StepTim
         mean_us=float(micro.mean()),
         p99_us=float(np.percentile(micro, 99)),
     )
+
+
+@dataclass(frozen=True, slots=True)
+class CallTiming:
+    """Median wall time of one call."""
+
+    what: str
+    n_pedestrians: int
+    median_us: float
+    target_us: float | None
+
+
+def _median_call_us(call: Callable[[], object], calls: int, batch: int = 10) -> float:
+    for _ in range(20):
+        call()  # warm up
+    samples = np.empty(max(calls // batch, 1))
+    clock = time.perf_counter
+    for i in range(samples.size):
+        start = clock()
+        for _ in range(batch):
+            call()
+        samples[i] = (clock() - start) / batch
+    return float(np.median(samples) * 1e6)
+
+
+def _crowd(n: int, rng: np.random.Generator, params: SocialForceParams) -> SfmState:
+    """``n`` pedestrians spread over 20 m before the kerb, walking towards the road."""
+    positions = np.column_stack((rng.uniform(-10, 10, n), rng.uniform(-6.0, -2.5, n)))
+    goals = np.column_stack((positions[:, 0], np.full(n, 6.0)))
+    velocities = np.column_stack((np.zeros(n), rng.normal(1.4, 0.1, n)))
+    speeds, gaps = sample_pedestrians(rng, n, params)
+    return initial_state(
+        positions, goals, np.ones(n, dtype=bool), speeds, gaps, params, velocities=velocities
+    )
+
+
+def bench_pedestrians(calls: int = 2000, seed: int = 0) -> list[CallTiming]:
+    """Time ``sfm_step`` for 1 and 50 pedestrians and a 30-step ``predict_positions``."""
+    rng = np.random.default_rng(seed)
+    params = SocialForceParams()
+    vehicle = VehicleSnapshot(-12.5, 6.0)
+    rows = []
+    targets: dict[int, float | None] = {1: None, 50: 100.0}
+    for n, target in targets.items():
+        crowd = _crowd(n, rng, params)
+
+        def step(crowd: SfmState = crowd) -> SfmState:
+            return sfm_step(crowd, vehicle, params, 0.1)
+
+        rows.append(CallTiming("sfm_step", n, _median_call_us(step, calls), target))
+    alone = _crowd(1, rng, params)
+    rows.append(CallTiming(
+        "predict_positions (30 steps)", 1,
+        _median_call_us(lambda: predict_positions(alone, vehicle, params, 0.1, 30), calls // 2),
+        100.0,
+    ))
+    return rows

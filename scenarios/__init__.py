@@ -5,11 +5,18 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from negotiation.scenarios.base import InitialState, InitialStateDistribution, Scenario
-from negotiation.scenarios.crossing import crossing, crossing_deterministic
+from negotiation.scenarios.crossing import (
+    crossing,
+    crossing_deterministic,
+    paper_mixed,
+    paper_sfm,
+)
 
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "crossing": crossing,
     "crossing-deterministic": crossing_deterministic,
+    "paper-sfm": paper_sfm,
+    "paper-mixed": paper_mixed,
 }
 """Scenario name -> factory."""
 

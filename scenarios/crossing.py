@@ -27,3 +27,22 @@ def crossing_deterministic() -> Scenario:
             intention_with_intent=(0.9, 0.9),
         ),
     )
+
+
+def paper_sfm() -> Scenario:
+    """The paper's first evaluation (Table I): pedestrians follow the social force model."""
+    return Scenario(
+        name="paper-sfm",
+        description="Table I: the crossing with SFM pedestrians and the paper's perturbations.",
+        pedestrian_model="social-force",
+    )
+
+
+def paper_mixed() -> Scenario:
+    """The paper's second evaluation (Table II): SFM or constant-speed pedestrian per episode."""
+    return Scenario(
+        name="paper-mixed",
+        description="Table II: per episode an SFM pedestrian or a constant-speed walker.",
+        pedestrian_model="mixed",
+        initial=InitialStateDistribution(constant_speed_probability=0.5),
+    )
