@@ -54,23 +54,111 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from negotiation.bench import bench_env
+    from negotiation import bench
 
-    if args.target != "env":
-        raise ValueError(f"unknown benchmark {args.target!r}; known: env")
-    targets_us = {1: 50.0, 20: 200.0}
-    rows = [bench_env(n, steps=args.steps) for n in (1, 20)]
-    if args.json:
-        print(json.dumps([asdict(row) | {"target_us": targets_us[row.n_pedestrians]}
-                          for row in rows], indent=2))
+    if args.target == "env":
+        targets_us = {1: 50.0, 20: 200.0}
+        rows = [bench.bench_env(n, steps=args.steps) for n in (1, 20)]
+        if args.json:
+            print(json.dumps([asdict(row) | {"target_us": targets_us[row.n_pedestrians]}
+                              for row in rows], indent=2))
+            return 0
+        print("env.step without recording (fixed actions, agents' decisions excluded)")
+        for row in rows:
+            target = targets_us[row.n_pedestrians]
+            print(f"  {row.n_pedestrians:>2} pedestrian(s): median {row.median_us:7.1f} us, "
+                  f"mean {row.mean_us:7.1f} us, p99 {row.p99_us:7.1f} us over {row.steps} "
+                  f"steps -> {_verdict(row.median_us, target)}")
         return 0
-    print("env.step without recording (fixed actions, agents' decisions excluded)")
-    for row in rows:
-        target = targets_us[row.n_pedestrians]
-        verdict = "meets" if row.median_us < target else "MISSES"
-        print(f"  {row.n_pedestrians:>2} pedestrian(s): median {row.median_us:7.1f} us, "
-              f"mean {row.mean_us:7.1f} us, p99 {row.p99_us:7.1f} us over {row.steps} steps "
-              f"-> {verdict} target {target:.0f} us")
+    timings = bench.bench_pedestrians(calls=args.steps // 10)
+    if args.json:
+        print(json.dumps([asdict(row) for row in timings], indent=2))
+        return 0
+    print("social force model (median time per call)")
+    for timing in timings:
+        print(f"  {timing.what:<30} N={timing.n_pedestrians:<3} {timing.median_us:8.1f} us"
+              f" -> {_verdict(timing.median_us, timing.target_us)}")
+    return 0
+
+
+def _play(args: argparse.Namespace) -> int:
+    try:
+        from negotiation.play import play
+    except ImportError as error:
+        raise ValueError(f"negotiation play needs pygame-ce and matplotlib: {error}") from None
+    saved = play(args.controller, scenario=args.scenario, seed=args.seed, out=args.out,
+                 speed_factor=args.speed_factor, max_seconds=args.max_seconds)
+    if not saved:
+        print("nothing played: no step was taken, so nothing was saved")
+    for run in saved:
+        print(run.describe())
+    return 0
+
+
+def _verdict(value_us: float, target_us: float | None) -> str:
+    if target_us is None:
+        return "no target"
+    return f"{'meets' if value_us < target_us else 'MISSES'} target {target_us:.0f} us"
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from negotiation.evaluation import EvaluationConfig, evaluate
+    from negotiation.report import markdown_table, table_caption, write_report
+    from negotiation.scenarios import get_scenario
+
+    config = EvaluationConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
+                              trajectory_runs=args.trajectories, progress=not args.quiet)
+    scenario = get_scenario(args.scenario)
+    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    try:
+        result = evaluate(scenario, controllers, config)
+    except KeyboardInterrupt:
+        print("negotiation: interrupted; nothing written", file=sys.stderr)
+        return 130
+    files = write_report(result, args.out or Path("results") / scenario.name)
+    print(table_caption(result))
+    print()
+    print(markdown_table(result), end="")
+    print(f"\nreport {files.report_md}; runs {files.runs_csv}; summary {files.summary_json}; "
+          f"plots {files.j_distribution_png.name}, {files.trajectories_png.name}, "
+          f"{files.speed_profiles_png.name} ({result.wall_time:.1f} s)")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    import optuna
+
+    from negotiation.report import markdown_table, table_caption
+    from negotiation.scenarios import get_scenario
+    from negotiation.tuning import TuningConfig, tune, tune_command
+
+    config = TuningConfig(trials=args.trials, train_runs=args.train_runs,
+                          holdout_runs=args.holdout_runs, seed=args.seed,
+                          sampler_seed=args.sampler_seed, storage=args.storage,
+                          study_name=args.study_name, timeout=args.timeout, jobs=args.jobs,
+                          progress=not args.quiet)
+    scenario = get_scenario(args.scenario)
+    command = tune_command(args.controller, scenario.name, config)
+    optuna.logging.set_verbosity(optuna.logging.WARNING if args.quiet else optuna.logging.INFO)
+    try:
+        result = tune(scenario, args.controller, config)
+    except KeyboardInterrupt:
+        print(f"negotiation: interrupted; finished trials are kept. Resume with:\n  {command}",
+              file=sys.stderr)
+        return 130
+    print(f"study {result.study_name} in {result.storage}: {result.finished_trials} finished "
+          f"trials ({result.trials_run} by this process)")
+    print(f"best trial {result.best_trial}: mean J_overall {result.best_train_j:.3f} on "
+          f"{result.train_runs} training runs (base seed {result.train_seed})")
+    print(f"held-out evaluation of the best parameters: {table_caption(result.holdout)}")
+    print()
+    print(markdown_table(result.holdout))
+    print("paste into the scenario:")
+    print(f"    {result.overrides_snippet()},")
+    print("command:")
+    print(f"    {command}")
     return 0
 
 
@@ -101,10 +189,81 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="print benchmark figures",
                                 description="Print benchmark figures.")
-    bench.add_argument("target", choices=["env"], help="what to benchmark")
+    bench.add_argument("target", choices=["env", "pedestrians"], help="what to benchmark")
     bench.add_argument("--steps", type=int, default=20_000, help="steps per configuration")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     bench.set_defaults(handler=_bench)
+
+    play = commands.add_parser(
+        "play", help="drive the pedestrian from the keyboard in a window",
+        description="Drive the pedestrian from the keyboard against a vehicle controller "
+        "(window: pygame). Saves run.rrd, inputs.toml (replayable) and fig4.png into --out.")
+    play.add_argument("--controller", required=True,
+                      help="vehicle controller: registry name, entry point or module:attribute")
+    play.add_argument("--scenario", default="crossing", help="scenario name (default: crossing)")
+    play.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    play.add_argument("--out", metavar="DIR", default=None,
+                      help="folder of the saved run (default: results/play/<timestamp>)")
+    play.add_argument("--speed-factor", type=float, default=1.0, metavar="F",
+                      help="simulated seconds per wall-clock second (default: 1.0)")
+    play.add_argument("--max-seconds", type=float, default=None, metavar="S",
+                      help="quit after S seconds of app time, pauses included (default: none)")
+    play.set_defaults(handler=_play)
+
+    evaluation = commands.add_parser(
+        "evaluate", help="compare vehicle controllers over Monte-Carlo runs (Tables I/II)",
+        description="Play RUNS episodes of a scenario with every controller (the same episode "
+        "seeds for each), print the Markdown table and write runs.csv, summary.json, "
+        "table.md, PNG plots and report.md into --out.")
+    evaluation.add_argument("--scenario", default="paper-sfm",
+                            help="scenario name (default: paper-sfm)")
+    evaluation.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
+                            help="comma-separated vehicle controllers: registry names, entry "
+                                 "points or module:attribute (default: the paper's three)")
+    evaluation.add_argument("--runs", type=int, default=100, help="runs per controller "
+                            "(default: 100)")
+    evaluation.add_argument("--seed", type=int, default=0,
+                            help="base seed: run i plays episode_seed(seed, i) (default: 0)")
+    evaluation.add_argument("--out", metavar="DIR", default=None,
+                            help="output folder (default: results/<scenario>)")
+    evaluation.add_argument("--jobs", type=int, default=None, metavar="J",
+                            help="worker processes (default: CPU count; 1: no workers)")
+    evaluation.add_argument("--trajectories", type=int, default=3, metavar="K",
+                            help="first K runs plotted (default: 3)")
+    evaluation.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluation.set_defaults(handler=_evaluate)
+
+    tuning = commands.add_parser(
+        "tune", help="tune a controller's parameters with Optuna on training seeds",
+        description="Search TUNING_SPACES[CONTROLLER] by mean J_overall on training runs "
+        "(base seed SEED + 1000), then evaluate the best on held-out runs (base seed SEED). "
+        "The study is resumable and may be shared by several processes through --storage.")
+    tuning.add_argument("--controller", required=True, help="vehicle controller to tune")
+    tuning.add_argument("--scenario", default="paper-sfm",
+                        help="scenario name (default: paper-sfm)")
+    tuning.add_argument("--trials", type=int, default=50,
+                        help="finished trials the study should reach (default: 50)")
+    tuning.add_argument("--storage", default=None, metavar="URL",
+                        help="Optuna storage URL, e.g. postgresql://user:pw@host/db (default: "
+                             "sqlite:///results/tuning/<controller>-<scenario>.db)")
+    tuning.add_argument("--study-name", default=None, metavar="NAME",
+                        help="study name (default: <controller>-<scenario>)")
+    tuning.add_argument("--train-runs", type=int, default=50,
+                        help="runs per trial (default: 50)")
+    tuning.add_argument("--holdout-runs", type=int, default=100,
+                        help="held-out runs of the best parameters (default: 100)")
+    tuning.add_argument("--seed", type=int, default=0,
+                        help="held-out base seed; training uses SEED + 1000 (default: 0)")
+    tuning.add_argument("--sampler-seed", type=int, default=None, metavar="S",
+                        help="TPE sampler seed (default: SEED); give parallel workers "
+                             "different ones")
+    tuning.add_argument("--timeout", type=float, default=None, metavar="SECONDS",
+                        help="start no new trial after SECONDS (default: none)")
+    tuning.add_argument("--jobs", type=int, default=None, metavar="J",
+                        help="worker processes per evaluation (default: CPU count)")
+    tuning.add_argument("--quiet", action="store_true",
+                        help="no per-trial log and no progress bar")
+    tuning.set_defaults(handler=_tune)
     return parser
 
 
