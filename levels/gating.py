@@ -64,9 +64,9 @@ class GatingRule:
         return self.table[zones]
 
     @property
-    def table(self) -> NDArray[np.bool_]:
-        """Lookup table ``[zone, level] -> open``, shape ``(3, 4)``."""
-        table = np.zeros((len(Zone), len(Level)), dtype=bool)
+    def table(self) -> NDArray[np.int8]:
+        """Lookup table ``[zone, level] -> open`` (1) or closed (0), shape ``(3, 4)``."""
+        table = np.zeros((len(Zone), len(Level)), dtype=np.int8)
         for level, zones in self.open_in.items():
             for zone in zones:
                 table[zone, level] = True

@@ -27,7 +27,7 @@ class Delivery:
     """What reached each side in one step.
 
     Attributes:
-        channel_open: ``(N, 4)`` levels open on each vehicle-pedestrian channel.
+        channel_open: ``(N, 4)`` levels open (1) on each vehicle-pedestrian channel.
         intention: ``(N,)`` intentions that reached the vehicle [-].
         pedestrian_decision: ``(N,)`` pedestrian decisions that reached the vehicle.
         pedestrian_plan: ``(N, H, 2)`` pedestrian plans that reached the vehicle.
@@ -38,7 +38,7 @@ class Delivery:
 
     """
 
-    channel_open: NDArray[np.bool_]
+    channel_open: NDArray[np.int8]
     intention: NDArray[np.float64]
     pedestrian_decision: NDArray[np.int64]
     pedestrian_plan: NDArray[np.float64]
@@ -49,7 +49,7 @@ class Delivery:
 
 
 def deliver(
-    gating_table: NDArray[np.bool_],
+    gating_table: NDArray[np.int8],
     zones: NDArray[np.int64],
     vehicle: VehicleSignals,
     pedestrians: PedestrianSignals,
@@ -57,13 +57,24 @@ def deliver(
     """Route one step's signals through the channels.
 
     Args:
-        gating_table: ``[zone, level] -> open``, shape ``(3, 4)``.
+        gating_table: ``[zone, level] -> open (1) or closed (0)``, shape ``(3, 4)``.
         zones: ``(N,)`` zones of the pedestrians when the signals were sent.
         vehicle: the vehicle's signals.
         pedestrians: the pedestrians' signals.
 
     """
     open_ = gating_table[zones]
+    if open_.all():  # every level open on every channel: everything is delivered
+        return Delivery(
+            channel_open=open_,
+            intention=pedestrians.intention,
+            pedestrian_decision=pedestrians.decision,
+            pedestrian_plan=pedestrians.plan,
+            pedestrian_plan_length=pedestrians.plan_length,
+            ehmi=np.full(zones.shape, vehicle.ehmi),
+            vehicle_decision=np.full(zones.shape, vehicle.decision),
+            vehicle_plan_length=np.full(zones.shape, vehicle.plan_length),
+        )
     cooperation = open_[:, COOPERATION]
     strategic = open_[:, STRATEGIC]
     tactical = open_[:, TACTICAL]

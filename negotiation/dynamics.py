@@ -144,6 +144,6 @@ def footprint_clearance(
         ``(N,)`` distances [m], 0 for points inside the footprint.
 
     """
-    offset = np.abs(positions - (vehicle_x, 0.0)) - (params.half_length, params.half_width)
-    gap = np.maximum(offset, 0.0)
-    return np.sqrt((gap * gap).sum(axis=1))
+    along = np.maximum(np.abs(positions[:, 0] - vehicle_x) - params.half_length, 0.0)
+    across = np.maximum(np.abs(positions[:, 1]) - params.half_width, 0.0)
+    return np.hypot(along, across)

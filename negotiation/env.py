@@ -286,7 +286,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         vehicle_state = _frozen(np.array([vehicle.x, vehicle.speed, vehicle.acceleration]))
         states = _frozen(np.concatenate((world.positions, world.velocities), axis=1))
         zones = _frozen(world.zones.copy())
-        channel_open = _frozen(delivery.channel_open.astype(np.int8))
+        channel_open = _frozen(delivery.channel_open)
         observations: dict[str, Observation] = {}
         if VEHICLE in self.agents:
             observations[VEHICLE] = {

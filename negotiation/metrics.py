@@ -12,7 +12,8 @@ and the pedestrian's body is inside the vehicle's lateral band
 the two intervals overlap in the future, ``TTC`` is the time the overlap starts
 (0 if it has started); otherwise, or beyond ``ttc_cap``, it is ``ttc_cap``. A
 vehicle (or pedestrian) slower than its speed floor does not move into the
-conflict, so TTC is finite (``ttc_cap``) when the vehicle stands still. Only
+conflict, so TTC is finite (``ttc_cap``) when the vehicle stands still (a standing
+pedestrian likewise never enters the vehicle's band). Only
 conflicts ahead count: intervals that lie in the past give ``ttc_cap``.
 ``TTC_min`` is the smallest value over the episode and all pedestrians.
 
@@ -40,7 +41,7 @@ class ScoreParams:
     k3: float = 1.0  # [s^2/m] weight of |a_max|, paper: 1
     collision_penalty: float = 100.0  # [-] subtracted on collision; dominates any safe run
     ttc_cap: float = 10.0  # [s] TTC when no collision lies ahead (or it is that far away)
-    speed_floor: float = 0.05  # [m/s] below this a body is taken to stand still
+    speed_floor: float = 0.05  # [m/s] below this the vehicle is taken to stand still
 
     def __post_init__(self) -> None:
         for name in ("k1", "k2", "k3", "collision_penalty"):
@@ -87,10 +88,10 @@ def time_to_collision(
         vehicle_out = -vehicle_in
     band = half_width + radius
     vy = velocities[:, 1]
-    vy = np.where(np.abs(vy) > params.speed_floor, vy, 0.0)
     # crossing times of the band's edges; with vy = 0 IEEE division gives the right
-    # infinities: (-inf, inf) for a body standing inside the band, empty otherwise
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # infinities: (-inf, inf) for a body standing inside the band, empty otherwise (a
+    # creeping body, |vy| tiny, enters the band beyond ttc_cap: the same verdict)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         edge_low = (-band - y) / vy
         edge_high = (band - y) / vy
     pedestrian_in = np.fmin(edge_low, edge_high)  # fmin/fmax drop the NaN of 0/0
