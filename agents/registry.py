@@ -15,6 +15,7 @@ import importlib
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
+from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
 from negotiation.agents.protocol import AgentFactory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
@@ -40,11 +41,39 @@ def _rule_based(agent_name: str, scenario: Scenario) -> RuleBasedVehicle:
     return RuleBasedVehicle(scenario, params)
 
 
-VEHICLES: dict[str, AgentFactory] = {"cruise": _cruise, "rule-based": _rule_based}
-"""Built-in vehicle controllers by name. Each reads its overrides from the scenario."""
+def _mpc(kind: str) -> AgentFactory:
+    name = f"{kind}-mpc"
+
+    def factory(agent_name: str, scenario: Scenario) -> MpcVehicle:
+        overrides = scenario.overrides_for(name)
+        mixed = bool(overrides.pop("mixed", False))
+        return MpcVehicle(scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides))
+
+    return factory
+
+
+VEHICLES: dict[str, AgentFactory] = {
+    "cruise": _cruise,
+    "rule-based": _rule_based,
+    "explicit-mpc": _mpc("explicit"),
+    "implicit-mpc": _mpc("implicit"),
+}
+"""Built-in vehicle controllers by name. Each reads its overrides from the scenario;
+an MPC's overrides are ``MpcParams`` fields plus ``mixed`` (1: also keep the distance
+against a constant-speed prediction, the paper's second evaluation)."""
 
 TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     "cruise": {"gain": (0.1, 5.0, True)},
+    "explicit-mpc": {
+        "w_acc": (0.01, 100.0, True),
+        "w_speed": (0.01, 100.0, True),
+        "w_dist": (1.0, 1e4, True),
+    },
+    "implicit-mpc": {
+        "w_acc": (0.01, 100.0, True),
+        "w_speed": (0.01, 100.0, True),
+        "w_dist": (1.0, 1e4, True),
+    },
     "rule-based": {
         "target_speed": (4.0, 10.0, False),
         "high_intention": (0.3, 1.0, False),

@@ -61,7 +61,8 @@ class GatingRule:
             ``mask[k, level]`` is True where the level is open, shape ``(N, 4)``.
 
         """
-        return self.table[zones]
+        mask: NDArray[np.bool_] = self.table[zones].astype(bool)
+        return mask
 
     @property
     def table(self) -> NDArray[np.int8]:

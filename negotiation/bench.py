@@ -118,3 +118,61 @@ def bench_pedestrians(calls: int = 2000, seed: int = 0) -> list[CallTiming]:
         100.0,
     ))
     return rows
+
+
+@dataclass(frozen=True, slots=True)
+class MpcTiming:
+    """Closed-loop solve times and score of one MPC configuration."""
+
+    variant: str  # explicit | explicit-mixed
+    solver: str  # fast | reference
+    scenario: str
+    episodes: int
+    solves: int
+    median_ms: float
+    p99_ms: float
+    mean_j: float
+    fallbacks: int
+    collisions: int
+
+
+def bench_mpc(seeds: int = 20, reference: bool = True) -> list[MpcTiming]:
+    """Closed-loop episodes of ``paper-sfm`` (and ``paper-mixed`` for the mixed variant).
+
+    Every configuration plays the same ``seeds`` episodes; the solve time is the
+    wall time of the MPC's ``solve`` (all its multistart attempts) per step.
+    """
+    from negotiation.agents.mpc.controller import MpcVehicle
+    from negotiation.agents.registry import pedestrian_factory
+    from negotiation.rollout import run_episode
+
+    configurations = [("explicit", "paper-sfm", False, "fast")]
+    if reference:
+        configurations.append(("explicit", "paper-sfm", False, "reference"))
+    configurations.append(("explicit-mixed", "paper-mixed", True, "fast"))
+    if reference:
+        configurations.append(("explicit-mixed", "paper-mixed", True, "reference"))
+    rows = []
+    for variant, scenario_name, mixed, solver in configurations:
+        env = SharedSpaceEnv(get_scenario(scenario_name))
+        vehicle = MpcVehicle(env.scenario, "explicit", mixed=mixed, solver=solver)
+        pedestrian = pedestrian_factory(env.scenario.pedestrian_model)(
+            "pedestrian_0", env.scenario
+        )
+        times: list[float] = []
+        scores = []
+        fallbacks = collisions = 0
+        for seed in range(seeds):
+            metrics = run_episode(env, {VEHICLE: vehicle, "pedestrian_0": pedestrian}, seed)
+            times.extend(vehicle.solve_times)
+            scores.append(metrics.j_overall)
+            fallbacks += metrics.fallbacks
+            collisions += int(metrics.collided)
+        millis = np.array(times) * 1e3
+        rows.append(MpcTiming(
+            variant=variant, solver=solver, scenario=scenario_name, episodes=seeds,
+            solves=int(millis.size), median_ms=float(np.median(millis)),
+            p99_ms=float(np.percentile(millis, 99)), mean_j=float(np.mean(scores)),
+            fallbacks=fallbacks, collisions=collisions,
+        ))
+    return rows

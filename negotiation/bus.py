@@ -43,9 +43,9 @@ class Delivery:
     pedestrian_decision: NDArray[np.int64]
     pedestrian_plan: NDArray[np.float64]
     pedestrian_plan_length: NDArray[np.int64]
-    ehmi: NDArray[np.int64]
-    vehicle_decision: NDArray[np.int64]
-    vehicle_plan_length: NDArray[np.int64]
+    ehmi: NDArray[np.integer]
+    vehicle_decision: NDArray[np.integer]
+    vehicle_plan_length: NDArray[np.integer]
 
 
 def deliver(

@@ -70,6 +70,8 @@ def _bench(args: argparse.Namespace) -> int:
                   f"mean {row.mean_us:7.1f} us, p99 {row.p99_us:7.1f} us over {row.steps} "
                   f"steps -> {_verdict(row.median_us, target)}")
         return 0
+    if args.target == "mpc":
+        return _bench_mpc(args)
     timings = bench.bench_pedestrians(calls=args.steps // 10)
     if args.json:
         print(json.dumps([asdict(row) for row in timings], indent=2))
@@ -92,6 +94,46 @@ def _play(args: argparse.Namespace) -> int:
         print("nothing played: no step was taken, so nothing was saved")
     for run in saved:
         print(run.describe())
+    return 0
+
+
+def _bench_mpc(args: argparse.Namespace) -> int:
+    from negotiation.bench import bench_mpc
+
+    rows = bench_mpc(seeds=args.seeds, reference=not args.no_reference)
+    by = {(row.variant, row.solver): row for row in rows}
+    comparisons = []
+    for variant, target_ms in (("explicit", 1.0), ("explicit-mixed", 2.0)):
+        fast, ref = by.get((variant, "fast")), by.get((variant, "reference"))
+        if fast is None:
+            continue
+        item: dict[str, object] = {
+            "variant": variant, "median_target_ms": target_ms, "p99_target_ms": 5.0,
+            "meets_median": fast.median_ms <= target_ms, "meets_p99": fast.p99_ms <= 5.0,
+        }
+        if ref is not None:
+            item["speedup"] = ref.median_ms / fast.median_ms
+            item["j_difference_percent"] = 100.0 * abs(fast.mean_j - ref.mean_j) / max(
+                abs(ref.mean_j), 1e-9)
+        comparisons.append(item)
+    if args.json:
+        print(json.dumps({"runs": [asdict(row) for row in rows], "comparison": comparisons},
+                         indent=2))
+        return 0
+    print(f"closed-loop MPC solves, {args.seeds} seeds each (N = 30, dt = 0.1 s)")
+    for row in rows:
+        print(f"  {row.variant:<15} {row.solver:<9} on {row.scenario:<11}: median "
+              f"{row.median_ms:7.3f} ms, p99 {row.p99_ms:7.3f} ms over {row.solves} solves; "
+              f"mean J {row.mean_j:7.3f}; fallbacks {row.fallbacks}; collisions "
+              f"{row.collisions}")
+    for item in comparisons:
+        line = (f"  {item['variant']}: median target {item['median_target_ms']} ms "
+                f"{'met' if item['meets_median'] else 'MISSED'}, p99 target 5 ms "
+                f"{'met' if item['meets_p99'] else 'MISSED'}")
+        if "speedup" in item:
+            line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 3x), "
+                     f"mean J differs by {item['j_difference_percent']:.2f}% (target 2%)")
+        print(line)
     return 0
 
 
@@ -189,8 +231,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="print benchmark figures",
                                 description="Print benchmark figures.")
-    bench.add_argument("target", choices=["env", "pedestrians"], help="what to benchmark")
+    bench.add_argument("target", choices=["env", "pedestrians", "mpc"],
+                       help="what to benchmark: env step, social force model, MPC solves")
     bench.add_argument("--steps", type=int, default=20_000, help="steps per configuration")
+    bench.add_argument("--seeds", type=int, default=20, help="mpc: closed-loop episodes per "
+                       "configuration (default: 20)")
+    bench.add_argument("--no-reference", action="store_true",
+                       help="mpc: skip the casadi.Opti + Ipopt reference")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     bench.set_defaults(handler=_bench)
 

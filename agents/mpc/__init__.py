@@ -1,0 +1,1 @@
+"""Explicit/implicit pedestrian MPC solver core (paper eq. 1-8), built once in CasADi."""

@@ -1,0 +1,275 @@
+"""Vehicle controllers around the MPC problems: explicit, implicit, and their mixed variants.
+
+Each step: read the vehicle and pedestrian states and the intentions received on
+the cooperation level; apply intention lowering (paper eq. (7)-(8)) to every
+pedestrian in the near zone; for the implicit MPC predict the pedestrians with
+the social force model (eq. (9)); solve; check the status. A failed solve, or a
+soft (slacked) one that undercuts ``d_min``, counts as a failure: the previous
+plan is shifted one step; if there is none, the vehicle brakes. The
+operational safety layer (``negotiation.agents.safety``) may still override the
+first input. Every level is signalled: eHMI READY while a pedestrian is within
+range, YIELD or GO derived from the plan, the plan itself, the command.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.problem import (
+    MpcProblem,
+    MpcSolution,
+    PedestrianInputs,
+    ReferenceOptiProblem,
+    shifted,
+)
+from negotiation.agents.protocol import Action
+from negotiation.agents.safety import SafetyParams, check_command
+from negotiation.agents.sfm_pedestrian import synced_params
+from negotiation.agents.social_force import (
+    SocialForceParams,
+    VehicleSnapshot,
+    initial_state,
+    predict_positions,
+)
+from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
+from negotiation.scenarios.base import Scenario
+from negotiation.validation import require_in_range, require_positive
+from negotiation.zones import Zone
+
+KINDS = ("explicit", "implicit")
+SOLVERS = ("fast", "reference")
+
+
+@dataclass(frozen=True, slots=True)
+class MpcControllerParams:
+    """How the controller turns observations into MPC inputs and plans into signals."""
+
+    intention_lowering: bool = True  # paper eq. (7)-(8) in the near zone
+    min_lowered_intention: float = 0.05  # [-] floor on I_ped in eq. (7)-(8): w3 stays > 0
+    # [m] floor on the lowered d_min of eq. (8): half the vehicle's width plus the body radius
+    # (0.9 + 0.27 m) plus 0.2 m, so a lowered plan never grazes a pedestrian who walks on
+    lowered_distance_floor: float = 1.37
+    interaction_range: float = 30.0  # [m] eHMI READY while a pedestrian is this close along x
+    yield_speed_drop: float = 1.0  # [m/s] a plan that slows this much below v_now is a YIELD
+    crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
+    # [m] a soft (slacked) solution may undercut d_min by this much and still be used
+    max_soft_violation: float = 0.05
+
+    def __post_init__(self) -> None:
+        require_in_range(
+            "MpcControllerParams.min_lowered_intention", self.min_lowered_intention, 0.0, 1.0,
+            "-",
+        )
+        require_positive(
+            "MpcControllerParams.lowered_distance_floor", self.lowered_distance_floor, "m"
+        )
+        require_positive("MpcControllerParams.interaction_range", self.interaction_range, "m")
+        require_positive("MpcControllerParams.yield_speed_drop", self.yield_speed_drop, "m/s")
+        require_in_range(
+            "MpcControllerParams.crossing_intention", self.crossing_intention, 0.0, 1.0, "-"
+        )
+        require_in_range(
+            "MpcControllerParams.max_soft_violation", self.max_soft_violation, 0.0, 1.0, "m"
+        )
+
+
+def mpc_params_for(scenario: Scenario, overrides: Mapping[str, float]) -> MpcParams:
+    """MPC parameters synced with the scenario's step and vehicle limits, then overridden."""
+    v = scenario.vehicle
+    base = MpcParams(
+        dt=scenario.dt,
+        v_min=v.min_speed,
+        v_max=v.max_speed,
+        a_min=v.min_acceleration,
+        a_max=v.max_acceleration,
+    )
+    unknown = set(overrides) - {f.name for f in dataclasses.fields(MpcParams)}
+    if unknown:
+        raise ValueError(
+            f"unknown MPC parameters {sorted(unknown)}; allowed: "
+            f"{[f.name for f in dataclasses.fields(MpcParams)]}"
+        )
+    return dataclasses.replace(base, **overrides)
+
+
+class MpcVehicle:
+    """The explicit- or implicit-pedestrian MPC as an agent."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        kind: str,
+        *,
+        mixed: bool = False,
+        params: MpcParams | None = None,
+        controller: MpcControllerParams | None = None,
+        safety: SafetyParams | None = None,
+        prediction: SocialForceParams | None = None,
+        fault_injection: str | None = None,
+        solver: str = "fast",
+    ) -> None:
+        """Build the MPC once for the scenario's number of pedestrians.
+
+        Args:
+            scenario: the running scenario.
+            kind: ``"explicit"`` (sigmoid-of-TTC pedestrian model inside the MPC) or
+                ``"implicit"`` (social-force prediction as parameters).
+            mixed: also keep the distance against a constant-speed prediction.
+            params: MPC parameters (default: synced with the scenario).
+            controller: observation and signalling choices.
+            safety: margins of the operational safety layer.
+            prediction: SFM parameters of the implicit MPC's pedestrian prediction.
+            fault_injection: ``"status"`` or ``"nan"`` makes every solve fail (tests).
+            solver: ``"fast"`` (SQP, built once, warm-started) or ``"reference"`` (the same
+                problem as a plain ``casadi.Opti`` + Ipopt, for the benchmark).
+        """
+        if kind not in KINDS:
+            raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
+        self.scenario = scenario
+        self.kind = kind
+        self.params = params or mpc_params_for(scenario, {})
+        self.controller = controller or MpcControllerParams()
+        self.safety = safety or SafetyParams()
+        self.prediction = synced_params(prediction or SocialForceParams(), scenario)
+        if solver not in SOLVERS:
+            raise ValueError(f"MPC solver must be one of {SOLVERS}, got {solver!r}")
+        self.problem: MpcProblem | ReferenceOptiProblem = (
+            MpcProblem(self.params, kind, scenario.n_pedestrians, mixed=mixed,
+                       fault_injection=fault_injection)
+            if solver == "fast"
+            else ReferenceOptiProblem(self.params, kind, scenario.n_pedestrians, mixed=mixed)
+        )
+        self.solve_times: list[float] = []
+        self.fallbacks = 0
+        self.overrides = 0
+        self.last_solution: MpcSolution | None = None
+        self._plan: MpcSolution | None = None
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget plans, warm starts and counters."""
+        self.problem.reset()
+        self.fallbacks = 0
+        self.overrides = 0
+        self.last_solution = None
+        self._plan = None
+        self.solve_times = []
+
+    # -- inputs -----------------------------------------------------------------------
+
+    def lowered(self, zones: NDArray[np.int64], intention: NDArray[np.float64]) -> tuple[
+        NDArray[np.float64], NDArray[np.float64]
+    ]:
+        """``w3`` scale and ``d_min`` [m] per pedestrian after eq. (7)-(8)."""
+        n = zones.shape[0]
+        if not self.controller.intention_lowering:
+            return np.ones(n), np.full(n, self.params.d_min)
+        factor = np.maximum(intention, self.controller.min_lowered_intention)
+        near = zones == Zone.NEAR
+        scale = np.where(near, factor, 1.0)
+        floor = min(self.controller.lowered_distance_floor, self.params.d_min)
+        return scale, np.maximum(self.params.d_min * scale, floor)
+
+    def sfm_prediction(
+        self, x: float, speed: float, pedestrians: NDArray[np.float64],
+        intention: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """Social-force prediction ``(N, H+1, 2)`` [m], the vehicle keeping its speed (eq. 9).
+
+        The vehicle does not know the pedestrians' goals or gap thresholds: it
+        assumes each walks straight across at the model's mean desired speed,
+        accepts the mean gap, and intends to cross if its intention exceeds
+        ``crossing_intention``.
+        """
+        p = self.prediction
+        n = pedestrians.shape[0]
+        far_side = p.road_half_width + self.scenario.zones.near_zone_depth
+        goals = np.column_stack([pedestrians[:, 0], np.full(n, far_side)])
+        state = initial_state(
+            pedestrians[:, 0:2], goals, intention > self.controller.crossing_intention,
+            np.full(n, p.desired_speed_mean), np.full(n, p.gap_mean), p,
+            velocities=pedestrians[:, 2:4],
+        )
+        v = self.scenario.vehicle
+        vehicle = VehicleSnapshot(x=x, v=speed, length=v.length, width=v.width)
+        path = predict_positions(state, vehicle, p, self.params.dt, self.params.horizon_steps)
+        return np.ascontiguousarray(np.swapaxes(path, 0, 1))
+
+    def inputs(self, observation: Mapping[str, Any]) -> PedestrianInputs:
+        """The MPC's pedestrian inputs for this observation."""
+        x, speed, _ = observation["vehicle"].tolist()
+        pedestrians = observation["pedestrians"]
+        intention = observation["intention"]
+        scale, d_min = self.lowered(observation["zones"], intention)
+        predicted = (
+            self.sfm_prediction(x, speed, pedestrians, intention)
+            if self.kind == "implicit" else None
+        )
+        return PedestrianInputs(
+            x=pedestrians[:, 0], y=pedestrians[:, 1], vy=pedestrians[:, 3],
+            vx=pedestrians[:, 2], w3_scale=scale, d_min=d_min, predicted=predicted,
+        )
+
+    # -- decision ---------------------------------------------------------------------
+
+    def plan(self, observation: Mapping[str, Any]) -> MpcSolution | None:
+        """Solve, or fall back to the shifted previous plan; ``None``: no valid plan."""
+        x, speed, _ = observation["vehicle"].tolist()
+        lo, hi = self.params.v_init_range
+        try:
+            solution = self.problem.solve(x, min(max(speed, lo), hi), self.inputs(observation))
+        except ValueError:
+            solution = None  # inputs the problem cannot take: treated as a failed solve
+        self.last_solution = solution
+        if solution is not None:
+            self.solve_times.append(solution.solve_time_s)
+        if solution is not None and self.acceptable(solution):
+            self._plan = solution
+            return solution
+        self.fallbacks += 1
+        if self._plan is None:
+            return None
+        self._plan = shifted(self._plan)
+        return self._plan if self.acceptable(self._plan) else None
+
+    def acceptable(self, solution: MpcSolution) -> bool:
+        """A plan is used if it solved and keeps (nearly) ``d_min`` from every prediction."""
+        return solution.success and (
+            not solution.soft or solution.max_violation_m <= self.controller.max_soft_violation
+        )
+
+    def act(self, observation: Mapping[str, Any]) -> Action:
+        """One MPC step on all four levels."""
+        x, speed, _ = observation["vehicle"].tolist()
+        scenario = self.scenario
+        solution = self.plan(observation)
+        if solution is None:  # no valid plan: brake at the operational level
+            planned = scenario.vehicle.min_acceleration
+            rows = constant_acceleration_plan(x, speed, planned, scenario)
+        else:  # clip the solver's tolerance (|excess| ~ 1e-15 m/s^2) back into the bounds
+            v = scenario.vehicle
+            planned = min(max(float(solution.accelerations[0]), v.min_acceleration),
+                          v.max_acceleration)
+            rows = solution.vehicle_states[1 : scenario.plan_horizon + 1]
+        verdict = check_command(
+            x, speed, planned, observation["pedestrians"], scenario, self.safety
+        )
+        if verdict.overridden:
+            self.overrides += 1
+            rows = constant_acceleration_plan(x, speed, verdict.acceleration, scenario)
+        pedestrians = observation["pedestrians"]
+        ahead = pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length
+        engaged = bool(
+            (ahead & (np.abs(pedestrians[:, 0] - x) <= self.controller.interaction_range)).any()
+        )
+        yielding = engaged and float(rows[:, 1].min()) < speed - self.controller.yield_speed_drop
+        return signalled_action(
+            verdict.acceleration, rows, yielding, engaged, scenario,
+            emergency_brake=verdict.emergency,
+        )

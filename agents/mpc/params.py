@@ -1,0 +1,179 @@
+"""Parameters of the pedestrian-aware MPC (paper eq. 1-8), in one frozen object.
+
+Every value the paper leaves open is chosen here, with its unit and the reason.
+Validation happens in ``__post_init__``; a bad value raises :class:`ValueError`
+naming the field, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+# field name -> (lower, upper, lower inclusive, upper inclusive)
+_RANGES: dict[str, tuple[float, float, bool, bool]] = {
+    "horizon_steps": (1, 200, True, True),
+    "dt": (0.0, 1.0, False, True),
+    "w_acc": (0.0, 1e6, False, True),
+    "w_speed": (0.0, 1e6, True, True),
+    "w_dist": (0.0, 1e8, True, True),
+    "v_ref": (0.0, 30.0, True, True),
+    "v_min": (0.0, 30.0, True, True),
+    "v_max": (0.0, 30.0, False, True),
+    "a_min": (-15.0, 0.0, True, False),
+    "a_max": (0.0, 10.0, False, True),
+    "d_min": (0.0, 20.0, True, True),
+    "ped_character": (-10.0, 10.0, True, True),
+    "ped_v_ref": (0.0, 5.0, False, True),
+    "ttc_speed_eps": (0.0, 5.0, False, True),
+    "dist_sq_floor": (0.0, 10.0, False, True),
+    "slack_l1_weight": (0.0, 1e9, False, True),
+    "slack_l2_weight": (0.0, 1e9, False, True),
+    "max_sqp_iter": (0, 1000, True, True),
+    "soft_max_sqp_iter": (0, 1000, True, True),
+    "tol_primal": (0.0, 1.0, False, True),
+    "tol_dual": (0.0, 10.0, False, True),
+    "min_step": (0.0, 1.0, True, True),
+    "switch_tolerance": (0.0, 1.0, True, True),
+    "yield_margin": (0.0, 10.0, True, True),
+    "ref_max_iter": (1, 10000, True, True),
+    "alt_retry_steps": (0, 1000, True, True),
+}
+
+_INT_FIELDS = frozenset(
+    {"horizon_steps", "max_sqp_iter", "soft_max_sqp_iter", "ref_max_iter", "alt_retry_steps"}
+)
+
+
+@dataclass(frozen=True, slots=True)
+class MpcParams:
+    """Parameters of the explicit/implicit pedestrian MPC.
+
+    Defaults (untuned; the Optuna tuning of ``w_acc, w_speed, w_dist`` is done
+    elsewhere) make the vehicle cruise at ``v_ref`` and yield to a pedestrian
+    whose predicted path comes within ``d_min`` of the vehicle's path.
+    """
+
+    # --- horizon -------------------------------------------------------
+    horizon_steps: int = 30  # N [-]: prediction steps (brief: N = 30)
+    dt: float = 0.1  # [s]: step, so the horizon covers 3 s
+    # --- cost weights, eq. (4)-(5) -------------------------------------
+    w_acc: float = 1.0  # w1 [1/(m/s^2)^2]: on u(i)^2, i = 0..N-1
+    w_speed: float = 1.0  # w2 [1/(m/s)^2]: on (v(i) - v_ref)^2, i = 1..N
+    # w3 [m^4]: on (1/d^2)^2, i = 1..N.  At d = d_min = 2.5 m one step costs
+    # 300/39 = 7.7, about the speed cost of running 2.8 m/s slow for one step,
+    # so passing close is discouraged but the hard d_min decides yielding.
+    w_dist: float = 300.0
+    # --- vehicle -------------------------------------------------------
+    # [m/s]: equals the paper's mean initial speed 6.0 m/s (21.6 km/h, a
+    # shared-space speed), so an undisturbed vehicle holds its start speed.
+    v_ref: float = 6.0
+    v_min: float = 0.0  # [m/s]: no reversing (models.md, Varga's later MPC)
+    v_max: float = 10.0  # [m/s]: models.md
+    a_min: float = -6.0  # [m/s^2]: full braking, models.md
+    a_max: float = 2.0  # [m/s^2]: comfortable acceleration, models.md
+    # [m]: centre-to-centre minimum distance, eq. (6c).  The vehicle is 4 m x
+    # 1.8 m; a pedestrian (radius 0.27 m) straight ahead touches the bumper at
+    # 2.0 + 0.27 = 2.27 m, so 2.5 m leaves 0.23 m.  Beside the car it is
+    # conservative (0.9 + 0.27 = 1.17 m needed): a pedestrian waiting at the
+    # kerb (|y| = 1.5 m) blocks the vehicle unless intention lowering,
+    # eq. (8), scales d_min below 1.5 m, which is the paper's deadlock remedy.
+    d_min: float = 2.5
+    # --- explicit pedestrian model, eq. (1)-(2) ------------------------
+    # c [s]: the pedestrian walks at half of v_ref when the vehicle arrives
+    # 1 s after them (TTC = 1 s); c > 0 is a cautious character.
+    ped_character: float = 1.0
+    ped_v_ref: float = 1.4  # [m/s]: default pedestrian reference speed
+    # [m/s]: TTC divides by sqrt(v^2 + eps^2) instead of v, so v -> 0 is smooth
+    # (error at 6 m/s: 0.014 %; at standstill the vehicle "arrives" after
+    # distance/eps, i.e. practically never).
+    ttc_speed_eps: float = 0.1
+    # [m^2]: added to dx^2 + dy^2 in the eq. (5c) denominator so the cost stays
+    # finite when an (infeasible) plan reaches zero distance.
+    dist_sq_floor: float = 0.01
+    # --- soft distance constraint, dx^2 + dy^2 + s >= d_min^2, s >= 0 -----
+    # (one slack per pedestrian in the primary problem, one per step in the
+    # fallback).  [1/m^2]: exact L1 penalty; in closed loops the multipliers of
+    # the distance rows of feasible plans sum to <= ~1e3, so 1e5 leaves margin.
+    slack_l1_weight: float = 1e5
+    slack_l2_weight: float = 1e3  # [1/m^4]: quadratic penalty, penalises depth
+    # --- solver --------------------------------------------------------
+    max_sqp_iter: int = 15  # SQP iteration cap of the fast solver per attempt
+    # SQP iteration cap of the per-step-slack fallback (its QPs are larger;
+    # d_min is violated anyway, the plan is ranked by speed-weighted violation)
+    soft_max_sqp_iter: int = 6
+    # Real-time-iteration semantics: an attempt stopped by the iteration cap
+    # counts as successful (status "Maximum_Iterations_Exceeded:feasible") if
+    # its plan satisfies every constraint with zero slack.  A converged plan
+    # that violates d_min is never preferred over such a feasible plan.
+    accept_feasible_iterate: bool = True
+    tol_primal: float = 1e-4  # [m^2 | m/s]: SQP primal infeasibility tolerance
+    # [cost/(m/s^2)]: SQP stationarity tolerance (absolute; the Gauss-Newton SQP
+    # converges linearly; 0.2 stops once the plan no longer changes materially:
+    # closed-loop cost within 0.1 % of the Ipopt reference at tol 1e-8)
+    tol_dual: float = 0.2
+    # [m/s^2]: SQP stops ("Search_Direction_Becomes_Too_Small", accepted if the
+    # point is feasible) when the QP step's largest input change is below this
+    min_step: float = 0.02
+    multistart: bool = True  # also solve from the opposite (yield/go) guess
+    # re-solve with one slack per step if no attempt is free of d_min violation
+    soft_fallback: bool = True
+    # [-]: a candidate from a fresh guess replaces the warm-started plan only if
+    # its cost is lower by more than this fraction (avoids plan chattering).
+    switch_tolerance: float = 0.01
+    yield_margin: float = 0.5  # [m]: the yield guess stops this far before d_min
+    # [steps]: after the heuristic opposite-class guess converged to the warm
+    # plan's class (no distinct alternative), skip it for this many steps
+    alt_retry_steps: int = 2
+    ref_max_iter: int = 3000  # Ipopt iteration cap of the Opti reference
+
+    def __post_init__(self) -> None:
+        """Check every field's type and range; raise ValueError on a bad one."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate"):
+                if not isinstance(value, bool):
+                    raise ValueError(f"MpcParams.{f.name}={value!r} must be a bool")
+                continue
+            if f.name in _INT_FIELDS:
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ValueError(f"MpcParams.{f.name}={value!r} must be an int")
+            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"MpcParams.{f.name}={value!r} must be a real number")
+            lo, hi, lo_inc, hi_inc = _RANGES[f.name]
+            ok = math.isfinite(value) and (value >= lo if lo_inc else value > lo)
+            ok = ok and (value <= hi if hi_inc else value < hi)
+            if not ok:
+                lb, rb = ("[" if lo_inc else "("), ("]" if hi_inc else ")")
+                raise ValueError(
+                    f"MpcParams.{f.name}={value!r} is outside the allowed range {lb}{lo}, {hi}{rb}"
+                )
+        if not self.v_min < self.v_max:
+            raise ValueError(
+                f"MpcParams.v_min={self.v_min} must be below v_max={self.v_max}"
+            )
+        if not self.v_min <= self.v_ref <= self.v_max:
+            raise ValueError(
+                f"MpcParams.v_ref={self.v_ref} is outside the allowed range "
+                f"[v_min={self.v_min}, v_max={self.v_max}]"
+            )
+
+    @property
+    def horizon_s(self) -> float:
+        """Prediction horizon length N * dt [s]."""
+        return self.horizon_steps * self.dt
+
+    @property
+    def d_min_sq(self) -> float:
+        """Squared minimum distance d_min^2 [m^2]."""
+        return self.d_min * self.d_min
+
+    @property
+    def v_init_range(self) -> tuple[float, float]:
+        """Initial speeds [m/s] for which the speed bounds at i = 1 are feasible."""
+        return (self.v_min - self.dt * self.a_max, self.v_max - self.dt * self.a_min)
+
+    @property
+    def max_reach_m(self) -> float:
+        """Farthest a vehicle can travel in the horizon, v_max * N * dt [m]."""
+        return self.v_max * self.horizon_s

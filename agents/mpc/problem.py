@@ -1,0 +1,1310 @@
+"""Pedestrian-aware vehicle MPC (paper eq. 1-8): fast SQP core and an Opti reference.
+
+The vehicle drives along +x on the line y = 0; pedestrian k walks along +y
+(``heading = -1`` mirrors a pedestrian coming from +y).  One builder serves
+
+* ``explicit``: pedestrian k's lateral state (y_k, vy_k) is predicted inside the
+  optimisation with the sigmoid model of eq. (1)-(2), so the plan accounts for
+  the pedestrian reacting to the vehicle (eq. 3);
+* ``implicit``: pedestrian positions over the horizon are parameters (e.g. a
+  social-force prediction, eq. 9-10); the dynamics are the vehicle's only;
+* ``mixed=True``: each pedestrian additionally has a constant-velocity
+  prediction; cost and distance constraint hold against both predictions.
+
+Solver (:class:`MpcProblem`)
+    Single shooting: the decision variables are the N accelerations (plus
+    slacks); vehicle and pedestrian states are explicit functions of them in
+    one CasADi SX graph.  ``sqpmethod`` with the dense active-set QP solver
+    ``daqp`` and a Gauss-Newton Hessian (``hess_lag``: the cost is a sum of
+    squares, J^T J is positive definite, no convexification) is built once per
+    problem.  Each solve writes parameters and the warm start (previous plan
+    and multipliers shifted one step) into persistent numpy buffers bound with
+    ``Function.buffer()`` (building ``DM`` arguments costs ~17 us each, more
+    than a warm SQP iteration), then checks status, finiteness and
+    feasibility.  Stops: ``tol_dual``, ``min_step`` (small QP step,
+    "Search_Direction_Becomes_Too_Small") or ``max_sqp_iter``; with
+    ``accept_feasible_iterate`` an iterate stopped by the cap that satisfies
+    every constraint is used (real-time-iteration semantics).  Rejected:
+    exact Hessian (+ eigen-clip: 0.7 ms per iteration), regularised exact
+    Hessian (10+ iterations), qrqp (very slow on the slacked QP), osqp/proxqp
+    (slower), qpOASES (no faster), JIT (gains ~0.08 ms, needs a compiler).
+
+Distance constraint, eq. (6c), soft-safe
+    dx^2 + dy^2 + s_k >= d_min_k^2 with one slack s_k >= 0 per pedestrian
+    (L-infinity layout), cost ``slack_l1_weight s + slack_l2_weight s^2``.
+    The exact L1 penalty gives the hard-constraint solution whenever one
+    exists, and every QP stays feasible from any initial guess (with hard
+    constraints an infeasible guess made daqp fail and the SQP diverge).  If no
+    attempt is free of violation (pedestrian already closer than d_min), the
+    problem is re-solved with one slack per step (shared by all pedestrians,
+    so the QP does not grow with K), and the plan
+    with the least speed-weighted violation sum_i v(i) max(0, d_min - d(i))
+    wins (standing close to a pedestrian is safer than passing close).  The
+    solution reports ``soft=True`` and ``max_violation_m``; it never crashes.
+
+Nonconvexity (yield vs. go first)
+    Warm starting alone can lock the plan into one homotopy class.  While the
+    decision is open (a pedestrian has not cleared the lane, the vehicle has
+    not passed it, the conflict is within reach of the horizon) a second
+    attempt runs from a plan of the other class: the tracked plan of that
+    class from the previous step if there is one, else a heuristic (``yield``:
+    constant deceleration to stop ``yield_margin`` before d_min of the nearest
+    conflict; ``rush``: full acceleration).  If the heuristic converges into
+    the warm plan's class, it is retried only after ``alt_retry_steps`` steps.
+    The lower-cost successful plan wins; a fresh plan replaces the warm one
+    only if it is cheaper by more than ``switch_tolerance`` (relative).  If no
+    attempt is clean, the remaining heuristics (``rush``, ``go``, ``yield``)
+    are tried before the soft fallback.  Cost: about 0.2-0.5 ms per step when
+    the second attempt runs (one step in three without a tracked alternative).
+
+Failure injection (tests)
+    ``MpcProblem(..., fault_injection="status")`` marks every SQP attempt as
+    failed; ``"nan"`` replaces the solver output with NaN before the checks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, TypeAlias
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from negotiation.agents.mpc.params import MpcParams
+
+Kind: TypeAlias = Literal["explicit", "implicit"]
+FaultInjection: TypeAlias = Literal["status", "nan"] | None
+FloatArray: TypeAlias = NDArray[np.float64]
+
+__all__ = [
+    "Kind",
+    "MpcParams",
+    "MpcProblem",
+    "MpcSolution",
+    "PedestrianInputs",
+    "ReferenceOptiProblem",
+    "shifted",
+    "simulate_pedestrian",
+    "solve_reference_opti",
+]
+
+# Solver statuses accepted as success besides the solver's own success flag,
+# provided the returned point satisfies every bound and constraint (checked).
+# sqpmethod stops with "Search_Direction_Becomes_Too_Small" once the QP step is
+# below ``MpcParams.min_step`` (the Gauss-Newton SQP converges linearly and can
+# crawl for many iterations with steps of 0.01 m/s^2 that change nothing).
+_ACCEPTED_STATUS = frozenset(
+    {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small"}
+)
+_PED_BASE = 6  # per-pedestrian scalars in the parameter vector
+
+
+# ---------------------------------------------------------------------------
+# model equations, generic over float / SX / MX
+# ---------------------------------------------------------------------------
+def _sigmoid(z: Any) -> Any:
+    """Numerically safe logistic function 1/(1+exp(-z)) = (1 + tanh(z/2))/2."""
+    return 0.5 * (1.0 + ca.tanh(0.5 * z))
+
+
+def _vehicle_step(x: Any, v: Any, u: Any, dt: float) -> tuple[Any, Any]:
+    """Double integrator of eq. (3), rows 1-2: position [m], speed [m/s]."""
+    return x + v * dt + 0.5 * u * dt * dt, v + dt * u
+
+
+def _ped_step(
+    y: Any,
+    vy: Any,
+    x_veh: Any,
+    v_veh: Any,
+    x_ped: Any,
+    v_ref: Any,
+    c: float,
+    eps: float,
+    dt: float,
+) -> tuple[Any, Any]:
+    """Sigmoid pedestrian of eq. (1)-(3), rows 3-4, in heading coordinates.
+
+    ``TTC = (x_ped - x_veh)/sqrt(v_veh^2 + eps^2) - (0 - y)/v_ref`` [s] (eq. 2;
+    the vehicle path is y = 0, the smooth speed floor replaces 1/v_veh).
+    Returns y(i+1) [m] and vy(i+1) [m/s].
+    """
+    ttc = (x_ped - x_veh) / ca.sqrt(v_veh * v_veh + eps * eps) + y / v_ref
+    return y + dt * vy, _sigmoid(ttc - c) * v_ref
+
+
+def simulate_pedestrian(
+    params: MpcParams,
+    x_veh: float,
+    v_veh: float,
+    x_ped: float,
+    y: float,
+    vy: float,
+    v_ref: float | None = None,
+) -> tuple[float, float]:
+    """One step of the explicit pedestrian model (eq. 1-2) in plain floats.
+
+    Args:
+        params: MPC parameters (dt, character c, TTC epsilon).
+        x_veh: vehicle position at step i [m].
+        v_veh: vehicle speed at step i [m/s].
+        x_ped: pedestrian position along the road [m].
+        y: pedestrian lateral position [m] (walking towards +y).
+        vy: pedestrian lateral speed [m/s].
+        v_ref: pedestrian reference speed [m/s]; default ``params.ped_v_ref``.
+
+    Returns:
+        (y, vy) at step i + 1.
+    """
+    vr = params.ped_v_ref if v_ref is None else v_ref
+    y1, vy1 = _ped_step(
+        y, vy, x_veh, v_veh, x_ped, vr, params.ped_character, params.ttc_speed_eps, params.dt
+    )
+    return float(y1), float(vy1)
+
+
+# ---------------------------------------------------------------------------
+# inputs and outputs
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True, slots=True)
+class PedestrianInputs:
+    """Per-pedestrian inputs of one solve; every array has length K.
+
+    Attributes:
+        x: position along the road [m] (constant over the horizon, explicit).
+        y: lateral position [m]; the vehicle path is y = 0.
+        vy: lateral speed [m/s] (default 0).
+        v_ref: reference walking speed [m/s] (default ``params.ped_v_ref``).
+        w3_scale: factor on w3 for this pedestrian [-], eq. (7) (default 1).
+        d_min: minimum centre distance [m], eq. (8) (default ``params.d_min``).
+        heading: +1 walks towards +y, -1 towards -y (default +1).
+        vx: speed along the road [m/s], used by the constant-velocity
+            prediction only (default 0).
+        predicted: (K, N+1, 2) positions [x, y] [m] at steps 0..N; required
+            for ``implicit`` (row 0 is the current position, rows 1..N enter).
+        cv_predicted: (K, N+1, 2) constant-velocity positions for ``mixed``;
+            default ``(x + vx t, y + vy t)``.
+    """
+
+    x: ArrayLike
+    y: ArrayLike
+    vy: ArrayLike | None = None
+    v_ref: ArrayLike | None = None
+    w3_scale: ArrayLike | None = None
+    d_min: ArrayLike | None = None
+    heading: ArrayLike | None = None
+    vx: ArrayLike | None = None
+    predicted: ArrayLike | None = None
+    cv_predicted: ArrayLike | None = None
+
+    @classmethod
+    def single(cls, x: float, y: float, vy: float = 0.0, **kwargs: Any) -> PedestrianInputs:
+        """Inputs for one pedestrian from scalars (other fields as keyword scalars)."""
+        wrapped: dict[str, Any] = {}
+        for key, value in kwargs.items():
+            if value is None:
+                wrapped[key] = None
+            elif key in ("predicted", "cv_predicted"):
+                wrapped[key] = np.asarray(value, dtype=float)[None]
+            else:
+                wrapped[key] = [value]
+        return cls(x=[x], y=[y], vy=[vy], **wrapped)
+
+
+@dataclass(frozen=True, slots=True)
+class MpcSolution:
+    """Result of one MPC solve.
+
+    Attributes:
+        accelerations: (N,) planned inputs u(0..N-1) [m/s^2].
+        vehicle_states: (N+1, 2) predicted [x [m], v [m/s]] at steps 0..N.
+        pedestrian_positions: (K, N+1, 2) [x, y] [m] the plan was made against
+            (explicit: model prediction; implicit: the given prediction).
+        pedestrian_y: (K, N+1) predicted y [m] (explicit), else None.
+        cost: objective value (eq. 4-5, plus slack penalty if soft) [-].
+        success: True only if the solver reported success and every value is
+            finite; never use a plan with ``success=False``.
+        status: solver status string of the chosen attempt (``rejected`` or
+            ``no_attempt`` if none succeeded).
+        iterations: SQP (or Ipopt) iterations of the chosen attempt.
+        solve_time_s: wall time of the whole ``solve`` call [s].
+        candidate: initial guess of the chosen attempt: ``warm``, ``go``,
+            ``rush``, ``yield``, ``go-tracked`` or ``yield-tracked``.
+        n_solves: NLP solves run in this call.
+        total_iterations: iterations summed over all attempts.
+        soft: True if the plan violates d_min (a slack is active).
+        max_violation_m: largest d_min - distance over the plan [m] (>= 0).
+        min_distance_m: smallest predicted centre distance [m] (inf if K = 0).
+        decision_open: whether the yield/go multistart was active.
+        dt: step [s].
+    """
+
+    accelerations: FloatArray
+    vehicle_states: FloatArray
+    pedestrian_positions: FloatArray
+    pedestrian_y: FloatArray | None
+    cost: float
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    candidate: str = "warm"
+    n_solves: int = 1
+    total_iterations: int = 0
+    soft: bool = False
+    max_violation_m: float = 0.0
+    min_distance_m: float = math.inf
+    decision_open: bool = False
+    dt: float = 0.1
+
+
+def shifted(previous: MpcSolution) -> MpcSolution:
+    """Shift a plan one step ahead for the caller's fallback (repeat last input).
+
+    The vehicle trajectory is extended by one step with the last input (speed
+    clipped at 0: no reversing); pedestrian rows repeat their last position.
+
+    Args:
+        previous: the plan computed one step earlier.
+
+    Returns:
+        A plan of the same shapes, status ``"shifted:<old status>"``, zero
+        solve time and iterations, ``success`` as in ``previous``.
+    """
+    u = np.append(previous.accelerations[1:], previous.accelerations[-1])
+    xs = previous.vehicle_states
+    x_n, v_n = xs[-1]
+    u_last = float(previous.accelerations[-1])
+    v_next = max(v_n + previous.dt * u_last, 0.0)
+    dt_eff = previous.dt
+    if v_n + previous.dt * u_last < 0.0 and u_last < 0.0:
+        dt_eff = -v_n / u_last  # stops within the step
+    x_next = x_n + v_n * dt_eff + 0.5 * u_last * dt_eff * dt_eff
+    states = np.vstack([xs[1:], [[x_next, v_next]]])
+    ped = previous.pedestrian_positions
+    ped_s = np.concatenate([ped[:, 1:], ped[:, -1:]], axis=1) if ped.size else ped.copy()
+    py = previous.pedestrian_y
+    py_s = None if py is None else np.concatenate([py[:, 1:], py[:, -1:]], axis=1)
+    return MpcSolution(
+        accelerations=_frozen(u),
+        vehicle_states=_frozen(states),
+        pedestrian_positions=_frozen(ped_s),
+        pedestrian_y=None if py_s is None else _frozen(py_s),
+        cost=previous.cost,
+        success=previous.success,
+        status=f"shifted:{previous.status}",
+        iterations=0,
+        solve_time_s=0.0,
+        candidate=previous.candidate,
+        n_solves=0,
+        total_iterations=0,
+        soft=previous.soft,
+        max_violation_m=previous.max_violation_m,
+        min_distance_m=previous.min_distance_m,
+        decision_open=previous.decision_open,
+        dt=previous.dt,
+    )
+
+
+def _frozen(a: Any) -> FloatArray:
+    """Return a read-only float64 copy of ``a``."""
+    out = np.array(a, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def _readonly(a: FloatArray) -> FloatArray:
+    """Mark a freshly allocated array read-only and return it (no copy)."""
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(slots=True)
+class _Attempt:
+    """One NLP solve from one initial guess (internal)."""
+
+    name: str
+    w: FloatArray  # decision vector [u; s]
+    cost: float
+    ok: bool
+    status: str
+    iterations: int
+    soft: bool
+    lam_x: FloatArray | None = None
+    lam_g: FloatArray | None = None
+
+
+@dataclass(slots=True)
+class _Guess:
+    """Initial guess (internal): inputs, optional duals, name."""
+
+    name: str
+    u: FloatArray
+    lam_x: FloatArray | None = None
+    lam_g: FloatArray | None = None
+
+
+@dataclass(slots=True)
+class _Context:
+    """Per-solve decision context (internal)."""
+
+    open: bool
+    x_conflict: float  # nearest relevant conflict x [m] (nan if none)
+    d_min: float  # its d_min [m]
+
+
+class _Buffered:
+    """Zero-copy evaluation of a CasADi Function through ``Function.buffer()``.
+
+    Converting numpy arrays to ``DM`` costs about 17 us per argument, more than a
+    warm-started SQP solve; the buffer binds persistent numpy arrays instead.
+    Write inputs into ``args[i][:]``, call :meth:`__call__`, read ``res[j]``.
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        self.fn = fn
+        buf: Any
+        buf, self._eval = fn.buffer()
+        self._buf = buf
+        self.args: list[FloatArray] = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.res: list[FloatArray] = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        # the buffers keep pointers into these arrays: never rebind them
+        for i, a in enumerate(self.args):
+            buf.set_arg(i, memoryview(a))  # type: ignore[arg-type]
+        for i, r in enumerate(self.res):
+            buf.set_res(i, memoryview(r))  # type: ignore[arg-type]
+
+    def __call__(self) -> None:
+        """Evaluate with the current contents of ``args`` into ``res``."""
+        self._eval()
+
+    def stats(self) -> dict[str, Any]:
+        """Solver statistics of the last evaluation."""
+        return dict(self._buf.stats())
+
+
+# ---------------------------------------------------------------------------
+# shared problem layout, guesses and selection
+# ---------------------------------------------------------------------------
+class _ProblemBase:
+    """Parameter layout, input validation, guesses and plan selection."""
+
+    def __init__(
+        self, params: MpcParams, kind: str, n_pedestrians: int, mixed: bool = False
+    ) -> None:
+        if kind not in ("explicit", "implicit"):
+            raise ValueError(f"kind={kind!r} must be 'explicit' or 'implicit'")
+        if isinstance(n_pedestrians, bool) or not isinstance(n_pedestrians, int):
+            raise ValueError(f"n_pedestrians={n_pedestrians!r} must be an int in [0, 20]")
+        if not 0 <= n_pedestrians <= 20:
+            raise ValueError(f"n_pedestrians={n_pedestrians} is outside the allowed range [0, 20]")
+        self.params = params
+        self.kind: str = kind
+        self.n_pedestrians = n_pedestrians
+        self.mixed = bool(mixed)
+        n = params.horizon_steps
+        self._n = n
+        self._stride = _PED_BASE + (2 * n if kind == "implicit" else 0) + (2 * n if mixed else 0)
+        self._np = 2 + n_pedestrians * self._stride
+        # rows of the distance block: one per prediction per pedestrian per step
+        self._n_pred = 1 + (1 if mixed else 0)
+        self._m_dist = n_pedestrians * self._n_pred  # distance rows per step
+        self._ng = n + n * self._m_dist
+        self._n_slack = {"none": 0, "linf": n_pedestrians, "step": n if n_pedestrians else 0}
+        t = np.arange(n + 1) * params.dt
+        self._t = t
+        # x(N) = x0 + v0 T + sum_i wx_i u_i
+        self._wx = params.dt * params.dt * (n - np.arange(n) - 0.5)
+        self._primary_mode = "none"
+        self._has_step_fallback = False
+        self._warm: _Guess | None = None  # chosen plan of the last step, shifted
+        self._alt: _Guess | None = None  # best plan of the other class, shifted
+        self._cooldown = 0  # steps until the heuristic opposite guess is retried
+        self._soft_streak = False  # the last chosen plan violated d_min
+        # a plan whose largest slack exceeds this violates d_min [m^2]
+        self._slack_tol = 10.0 * params.tol_primal
+        self._last_pack: dict[str, Any] = {}
+        self._traj_fn = self._build_traj()
+        self._traj_buf = _Buffered(self._traj_fn)
+
+    # ----------------------------------------------------------- packing
+    def _pack(self, x_veh: float, v_veh: float, peds: PedestrianInputs | None) -> FloatArray:
+        """Validate inputs and pack the parameter vector (see class docs)."""
+        prm = self.params
+        x0 = _finite_scalar("x_veh", x_veh)
+        v0 = _finite_scalar("v_veh", v_veh)
+        lo, hi = prm.v_init_range
+        if not lo <= v0 <= hi:
+            raise ValueError(
+                f"v_veh={v0} is outside the allowed range [{lo:g}, {hi:g}] m/s "
+                "(speed bounds infeasible at the first step)"
+            )
+        k_n, n = self.n_pedestrians, self._n
+        p = np.empty(self._np)
+        p[0], p[1] = x0, v0
+        if k_n == 0:
+            self._last_pack = {"x": np.zeros(0), "y": np.zeros(0), "heading": np.zeros(0),
+                               "d_min": np.zeros(0), "pred": None, "cv": None}
+            return p
+        if peds is None:
+            raise ValueError(f"pedestrians is None but the problem has {k_n} pedestrians")
+
+        def vec(name: str, default: float | None, lo_: float, hi_: float) -> FloatArray:
+            raw = getattr(peds, name)
+            if raw is None:
+                if default is None:
+                    raise ValueError(f"pedestrians.{name} is required")
+                return np.full(k_n, float(default))
+            try:
+                arr = np.asarray(raw, dtype=float).reshape(-1)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"pedestrians.{name}={raw!r} is not numeric") from exc
+            if arr.shape != (k_n,):
+                raise ValueError(
+                    f"pedestrians.{name} has shape {np.shape(raw)}, expected ({k_n},)"
+                )
+            bad = ~((arr >= lo_) & (arr <= hi_))  # also catches NaN
+            if bad.any():
+                j = int(np.argmax(bad))
+                what = "is not finite" if not math.isfinite(arr[j]) else (
+                    f"is outside the allowed range [{lo_:g}, {hi_:g}]"
+                )
+                raise ValueError(f"pedestrians.{name}[{j}]={arr[j]} {what}")
+            return arr
+
+        big = 1e6
+        xs = vec("x", None, -big, big)
+        ys = vec("y", None, -big, big)
+        vys = vec("vy", 0.0, -10.0, 10.0)
+        vrefs = vec("v_ref", prm.ped_v_ref, 0.05, 5.0)
+        w3s = vec("w3_scale", 1.0, 0.0, 1e3)
+        dmins = vec("d_min", prm.d_min, 0.0, 20.0)
+        heads = vec("heading", 1.0, -1.0, 1.0)
+        if np.any(np.abs(heads) != 1.0):
+            raise ValueError(f"pedestrians.heading={heads.tolist()} must be +1 or -1")
+        vxs = vec("vx", 0.0, -10.0, 10.0)
+        pred = self._traj_array(peds.predicted, "predicted", self.kind == "implicit")
+        cv = None
+        if self.mixed:
+            cv = self._traj_array(peds.cv_predicted, "cv_predicted", False)
+            if cv is None:
+                cv = np.empty((k_n, n + 1, 2))
+                cv[:, :, 0] = xs[:, None] + vxs[:, None] * self._t[None]
+                cv[:, :, 1] = ys[:, None] + vys[:, None] * self._t[None]
+        block = p[2:].reshape(k_n, self._stride)  # a view: one row per pedestrian
+        block[:, :_PED_BASE] = np.column_stack(
+            [xs, heads * ys, heads * vys, vrefs, w3s, dmins]
+        )
+        o = _PED_BASE
+        if self.kind == "implicit":
+            assert pred is not None
+            block[:, o : o + 2 * n] = pred[:, 1:, :].reshape(k_n, -1)
+            o += 2 * n
+        if cv is not None:
+            block[:, o : o + 2 * n] = cv[:, 1:, :].reshape(k_n, -1)
+        self._last_pack = {"x": xs, "y": ys, "heading": heads, "d_min": dmins,
+                           "pred": pred, "cv": cv, "v_ref": vrefs}
+        return p
+
+    def _traj_array(self, raw: Any, name: str, required: bool) -> FloatArray | None:
+        """Validate a (K, N+1, 2) prediction array."""
+        if raw is None:
+            if required:
+                raise ValueError(f"pedestrians.{name} is required for kind={self.kind!r}")
+            return None
+        arr = np.asarray(raw, dtype=float)
+        shape = (self.n_pedestrians, self._n + 1, 2)
+        if arr.shape != shape:
+            raise ValueError(f"pedestrians.{name} has shape {arr.shape}, expected {shape}")
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            idx = tuple(int(i) for i in bad[0])
+            raise ValueError(f"pedestrians.{name}[{idx}]={arr[idx]} is not finite")
+        return arr
+
+    # -------------------------------------------------------- symbolic model
+    def _model(self, u: Any, p: Any) -> dict[str, Any]:
+        """Build the single-shooting model: states, distances, cost pieces.
+
+        Args:
+            u: (N,) symbolic inputs [m/s^2].
+            p: packed parameter vector (SX).
+
+        Returns:
+            dict with ``x``, ``v`` (lists, steps 0..N), ``y``, ``vy`` (per
+            pedestrian lists, explicit), ``d2`` (per step i = 1..N a list of
+            (k, expression)), ``r_lin`` (linear residuals), ``r_dist``.
+        """
+        prm = self.params
+        n, dt = self._n, prm.dt
+        c, eps = prm.ped_character, prm.ttc_speed_eps
+        k_n = self.n_pedestrians
+        x, v = p[0], p[1]
+        xs, vs = [x], [v]
+        base = [2 + k * self._stride for k in range(k_n)]
+        ys = [[p[b + 1]] for b in base]
+        vys = [[p[b + 2]] for b in base]
+        d2: list[list[tuple[int, Any]]] = []
+        r_lin, r_dist = [], []
+        sw1, sw2 = math.sqrt(prm.w_acc), math.sqrt(prm.w_speed)
+        for i in range(n):
+            if self.kind == "explicit":
+                for k, b in enumerate(base):
+                    # eq. (1)-(3): pedestrian state update uses the state at i
+                    y1, vy1 = _ped_step(ys[k][-1], vys[k][-1], x, v, p[b], p[b + 3], c, eps, dt)
+                    ys[k].append(y1)
+                    vys[k].append(vy1)
+            x, v = _vehicle_step(x, v, u[i], dt)  # eq. (3): vehicle double integrator
+            xs.append(x)
+            vs.append(v)
+            r_lin.append(sw1 * u[i])  # eq. (5a): w1 u(i)^2, i = 0..N-1
+            r_lin.append(sw2 * (v - prm.v_ref))  # eq. (5b): w2 (v(i) - v_ref)^2, i = 1..N
+            row: list[tuple[int, Any]] = []
+            for k, b in enumerate(base):
+                o = b + _PED_BASE
+                if self.kind == "explicit":
+                    # eq. (6): dx = x_veh - x_ped, dy = y_veh - y_ped = -y_ped
+                    row.append((k, (x - p[b]) ** 2 + ys[k][-1] ** 2))
+                else:
+                    # eq. (9)-(10): distances to the given prediction
+                    px, py = p[o + 2 * i], p[o + 2 * i + 1]
+                    row.append((k, (x - px) ** 2 + py**2))
+                    o += 2 * n
+                if self.mixed:
+                    qx, qy = p[o + 2 * i], p[o + 2 * i + 1]
+                    row.append((k, (x - qx) ** 2 + qy**2))  # constant-velocity prediction
+            for k, e in row:
+                b = base[k]
+                # eq. (5c) with eq. (7): w3 * I_ped * (1/(dx^2+dy^2))^2
+                r_dist.append(ca.sqrt(prm.w_dist * p[b + 4]) / (e + prm.dist_sq_floor))
+            d2.append(row)
+        return {"x": xs, "v": vs, "y": ys, "vy": vys, "d2": d2, "r_lin": r_lin,
+                "r_dist": r_dist, "base": base}
+
+    def _traj(self, u: FloatArray, p: FloatArray) -> tuple[FloatArray, ...]:
+        """Evaluate the trajectory: x, v (N+1,), y, vy (K, N+1) heading coords."""
+        b = self._traj_buf
+        b.args[0][:] = u
+        b.args[1][:] = p
+        b()
+        k_n, n1 = self.n_pedestrians, self._n + 1
+        # CasADi stores column-major: a (K, N+1) output is N+1 columns of K
+        y = b.res[2].reshape(n1, k_n).T.copy()
+        vy = b.res[3].reshape(n1, k_n).T.copy()
+        return b.res[0].copy(), b.res[1].copy(), y, vy
+
+    def _build_traj(self) -> ca.Function:
+        """Function (u, p) -> x (N+1), v (N+1), y and vy (K, N+1), heading coords."""
+        u = ca.SX.sym("u", self._n)
+        p = ca.SX.sym("p", self._np)
+        m = self._model(u, p)
+        outs = [ca.vertcat(*m["x"]), ca.vertcat(*m["v"])]
+        if self.kind == "explicit" and self.n_pedestrians:
+            outs.append(ca.horzcat(*[ca.vertcat(*yk) for yk in m["y"]]).T)
+            outs.append(ca.horzcat(*[ca.vertcat(*vk) for vk in m["vy"]]).T)
+        else:
+            outs.append(ca.SX.zeros(self.n_pedestrians, self._n + 1))
+            outs.append(ca.SX.zeros(self.n_pedestrians, self._n + 1))
+        return ca.Function("mpc_traj", [u, p], [ca.densify(o) for o in outs])
+
+    def _constraints_and_cost(
+        self, m: dict[str, Any], p: Any, s: Any | None, mode: str = "none"
+    ) -> tuple[Any, Any]:
+        """Stack g = [v(1..N); distance rows] and the objective f.
+
+        ``mode`` is the slack layout: ``none``, ``linf`` (one slack per
+        pedestrian, shared by all its rows) or ``step`` (one per step, shared
+        by all pedestrians).
+        """
+        prm = self.params
+        g_v = m["v"][1:]  # eq. (6d): v_min <= v(i) <= v_max
+        g_d = []
+        for i, row in enumerate(m["d2"]):
+            for k, e in row:
+                dmin = p[m["base"][k] + 5]
+                gi = e - dmin * dmin  # eq. (6c): dx^2 + dy^2 >= d_min^2 (eq. 8 scales d_min)
+                if s is not None and mode == "linf":
+                    gi = gi + s[k]  # soft eq. (6c): dx^2 + dy^2 + s_k >= d_min^2
+                elif s is not None and mode == "step":
+                    gi = gi + s[i]  # dx^2 + dy^2 + s_i >= d_min^2
+                g_d.append(gi)
+        g = ca.vertcat(*g_v, *g_d)
+        f = ca.sumsqr(ca.vertcat(*m["r_lin"]))
+        if m["r_dist"]:
+            f = f + ca.sumsqr(ca.vertcat(*m["r_dist"]))
+        if s is not None and s.numel():
+            f = f + prm.slack_l1_weight * ca.sum1(s) + prm.slack_l2_weight * ca.sumsqr(s)
+        return g, f
+
+    def _bounds(self, mode: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """lbx, ubx (eq. 6e: a_min <= u <= a_max; s >= 0), lbg, ubg."""
+        prm = self.params
+        n = self._n
+        ns = self._n_slack[mode]
+        lbx = np.concatenate([np.full(n, prm.a_min), np.zeros(ns)])
+        ubx = np.concatenate([np.full(n, prm.a_max), np.full(ns, np.inf)])
+        lbg = np.concatenate([np.full(n, prm.v_min), np.zeros(n * self._m_dist)])
+        ubg = np.concatenate([np.full(n, prm.v_max), np.full(n * self._m_dist, np.inf)])
+        return lbx, ubx, lbg, ubg
+
+    # ------------------------------------------------------------- guesses
+    def _simulate_inputs(self, x0: float, v0: float, policy: str, x_stop: float) -> FloatArray:
+        """Inputs of a simple policy, respecting input and speed bounds.
+
+        ``go``: u = (v_ref - v)/1 s; ``rush``: full acceleration (pass the
+        conflict as early as possible); ``yield``: constant deceleration to stop
+        at ``x_stop`` (full braking if already past it).
+        """
+        prm = self.params
+        dt = prm.dt
+        u = np.zeros(self._n)
+        x, v = x0, v0
+        a_stop = prm.a_min
+        if policy == "yield":
+            gap = x_stop - x0
+            a_stop = prm.a_min if gap <= 0.05 else max(prm.a_min, -v0 * v0 / (2.0 * gap))
+        for i in range(self._n):
+            if policy == "go":
+                a = (prm.v_ref - v) / 1.0
+            elif policy == "rush":
+                a = prm.a_max
+            else:
+                a = a_stop if v > 0.0 else 0.0
+            a = min(max(a, prm.a_min), prm.a_max)
+            a = min(max(a, (prm.v_min - v) / dt), (prm.v_max - v) / dt)
+            u[i] = a
+            x, v = _vehicle_step(x, v, a, dt)
+        return u
+
+    def _context(self, x0: float, v0: float) -> _Context:
+        """Is the yield/go decision open?  Which conflict is nearest?"""
+        prm = self.params
+        lp = self._last_pack
+        if self.n_pedestrians == 0:
+            return _Context(False, math.nan, 0.0)
+        best_x, best_d = math.inf, 0.0
+        reach = prm.max_reach_m
+        for k in range(self.n_pedestrians):
+            dmin = float(lp["d_min"][k])
+            cands: list[tuple[float, float]] = []  # (x_conflict, min |y| ahead in horizon)
+            if self.kind == "explicit":
+                y_h = float(lp["heading"][k] * lp["y"][k])
+                walk = float(lp["v_ref"][k]) * prm.horizon_s
+                if -(walk + dmin) < y_h < dmin:
+                    cands.append((float(lp["x"][k]), 0.0))
+            else:
+                pr = lp["pred"][k]
+                j = int(np.argmin(np.abs(pr[:, 1])))
+                if abs(pr[j, 1]) < dmin:
+                    cands.append((float(pr[j, 0]), abs(pr[j, 1])))
+            if lp["cv"] is not None:
+                cvk = lp["cv"][k]
+                j = int(np.argmin(np.abs(cvk[:, 1])))
+                if abs(cvk[j, 1]) < dmin:
+                    cands.append((float(cvk[j, 0]), abs(cvk[j, 1])))
+            for xc, _ in cands:
+                if x0 < xc + dmin and xc - x0 < reach + dmin and xc < best_x:
+                    best_x, best_d = xc, dmin
+        if not math.isfinite(best_x):
+            return _Context(False, math.nan, 0.0)
+        return _Context(True, best_x, best_d)
+
+    def _passes(self, u: FloatArray, x0: float, v0: float, ctx: _Context) -> bool:
+        """Homotopy class of a plan: does the vehicle pass the nearest conflict?"""
+        x_end = x0 + v0 * self.params.horizon_s + float(self._wx @ u)
+        return x_end > ctx.x_conflict
+
+    def _guesses(self, x0: float, v0: float, ctx: _Context) -> list[_Guess]:
+        """Initial guesses: warm start, plus one of the opposite class if open.
+
+        The opposite-class guess is the tracked plan of that class from the
+        previous step when there is one, else the ``rush``/``yield`` heuristic.
+        """
+        prm = self.params
+        first = self._warm
+        if first is None:
+            first = self._heuristic("go", x0, v0, ctx)
+        out = [first]
+        if prm.multistart and ctx.open:
+            alt_go = not self._passes(first.u, x0, v0, ctx)
+            tracked = self._alt
+            if tracked is not None and self._passes(tracked.u, x0, v0, ctx) == alt_go:
+                name = "go-tracked" if alt_go else "yield-tracked"
+                out.append(_Guess(name, tracked.u, tracked.lam_x, tracked.lam_g))
+            elif self._cooldown <= 0 or self._warm is None:
+                out.append(self._heuristic("rush" if alt_go else "yield", x0, v0, ctx))
+            else:
+                self._cooldown -= 1
+        return out
+
+    def _heuristic(self, policy: str, x0: float, v0: float, ctx: _Context) -> _Guess:
+        """Named heuristic initial guess (``go``, ``rush`` or ``yield``)."""
+        x_stop = ctx.x_conflict - ctx.d_min - self.params.yield_margin if ctx.open else math.inf
+        return _Guess(policy, self._simulate_inputs(x0, v0, policy, x_stop))
+
+    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+        """One NLP solve from ``guess`` (implemented by the backends)."""
+        raise NotImplementedError
+
+    def _prepare(self, p: FloatArray) -> None:
+        """Backend hook called once per solve with the packed parameters."""
+
+    def _solve_staged(
+        self, p: FloatArray, x0: float, v0: float, ctx: _Context
+    ) -> tuple[_Attempt | None, list[_Attempt]]:
+        """Run the guesses in stages; return the chosen attempt and all attempts.
+
+        1. warm start (+ opposite-class guess if the decision is open);
+        2. if no attempt is a clean success (successful and within d_min), the
+           heuristics ``rush``, ``go``, ``yield`` not tried yet (skipped while
+           the previous plan already violated d_min: the violation persists);
+        3. if still none, the per-step-slack problem from the previous soft
+           plan and/or the least exposed successful attempts (or the first
+           guess and ``yield``), chosen by speed-weighted violation.
+        A violating primary plan is returned if nothing better succeeded.
+        """
+        guesses = self._guesses(x0, v0, ctx)
+        mode = self._primary_mode
+        attempts = [self._run(mode, g, p) for g in guesses]
+        chosen = self._select([a for a in attempts if not a.soft], p)
+        if chosen is not None or self.n_pedestrians == 0:
+            return chosen, attempts
+        if not self._soft_streak:
+            tried = {g.name for g in guesses}
+            for policy in ("rush", "go", "yield"):
+                if policy not in tried:
+                    attempts.append(self._run(mode, self._heuristic(policy, x0, v0, ctx), p))
+            chosen = self._select([a for a in attempts if not a.soft], p)
+            if chosen is not None:
+                return chosen, attempts
+        if self.params.soft_fallback and self._has_step_fallback:
+            ok = sorted((a for a in attempts if a.ok), key=lambda a: self._exposure(a.w, p))
+            seeds = [self._warm] if self._soft_streak and self._warm is not None else []
+            seeds += [_Guess(a.name, a.w[: self._n]) for a in ok[: 2 - len(seeds)]]
+            if not seeds:
+                seeds = [guesses[0], self._heuristic("yield", x0, v0, ctx)]
+            step = [self._run("step", g, p) for g in seeds]
+            attempts.extend(step)
+            chosen = self._select(step, p)
+        if chosen is None:  # a violating primary plan is still a valid soft plan
+            chosen = self._select(attempts, p)
+        return chosen, attempts
+
+    def solve(
+        self, x_veh: float, v_veh: float, pedestrians: PedestrianInputs | None = None
+    ) -> MpcSolution:
+        """Plan N accelerations from the current state.
+
+        Args:
+            x_veh: vehicle position along the road [m].
+            v_veh: vehicle speed [m/s], within ``params.v_init_range``.
+            pedestrians: K pedestrians (None only if K = 0).
+
+        Returns:
+            The chosen plan; ``success=False`` if no attempt succeeded (the
+            caller must then fall back, e.g. ``shifted(previous)`` or braking).
+
+        Raises:
+            ValueError: on non-finite or out-of-range inputs, naming the value.
+        """
+        t0 = time.perf_counter()
+        p = self._pack(x_veh, v_veh, pedestrians)
+        x0, v0 = float(p[0]), float(p[1])
+        ctx = self._context(x0, v0)
+        self._prepare(p)
+        chosen, attempts = self._solve_staged(p, x0, v0, ctx)
+        sol = self._solution(p, chosen, attempts, t0, ctx)
+        self._after_solve(chosen if sol.success else None, attempts, x0, v0, ctx)
+        return sol
+
+    def _after_solve(
+        self, chosen: _Attempt | None, attempts: Sequence[_Attempt], x0: float, v0: float,
+        ctx: _Context,
+    ) -> None:
+        """Update the warm start and the tracked opposite-class plan."""
+        if chosen is None:  # keep the old plans, time-aligned
+            self._warm = None if self._warm is None else self._shift_guess(self._warm)
+            self._alt = None if self._alt is None else self._shift_guess(self._alt)
+            return
+        self._warm = self._shift_warm(chosen)
+        self._soft_streak = chosen.soft
+        self._alt = None
+        if not ctx.open:
+            self._cooldown = 0
+            return
+        cls = self._passes(chosen.w[: self._n], x0, v0, ctx)
+        others = [
+            a for a in attempts
+            if a.ok and not a.soft and a is not chosen
+            and self._passes(a.w[: self._n], x0, v0, ctx) != cls
+        ]
+        if others:
+            self._alt = self._shift_warm(min(others, key=lambda a: a.cost))
+        elif any(a.name in ("rush", "yield") for a in attempts):
+            # the heuristic guess found no distinct plan: retry it only after
+            # ``alt_retry_steps`` steps (the warm plan's class is re-checked then)
+            self._cooldown = self.params.alt_retry_steps
+
+    def _select(self, attempts: Sequence[_Attempt], p: FloatArray) -> _Attempt | None:
+        """Pick the plan among successful attempts.
+
+        Hard attempts: lowest cost; the warm one wins within ``switch_tolerance``.
+        Soft attempts (d_min already violated): lowest speed-weighted violation
+        ``sum_i v(i) max(0, d_min - d(i))`` first, cost second, because a
+        vehicle standing close to a pedestrian is safer than one passing close
+        (the slack penalty alone cannot tell the two apart).
+        """
+        ok = [a for a in attempts if a.ok]
+        if not ok:
+            return None
+        if any(a.soft for a in ok):
+            expo = [self._exposure(a.w, p) for a in ok]
+            lowest = min(expo)
+            ok = [a for a, e in zip(ok, expo, strict=True) if e <= lowest + 0.01]
+        best = min(ok, key=lambda a: a.cost)
+        warm = next((a for a in ok if a.name == "warm"), None)
+        tol = self.params.switch_tolerance
+        if warm is not None and best is not warm and best.cost >= warm.cost - tol * abs(warm.cost):
+            return warm
+        return best
+
+    def _exposure(self, w: FloatArray, p: FloatArray) -> float:
+        """Speed-weighted d_min violation sum_i v(i) max(0, d_min - d(i)) [m^2/s]."""
+        n = self._n
+        xs, vs, yk, _ = self._traj(w[:n], p)
+        lp = self._last_pack
+        preds = []
+        if self.kind == "explicit":
+            preds.append(np.stack([np.broadcast_to(lp["x"][:, None], yk.shape), yk], axis=-1))
+        else:
+            preds.append(lp["pred"])
+        if lp["cv"] is not None:
+            preds.append(lp["cv"])
+        total = 0.0
+        for arr in preds:
+            d = np.hypot(xs[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
+            total += float(np.sum(vs[None, 1:] * np.maximum(lp["d_min"][:, None] - d, 0.0)))
+        return total
+
+    def _shift_warm(self, att: _Attempt) -> _Guess:
+        """Shift an accepted plan (and multipliers) one step for the next solve."""
+        n, m = self._n, self._m_dist
+        w = att.w
+        u = np.concatenate((w[1:n], w[n - 1 : n]))
+        lam_x = lam_g = None
+        if att.lam_x is not None and att.lam_g is not None:
+            lx, lg = att.lam_x, att.lam_g
+            lam_x = np.concatenate((lx[1:n], lx[n - 1 : n]))
+            # g = [v(1..N); N blocks of m distance rows]: drop step 1, repeat step N
+            lam_g = np.concatenate(
+                (lg[1:n], lg[n - 1 : n], lg[n + m :], lg[len(lg) - m :])
+            )
+        return _Guess("warm", u, lam_x, lam_g)
+
+    @staticmethod
+    def _shift_guess(g: _Guess) -> _Guess:
+        """Shift a stored guess one step (inputs only)."""
+        return _Guess(g.name, np.append(g.u[1:], g.u[-1]))
+
+    def reset(self) -> None:
+        """Forget the warm starts (call at the start of an episode)."""
+        self._warm = None
+        self._alt = None
+        self._cooldown = 0
+        self._soft_streak = False
+
+    # --------------------------------------------------------------- output
+    def _solution(
+        self,
+        p: FloatArray,
+        chosen: _Attempt | None,
+        attempts: Sequence[_Attempt],
+        t_start: float,
+        ctx: _Context,
+    ) -> MpcSolution:
+        """Assemble the (frozen, NaN-free) solution of one solve call."""
+        n, k_n = self._n, self.n_pedestrians
+        shown = chosen
+        if shown is None:  # report the last finite attempt, else zeros
+            finite = [a for a in attempts if np.all(np.isfinite(a.w))]
+            shown = finite[-1] if finite else None
+        u = shown.w[:n] if shown is not None else np.zeros(n)
+        xs, vs, ys, _ = self._traj(u, p)
+        lp = self._last_pack
+        ped = np.zeros((k_n, n + 1, 2))
+        py_out: FloatArray | None = None
+        if k_n:
+            if self.kind == "explicit":
+                py_out = ys * lp["heading"][:, None]
+                ped[:, :, 0] = lp["x"][:, None]
+                ped[:, :, 1] = py_out
+            else:
+                ped[:] = lp["pred"]
+        viol, dmin_all = 0.0, math.inf
+        preds = [ped] + ([lp["cv"]] if self.mixed and k_n else [])
+        for arr in preds:
+            d = np.hypot(xs[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
+            if d.size:
+                dmin_all = min(dmin_all, float(d.min()))
+                viol = max(viol, float(np.max(lp["d_min"][:, None] - d)))
+        status = shown.status if shown is not None else "no_attempt"
+        if chosen is None and shown is not None and shown.ok:
+            status = "rejected"
+        cost = shown.cost if shown is not None and math.isfinite(shown.cost) else math.inf
+        values_ok = bool(np.all(np.isfinite(xs)) and np.all(np.isfinite(vs)))
+        return MpcSolution(
+            accelerations=_frozen(u),
+            vehicle_states=_readonly(np.column_stack([xs, vs])),
+            pedestrian_positions=_readonly(ped),
+            pedestrian_y=None if py_out is None else _readonly(py_out),
+            cost=float(cost),
+            success=chosen is not None and values_ok and math.isfinite(cost),
+            status=status,
+            iterations=shown.iterations if shown is not None else 0,
+            solve_time_s=time.perf_counter() - t_start,
+            candidate=shown.name if shown is not None else "none",
+            n_solves=len(attempts),
+            total_iterations=sum(a.iterations for a in attempts),
+            soft=shown.soft if shown is not None else False,
+            max_violation_m=max(viol, 0.0),
+            min_distance_m=dmin_all,
+            decision_open=ctx.open,
+            dt=self.params.dt,
+        )
+
+    def evaluate_cost(
+        self, accelerations: Any, x_veh: float, v_veh: float, pedestrians: PedestrianInputs | None
+    ) -> float:
+        """Objective of eq. (4)-(5) of a given input sequence (no slack term).
+
+        Args:
+            accelerations: (N,) inputs [m/s^2].
+            x_veh: initial vehicle position [m].
+            v_veh: initial vehicle speed [m/s].
+            pedestrians: pedestrian inputs as for ``solve``.
+        """
+        if not hasattr(self, "_cost_fn"):
+            u = ca.SX.sym("u", self._n)
+            p = ca.SX.sym("p", self._np)
+            m = self._model(u, p)
+            _, f = self._constraints_and_cost(m, p, None)
+            self._cost_fn = ca.Function("mpc_cost", [u, p], [f])
+        p_num = self._pack(x_veh, v_veh, pedestrians)
+        return float(self._cost_fn(np.asarray(accelerations, dtype=float), p_num))
+
+
+def _finite_scalar(name: str, value: Any) -> float:
+    """Convert to float, raising ValueError naming ``name`` if not finite."""
+    try:
+        out = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}={value!r} is not a real number") from exc
+    if not math.isfinite(out):
+        raise ValueError(f"{name}={out} is not finite")
+    return out
+
+
+# ---------------------------------------------------------------------------
+# fast solver
+# ---------------------------------------------------------------------------
+class MpcProblem(_ProblemBase):
+    """Fast MPC: sqpmethod + daqp + Gauss-Newton, built once, solved with params.
+
+    Args:
+        params: MPC parameters.
+        kind: ``"explicit"`` (sigmoid pedestrian inside the optimisation) or
+            ``"implicit"`` (given pedestrian predictions).
+        n_pedestrians: K, fixed at build time (0..20).
+        mixed: add a constant-velocity prediction per pedestrian.
+        fault_injection: ``"status"`` or ``"nan"`` to force failures (tests).
+    """
+
+    def __init__(
+        self,
+        params: MpcParams,
+        kind: str = "explicit",
+        n_pedestrians: int = 1,
+        mixed: bool = False,
+        fault_injection: FaultInjection = None,
+    ) -> None:
+        super().__init__(params, kind, n_pedestrians, mixed)
+        if fault_injection not in (None, "status", "nan"):
+            raise ValueError(f"fault_injection={fault_injection!r} must be None, 'status' or 'nan'")
+        self.fault_injection = fault_injection
+        # primary: one slack per pedestrian (QPs stay feasible from any guess);
+        # fallback: one slack per step, used when d_min is violated
+        modes = ["linf", "step"] if n_pedestrians else ["none"]
+        self._primary_mode = modes[0]
+        self._has_step_fallback = "step" in modes
+        self._solvers = {mode: self._build_solver(mode) for mode in modes}
+        self._buffers = {mode: _Buffered(fn) for mode, fn in self._solvers.items()}
+        for mode, buf in self._buffers.items():
+            for i, b in enumerate(self._bounds(mode)):
+                buf.args[2 + i][:] = b  # lbx, ubx, lbg, ubg never change
+
+    def _build_solver(self, mode: str) -> ca.Function:
+        """Create the sqpmethod solver for slack layout ``mode``."""
+        prm = self.params
+        n = self._n
+        ns = self._n_slack[mode]
+        u = ca.SX.sym("u", n)
+        s = ca.SX.sym("s", ns) if ns else None
+        p = ca.SX.sym("p", self._np)
+        m = self._model(u, p)
+        g, f = self._constraints_and_cost(m, p, s, mode)
+        w = u if s is None else ca.vertcat(u, s)
+        nw = w.numel()
+        # Gauss-Newton Hessian: 2 (w1 I + w2 Lv^T Lv) + 2 Jd^T Jd (+ 2 w_l2 I on s)
+        lv = prm.dt * np.tril(np.ones((n, n)))
+        h_const = 2.0 * (prm.w_acc * np.eye(n) + prm.w_speed * lv.T @ lv)
+        wm = ca.MX.sym("x", nw)
+        pm = ca.MX.sym("p", self._np)
+        lf = ca.MX.sym("lam_f")
+        lg = ca.MX.sym("lam_g", g.numel())
+        h_uu: Any = ca.DM(h_const)
+        if m["r_dist"]:
+            jd = ca.Function("mpc_jd", [u, p], [ca.jacobian(ca.vertcat(*m["r_dist"]), u)])
+            jdm = jd(wm[:n], pm)
+            h_uu = h_uu + 2.0 * ca.mtimes(jdm.T, jdm)
+        h = lf * h_uu
+        if s is not None:
+            h = ca.diagcat(h, lf * ca.DM(2.0 * prm.slack_l2_weight * np.eye(ns)))
+        hess = ca.Function(
+            "mpc_hess_gn", [wm, pm, lf, lg], [h], ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"]
+        )
+        opts = {
+            "qpsol": "daqp",
+            # the slacks keep every QP feasible; a numerically failed QP shows
+            # up as a non-success status or non-finite values, checked in _run
+            "qpsol_options": {"error_on_fail": False},
+            "hess_lag": hess,
+            "max_iter": prm.soft_max_sqp_iter if mode == "step" else prm.max_sqp_iter,
+            "min_step_size": prm.min_step,
+            "tol_pr": prm.tol_primal,
+            "tol_du": prm.tol_dual,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        name = f"mpc_sqp_{mode}"
+        return ca.nlpsol(name, "sqpmethod", {"x": w, "p": p, "f": f, "g": g}, opts)
+
+    def _feasible(self, buf: _Buffered, w: FloatArray) -> bool:
+        """Do the solver's output x and g satisfy all bounds (tolerance 10 tol_pr)?"""
+        tol = 10.0 * self.params.tol_primal
+        _, _, lbx, ubx, lbg, ubg, _, _ = buf.args
+        g = buf.res[2]
+        return bool(
+            np.all(w >= lbx - tol) and np.all(w <= ubx + tol)
+            and np.all(g >= lbg - tol) and np.all(g <= ubg + tol)
+        )
+
+    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+        """One sqpmethod solve from ``guess`` with slack layout ``mode``."""
+        n = self._n
+        buf = self._buffers[mode]
+        x0, _, _, _, _, _, lam_x0, lam_g0 = buf.args
+        x0[:n] = guess.u
+        x0[n:] = 0.0
+        buf.args[1][:] = p
+        lam_x0[:] = 0.0
+        if guess.lam_x is not None:
+            lam_x0[:n] = guess.lam_x
+        lam_g0[:] = 0.0 if guess.lam_g is None else guess.lam_g
+        buf()
+        st = buf.stats()
+        w = buf.res[0].copy()
+        cost = float(buf.res[1][0])
+        if self.fault_injection == "nan":
+            w[:] = np.nan
+            cost = math.nan
+        status = str(st.get("return_status", "unknown"))
+        ok = bool(st.get("success", False)) or status in _ACCEPTED_STATUS
+        finite = bool(np.all(np.isfinite(w))) and math.isfinite(cost)
+        slack = float(np.max(w[n:])) if finite and w.size > n else 0.0
+        if not finite:
+            ok = False
+            status = f"{status}:non-finite"
+        elif ok and not self._feasible(buf, w):
+            ok = False
+            status = f"{status}:infeasible"
+        elif (
+            not ok
+            and status == "Maximum_Iterations_Exceeded"
+            and self.params.accept_feasible_iterate
+            and (slack <= self._slack_tol or mode == "step")
+            and self._feasible(buf, w)
+        ):
+            # real-time-iteration semantics: a feasible iterate is a valid plan
+            # (for the per-step fallback: a valid soft plan, ranked by exposure)
+            ok = True
+            status = "Maximum_Iterations_Exceeded:feasible"
+        if self.fault_injection == "status":
+            ok, status = False, "Injected_Failure"
+        return _Attempt(
+            name=guess.name,
+            w=w,
+            cost=cost,
+            ok=ok,
+            status=status,
+            iterations=int(st.get("iter_count", 0)),
+            soft=slack > self._slack_tol,
+            lam_x=buf.res[3][:n].copy() if finite else None,
+            lam_g=buf.res[4].copy() if finite else None,
+        )
+
+
+# ---------------------------------------------------------------------------
+# reference: plain casadi.Opti + Ipopt
+# ---------------------------------------------------------------------------
+class ReferenceOptiProblem(_ProblemBase):
+    """Reference solver: the same problem as a plain ``casadi.Opti`` + Ipopt NLP.
+
+    Multiple shooting (states are decision variables, the dynamics equality
+    constraints), exact Hessian, Ipopt defaults (tol 1e-8), always with the
+    slacked distance constraint (same optimum as the hard one when feasible,
+    exact L1 penalty).  It uses the same initial guesses and plan selection as
+    :class:`MpcProblem`, with a primal warm start only.
+    """
+
+    def __init__(
+        self, params: MpcParams, kind: str = "explicit", n_pedestrians: int = 1, mixed: bool = False
+    ) -> None:
+        super().__init__(params, kind, n_pedestrians, mixed)
+        self._primary_mode = "step"
+        self._has_step_fallback = False
+        prm = self.params
+        n, k_n = self._n, self.n_pedestrians
+        opti = ca.Opti()
+        self._opti = opti
+        self._u = opti.variable(n)
+        self._xv = opti.variable(n + 1)
+        self._vv = opti.variable(n + 1)
+        self._p = opti.parameter(self._np)
+        self._s = opti.variable(self._n_slack["step"]) if self._n_slack["step"] else None
+        p = self._p
+        opti.subject_to(self._xv[0] == p[0])
+        opti.subject_to(self._vv[0] == p[1])
+        base = [2 + k * self._stride for k in range(k_n)]
+        self._yv: list[Any] = []
+        self._vyv: list[Any] = []
+        if kind == "explicit":
+            for b in base:
+                yk, vyk = opti.variable(n + 1), opti.variable(n + 1)
+                opti.subject_to(yk[0] == p[b + 1])
+                opti.subject_to(vyk[0] == p[b + 2])
+                self._yv.append(yk)
+                self._vyv.append(vyk)
+        cost: Any = 0
+        for i in range(n):
+            x1, v1 = _vehicle_step(self._xv[i], self._vv[i], self._u[i], prm.dt)
+            opti.subject_to(self._xv[i + 1] == x1)  # eq. (3): vehicle dynamics
+            opti.subject_to(self._vv[i + 1] == v1)
+            for k, b in enumerate(base if kind == "explicit" else []):
+                y1, vy1 = _ped_step(
+                    self._yv[k][i], self._vyv[k][i], self._xv[i], self._vv[i], p[b], p[b + 3],
+                    prm.ped_character, prm.ttc_speed_eps, prm.dt,
+                )
+                opti.subject_to(self._yv[k][i + 1] == y1)  # eq. (1)-(3): pedestrian model
+                opti.subject_to(self._vyv[k][i + 1] == vy1)
+            cost = cost + prm.w_acc * self._u[i] ** 2  # eq. (5a)
+            cost = cost + prm.w_speed * (self._vv[i + 1] - prm.v_ref) ** 2  # eq. (5b)
+            x = self._xv[i + 1]
+            for k, b in enumerate(base):
+                o = b + _PED_BASE
+                d2s = []
+                if kind == "explicit":
+                    d2s.append((x - p[b]) ** 2 + self._yv[k][i + 1] ** 2)  # eq. (6)
+                else:
+                    d2s.append((x - p[o + 2 * i]) ** 2 + p[o + 2 * i + 1] ** 2)  # eq. (9)-(10)
+                    o += 2 * n
+                if mixed:
+                    d2s.append((x - p[o + 2 * i]) ** 2 + p[o + 2 * i + 1] ** 2)  # const. velocity
+                for e in d2s:
+                    cost = cost + prm.w_dist * p[b + 4] / (e + prm.dist_sq_floor) ** 2  # eq. (5c)
+                    assert self._s is not None
+                    # eq. (6c), slacked: dx^2 + dy^2 + s >= d_min^2
+                    opti.subject_to(e + self._s[i] >= p[b + 5] ** 2)
+        opti.subject_to(opti.bounded(prm.v_min, self._vv[1:], prm.v_max))  # eq. (6d)
+        opti.subject_to(opti.bounded(prm.a_min, self._u, prm.a_max))  # eq. (6e)
+        if self._s is not None:
+            opti.subject_to(self._s >= 0)
+            cost = cost + prm.slack_l1_weight * ca.sum1(self._s)
+            cost = cost + prm.slack_l2_weight * ca.sumsqr(self._s)
+        opti.minimize(cost)
+        opti.solver(
+            "ipopt",
+            {"print_time": False},
+            {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter},
+        )
+
+    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+        """One Ipopt solve from ``guess`` (primal guess only; ``mode`` unused)."""
+        opti = self._opti
+        xs, vs, yarr, vyarr = self._traj(guess.u, p)
+        opti.set_initial(self._u, guess.u)
+        opti.set_initial(self._xv, xs)
+        opti.set_initial(self._vv, vs)
+        if self.kind == "explicit" and self.n_pedestrians:
+            for k in range(self.n_pedestrians):
+                opti.set_initial(self._yv[k], yarr[k])
+                opti.set_initial(self._vyv[k], vyarr[k])
+        if self._s is not None:
+            opti.set_initial(self._s, 0.0)
+        sol = opti.solve_limited()
+        st = opti.stats()
+        u = np.atleast_1d(np.asarray(sol.value(self._u), dtype=float)).ravel()
+        s = (
+            np.atleast_1d(np.asarray(sol.value(self._s), dtype=float)).ravel()
+            if self._s is not None
+            else np.zeros(0)
+        )
+        cost = float(sol.value(opti.f))
+        status = str(st.get("return_status", "unknown"))
+        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(u)))
+        return _Attempt(
+            name=guess.name,
+            w=np.concatenate([u, s]),
+            cost=cost,
+            ok=ok and math.isfinite(cost),
+            status=status,
+            iterations=int(st.get("iter_count", 0)),
+            soft=bool(np.any(s > self._slack_tol)),
+        )
+
+    def _prepare(self, p: FloatArray) -> None:
+        """Set the Opti parameter vector."""
+        self._opti.set_value(self._p, p)
+
+
+def solve_reference_opti(
+    params: MpcParams,
+    kind: str,
+    x_veh: float,
+    v_veh: float,
+    pedestrians: PedestrianInputs | None,
+    n_pedestrians: int | None = None,
+    mixed: bool = False,
+) -> MpcSolution:
+    """One-shot reference solve (builds a :class:`ReferenceOptiProblem`; slow).
+
+    Args:
+        params: MPC parameters.
+        kind: ``"explicit"`` or ``"implicit"``.
+        x_veh: vehicle position [m].
+        v_veh: vehicle speed [m/s].
+        pedestrians: pedestrian inputs.
+        n_pedestrians: K; default ``len(pedestrians.x)``.
+        mixed: add the constant-velocity prediction.
+    """
+    k_n = n_pedestrians
+    if k_n is None:
+        k_n = 0 if pedestrians is None else len(np.atleast_1d(pedestrians.x))
+    return ReferenceOptiProblem(params, kind, k_n, mixed).solve(x_veh, v_veh, pedestrians)
+
