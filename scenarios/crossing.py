@@ -45,4 +45,6 @@ def paper_mixed() -> Scenario:
         description="Table II: per episode an SFM pedestrian or a constant-speed walker.",
         pedestrian_model="mixed",
         initial=InitialStateDistribution(constant_speed_probability=0.5),
+        # both MPCs add a constant-speed prediction of each pedestrian (paper Sec. IV-B)
+        controller_overrides={"explicit-mpc": {"mixed": 1.0}, "implicit-mpc": {"mixed": 1.0}},
     )
