@@ -17,8 +17,15 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# The paper's two evaluations (Tables I and II) with the shipped (tuned) parameters:
+# 100 held-out runs x 3 controllers x 2 scenarios, a report with plots, and one Rerun
+# recording per controller of a representative run (the one with the median J).
+CONTROLLERS := rule-based,implicit-mpc,explicit-mpc
 demo: $(STAMP)
-	$(BIN)/negotiation run --scenario crossing --seed 0 --rrd results/demo.rrd
+	$(BIN)/negotiation evaluate --scenario paper-sfm --controllers $(CONTROLLERS) --runs 100 \
+	  --seed 0 --out results/paper-sfm --record
+	$(BIN)/negotiation evaluate --scenario paper-mixed --controllers $(CONTROLLERS) --runs 100 \
+	  --seed 0 --out results/paper-mixed --record
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -29,6 +36,8 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/negotiation bench env
+	$(BIN)/negotiation bench pedestrians
+	$(BIN)/negotiation bench mpc
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

@@ -15,7 +15,11 @@ import importlib
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
-from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.controller import (
+    MpcVehicle,
+    controller_params_for,
+    mpc_params_for,
+)
 from negotiation.agents.protocol import AgentFactory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
@@ -47,7 +51,10 @@ def _mpc(kind: str) -> AgentFactory:
     def factory(agent_name: str, scenario: Scenario) -> MpcVehicle:
         overrides = scenario.overrides_for(name)
         mixed = bool(overrides.pop("mixed", False))
-        return MpcVehicle(scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides))
+        return MpcVehicle(
+            scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides),
+            controller=controller_params_for(overrides),
+        )
 
     return factory
 
@@ -59,8 +66,9 @@ VEHICLES: dict[str, AgentFactory] = {
     "implicit-mpc": _mpc("implicit"),
 }
 """Built-in vehicle controllers by name. Each reads its overrides from the scenario;
-an MPC's overrides are ``MpcParams`` fields plus ``mixed`` (1: also keep the distance
-against a constant-speed prediction, the paper's second evaluation)."""
+an MPC's overrides are ``MpcParams`` and ``MpcControllerParams`` fields plus ``mixed``
+(1: also keep the distance against a constant-speed prediction, the paper's second
+evaluation)."""
 
 TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     "cruise": {"gain": (0.1, 5.0, True)},

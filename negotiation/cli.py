@@ -8,28 +8,22 @@ import sys
 from collections.abc import Sequence
 from dataclasses import asdict
 
-from negotiation.actions import VEHICLE
-
 
 def _run(args: argparse.Namespace) -> int:
-    from negotiation.agents.registry import pedestrian_factory, vehicle_factory
     from negotiation.env import SharedSpaceEnv
-    from negotiation.rollout import run_episode
+    from negotiation.rollout import build_agents, run_episode
     from negotiation.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
-    vehicle = vehicle_factory(args.vehicle)
     pedestrian_name = args.pedestrian or scenario.pedestrian_model
-    pedestrian = pedestrian_factory(pedestrian_name)
+    env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians)
+    agents = build_agents(env, args.vehicle, pedestrian_name)
     recorder = None
     if args.rrd or args.spawn:
         from negotiation.recording import Recorder
 
         recorder = Recorder.to_file(args.rrd) if args.rrd else Recorder.spawn()
-    env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians, recorder=recorder)
-    agents = {VEHICLE: vehicle(VEHICLE, env.scenario)}
-    for name in env.pedestrian_agents:
-        agents[name] = pedestrian(name, env.scenario)
+        env.recorder = recorder
     metrics = run_episode(env, agents, seed=args.seed)
     if recorder is not None:
         recorder.close()
@@ -159,7 +153,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("negotiation: interrupted; nothing written", file=sys.stderr)
         return 130
-    files = write_report(result, args.out or Path("results") / scenario.name)
+    out = Path(args.out or Path("results") / scenario.name)
+    files = write_report(result, out)
+    if args.record:
+        from negotiation.evaluation import record_representative_runs
+
+        for controller, path in record_representative_runs(result, scenario, out).items():
+            print(f"recording of {controller}'s median-J run: {path}", file=sys.stderr)
     print(table_caption(result))
     print()
     print(markdown_table(result), end="")
@@ -278,6 +278,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--trajectories", type=int, default=3, metavar="K",
                             help="first K runs plotted (default: 3)")
     evaluation.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluation.add_argument("--record", action="store_true",
+                            help="also write <out>/<controller>.rrd: a Rerun recording of each "
+                                 "controller's representative run (the one with the median J)")
     evaluation.set_defaults(handler=_evaluate)
 
     tuning = commands.add_parser(

@@ -37,6 +37,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -548,3 +549,30 @@ def _pool_or(executor: Executor | None, jobs: int) -> Iterator[Executor]:
         return
     with worker_pool(jobs) as pool:
         yield pool
+
+
+def representative_run(result: EvaluationResult, controller: str) -> RunResult:
+    """The run of ``controller`` whose J is the median (the lower one for an even count)."""
+    runs = sorted(result.runs_of(controller), key=lambda run: (run.j_overall, run.run))
+    if not runs:
+        raise ValueError(f"no runs of controller {controller!r} in this evaluation")
+    return runs[(len(runs) - 1) // 2]
+
+
+def record_representative_runs(
+    result: EvaluationResult, scenario: Scenario, out_dir: str | Path
+) -> dict[str, Path]:
+    """Replay each controller's representative run into ``<out_dir>/<controller>.rrd``."""
+    from negotiation.recording import Recorder
+    from negotiation.rollout import build_agents
+
+    paths = {}
+    for controller in result.controllers:
+        run = representative_run(result, controller)
+        path = Path(out_dir) / f"{controller.replace(':', '_')}.rrd"
+        recorder = Recorder.to_file(path)
+        env = SharedSpaceEnv(scenario, recorder=recorder)
+        run_episode(env, build_agents(env, controller), seed=run.seed)
+        recorder.close()
+        paths[controller] = path
+    return paths

@@ -10,8 +10,27 @@ import numpy as np
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import Agent
+from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
+
+
+def build_agents(
+    env: SharedSpaceEnv, vehicle: str, pedestrian: str | None = None
+) -> dict[str, Agent]:
+    """One agent per seat: the vehicle controller ``vehicle`` and the pedestrian policy.
+
+    Args:
+        env: the env whose seats to fill.
+        vehicle: vehicle controller name (registry, entry point or ``module:attribute``).
+        pedestrian: pedestrian policy name; default: the scenario's ``pedestrian_model``.
+    """
+    scenario = env.scenario
+    agents: dict[str, Agent] = {VEHICLE: vehicle_factory(vehicle)(VEHICLE, scenario)}
+    policy = pedestrian_factory(pedestrian or scenario.pedestrian_model)
+    for name in env.pedestrian_agents:
+        agents[name] = policy(name, scenario)
+    return agents
 
 
 def run_episode(

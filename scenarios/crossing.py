@@ -35,6 +35,16 @@ def paper_sfm() -> Scenario:
         name="paper-sfm",
         description="Table I: the crossing with SFM pedestrians and the paper's perturbations.",
         pedestrian_model="social-force",
+        # tuned: negotiation tune --controller NAME --scenario paper-sfm --trials 50 --seed 0
+        controller_overrides={
+            "explicit-mpc": {"w_acc": 0.3378684968835466, "w_speed": 0.08283466420360791,
+                             "w_dist": 131.81439290831884},
+            "implicit-mpc": {"w_acc": 0.45134018206952436, "w_speed": 0.05825597698606011,
+                             "w_dist": 62.8634439476438},
+            "rule-based": {"target_speed": 5.706222403459903, "high_intention": 0.9947481037335199,
+                           "medium_intention": 0.18138335035897551,
+                           "stop_gain": 2.3128059433797348},
+        },
     )
 
 
@@ -45,6 +55,10 @@ def paper_mixed() -> Scenario:
         description="Table II: per episode an SFM pedestrian or a constant-speed walker.",
         pedestrian_model="mixed",
         initial=InitialStateDistribution(constant_speed_probability=0.5),
-        # both MPCs add a constant-speed prediction of each pedestrian (paper Sec. IV-B)
-        controller_overrides={"explicit-mpc": {"mixed": 1.0}, "implicit-mpc": {"mixed": 1.0}},
+        # both MPCs add a constant-speed prediction of each pedestrian (paper Sec. IV-B), and
+        # lower the intention only of pedestrians who wait (a walker may not be rational)
+        controller_overrides={
+            "explicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3},
+            "implicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3},
+        },
     )

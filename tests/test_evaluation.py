@@ -186,3 +186,13 @@ def test_bad_evaluate_input_is_a_clear_cli_error(
     err = capsys.readouterr().err
     assert err.startswith("negotiation: error: ")
     assert message in err
+
+
+def test_record_writes_one_recording_per_controller(tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--scenario", "crossing", "--controllers", "cruise,rule-based",
+                 "--runs", "3", "--jobs", "1", "--quiet", "--out", str(out), "--record"]) == 0
+    for controller in ("cruise", "rule-based"):
+        assert (out / f"{controller}.rrd").stat().st_size > 1000
+    assert "median-J run" in capsys.readouterr().err

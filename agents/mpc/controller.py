@@ -14,6 +14,7 @@ range, YIELD or GO derived from the plan, the plan itself, the command.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -56,6 +57,10 @@ class MpcControllerParams:
     # [m] floor on the lowered d_min of eq. (8): half the vehicle's width plus the body radius
     # (0.9 + 0.27 m) plus 0.2 m, so a lowered plan never grazes a pedestrian who walks on
     lowered_distance_floor: float = 1.37
+    # [m/s] lowering applies only to a pedestrian walking towards the road no faster than
+    # this; the paper lowers for any speed (inf). With constant-speed walkers about
+    # (paper-mixed: 0.3 m/s) only those who wait are lowered: motion beats the signal
+    lowering_max_speed: float = math.inf
     interaction_range: float = 30.0  # [m] eHMI READY while a pedestrian is this close along x
     yield_speed_drop: float = 1.0  # [m/s] a plan that slows this much below v_now is a YIELD
     crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
@@ -70,6 +75,11 @@ class MpcControllerParams:
         require_positive(
             "MpcControllerParams.lowered_distance_floor", self.lowered_distance_floor, "m"
         )
+        if not self.lowering_max_speed > 0.0:
+            raise ValueError(
+                "MpcControllerParams.lowering_max_speed must be > 0 m/s (inf: any speed), got "
+                f"{self.lowering_max_speed!r}"
+            )
         require_positive("MpcControllerParams.interaction_range", self.interaction_range, "m")
         require_positive("MpcControllerParams.yield_speed_drop", self.yield_speed_drop, "m/s")
         require_in_range(
@@ -78,6 +88,15 @@ class MpcControllerParams:
         require_in_range(
             "MpcControllerParams.max_soft_violation", self.max_soft_violation, 0.0, 1.0, "m"
         )
+
+
+CONTROLLER_FIELDS = frozenset(f.name for f in dataclasses.fields(MpcControllerParams))
+
+
+def controller_params_for(overrides: Mapping[str, float]) -> MpcControllerParams:
+    """Controller parameters with the overrides that name ``MpcControllerParams`` fields."""
+    chosen: dict[str, Any] = {k: v for k, v in overrides.items() if k in CONTROLLER_FIELDS}
+    return MpcControllerParams(**chosen)
 
 
 def mpc_params_for(scenario: Scenario, overrides: Mapping[str, float]) -> MpcParams:
@@ -90,11 +109,12 @@ def mpc_params_for(scenario: Scenario, overrides: Mapping[str, float]) -> MpcPar
         a_min=v.min_acceleration,
         a_max=v.max_acceleration,
     )
+    overrides = {k: v for k, v in overrides.items() if k not in CONTROLLER_FIELDS}
     unknown = set(overrides) - {f.name for f in dataclasses.fields(MpcParams)}
     if unknown:
         raise ValueError(
             f"unknown MPC parameters {sorted(unknown)}; allowed: "
-            f"{[f.name for f in dataclasses.fields(MpcParams)]}"
+            f"{[f.name for f in dataclasses.fields(MpcParams)] + sorted(CONTROLLER_FIELDS)}"
         )
     return dataclasses.replace(base, **overrides)
 
@@ -163,16 +183,22 @@ class MpcVehicle:
 
     # -- inputs -----------------------------------------------------------------------
 
-    def lowered(self, zones: NDArray[np.int64], intention: NDArray[np.float64]) -> tuple[
-        NDArray[np.float64], NDArray[np.float64]
-    ]:
-        """``w3`` scale and ``d_min`` [m] per pedestrian after eq. (7)-(8)."""
+    def lowered(
+        self, zones: NDArray[np.int64], intention: NDArray[np.float64],
+        pedestrians: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``w3`` scale and ``d_min`` [m] per pedestrian after eq. (7)-(8).
+
+        Lowered are the pedestrians in the near zone who wait: their speed towards
+        the road is at most ``lowering_max_speed``.
+        """
         n = zones.shape[0]
         if not self.controller.intention_lowering:
             return np.ones(n), np.full(n, self.params.d_min)
         factor = np.maximum(intention, self.controller.min_lowered_intention)
-        near = zones == Zone.NEAR
-        scale = np.where(near, factor, 1.0)
+        towards_road = -np.sign(pedestrians[:, 1]) * pedestrians[:, 3]  # [m/s]
+        waiting = (zones == Zone.NEAR) & (towards_road <= self.controller.lowering_max_speed)
+        scale = np.where(waiting, factor, 1.0)
         floor = min(self.controller.lowered_distance_floor, self.params.d_min)
         return scale, np.maximum(self.params.d_min * scale, floor)
 
@@ -206,7 +232,7 @@ class MpcVehicle:
         x, speed, _ = observation["vehicle"].tolist()
         pedestrians = observation["pedestrians"]
         intention = observation["intention"]
-        scale, d_min = self.lowered(observation["zones"], intention)
+        scale, d_min = self.lowered(observation["zones"], intention, pedestrians)
         predicted = (
             self.sfm_prediction(x, speed, pedestrians, intention)
             if self.kind == "implicit" else None
