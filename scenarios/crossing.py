@@ -56,9 +56,17 @@ def paper_mixed() -> Scenario:
         pedestrian_model="mixed",
         initial=InitialStateDistribution(constant_speed_probability=0.5),
         # both MPCs add a constant-speed prediction of each pedestrian (paper Sec. IV-B), and
-        # lower the intention only of pedestrians who wait (a walker may not be rational)
+        # lower the intention only of pedestrians who wait (a walker may not be rational);
+        # tuned: negotiation tune --controller NAME --scenario paper-mixed --trials 50 --seed 0
         controller_overrides={
-            "explicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3},
-            "implicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3},
+            "explicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3,
+                             "w_acc": 0.06750701016929873, "w_speed": 71.63306553725988,
+                             "w_dist": 5.920013357919838},
+            "implicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3,
+                             "w_acc": 51.0198964584343, "w_speed": 19.767833642831267,
+                             "w_dist": 899.4729828145413},
+            "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
+                           "medium_intention": 0.025071179278694886,
+                           "stop_gain": 3.243823443301982},
         },
     )
