@@ -15,11 +15,7 @@ import importlib
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
-from negotiation.agents.mpc.controller import (
-    MpcVehicle,
-    controller_params_for,
-    mpc_params_for,
-)
+from negotiation.agents.mpc.controller import MpcVehicle
 from negotiation.agents.protocol import AgentFactory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
@@ -46,15 +42,8 @@ def _rule_based(agent_name: str, scenario: Scenario) -> RuleBasedVehicle:
 
 
 def _mpc(kind: str) -> AgentFactory:
-    name = f"{kind}-mpc"
-
     def factory(agent_name: str, scenario: Scenario) -> MpcVehicle:
-        overrides = scenario.overrides_for(name)
-        mixed = bool(overrides.pop("mixed", False))
-        return MpcVehicle(
-            scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides),
-            controller=controller_params_for(overrides),
-        )
+        return MpcVehicle.from_scenario(scenario, kind)
 
     return factory
 

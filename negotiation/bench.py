@@ -126,6 +126,7 @@ class MpcTiming:
 
     variant: str  # explicit | explicit-mixed
     solver: str  # fast | reference
+    tuned: bool  # the scenario's tuned weights (else the defaults)
     scenario: str
     episodes: int
     solves: int
@@ -136,26 +137,29 @@ class MpcTiming:
     collisions: int
 
 
-def bench_mpc(seeds: int = 20, reference: bool = True) -> list[MpcTiming]:
+def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> list[MpcTiming]:
     """Closed-loop episodes of ``paper-sfm`` (and ``paper-mixed`` for the mixed variant).
 
-    Every configuration plays the same ``seeds`` episodes; the solve time is the
-    wall time of the MPC's ``solve`` (all its multistart attempts) per step.
+    The explicit MPC runs with the default weights (``tuned``: the scenario's
+    shipped ones), once with the fast solver and once with the ``casadi.Opti`` +
+    Ipopt reference. Every
+    configuration plays the same ``seeds`` episodes; the solve time is the wall
+    time of the MPC's ``solve`` (all its multistart attempts) per step.
     """
     from negotiation.agents.mpc.controller import MpcVehicle
     from negotiation.agents.registry import pedestrian_factory
     from negotiation.rollout import run_episode
 
-    configurations = [("explicit", "paper-sfm", False, "fast")]
-    if reference:
-        configurations.append(("explicit", "paper-sfm", False, "reference"))
-    configurations.append(("explicit-mixed", "paper-mixed", True, "fast"))
-    if reference:
-        configurations.append(("explicit-mixed", "paper-mixed", True, "reference"))
+    solvers = ("fast", "reference") if reference else ("fast",)
+    configurations = [
+        (variant, scenario_name, solver)
+        for variant, scenario_name in (("explicit", "paper-sfm"), ("explicit-mixed", "paper-mixed"))
+        for solver in solvers
+    ]
     rows = []
-    for variant, scenario_name, mixed, solver in configurations:
+    for variant, scenario_name, solver in configurations:
         env = SharedSpaceEnv(get_scenario(scenario_name))
-        vehicle = MpcVehicle(env.scenario, "explicit", mixed=mixed, solver=solver)
+        vehicle = MpcVehicle.from_scenario(env.scenario, "explicit", solver=solver, tuned=tuned)
         pedestrian = pedestrian_factory(env.scenario.pedestrian_model)(
             "pedestrian_0", env.scenario
         )
@@ -170,7 +174,7 @@ def bench_mpc(seeds: int = 20, reference: bool = True) -> list[MpcTiming]:
             collisions += int(metrics.collided)
         millis = np.array(times) * 1e3
         rows.append(MpcTiming(
-            variant=variant, solver=solver, scenario=scenario_name, episodes=seeds,
+            variant=variant, solver=solver, tuned=tuned, scenario=scenario_name, episodes=seeds,
             solves=int(millis.size), median_ms=float(np.median(millis)),
             p99_ms=float(np.percentile(millis, 99)), mean_j=float(np.mean(scores)),
             fallbacks=fallbacks, collisions=collisions,

@@ -94,7 +94,7 @@ def _play(args: argparse.Namespace) -> int:
 def _bench_mpc(args: argparse.Namespace) -> int:
     from negotiation.bench import bench_mpc
 
-    rows = bench_mpc(seeds=args.seeds, reference=not args.no_reference)
+    rows = bench_mpc(seeds=args.seeds, reference=not args.no_reference, tuned=args.tuned)
     by = {(row.variant, row.solver): row for row in rows}
     comparisons = []
     for variant, target_ms in (("explicit", 1.0), ("explicit-mixed", 2.0)):
@@ -114,7 +114,9 @@ def _bench_mpc(args: argparse.Namespace) -> int:
         print(json.dumps({"runs": [asdict(row) for row in rows], "comparison": comparisons},
                          indent=2))
         return 0
-    print(f"closed-loop MPC solves, {args.seeds} seeds each (N = 30, dt = 0.1 s)")
+    weights = "the scenarios' tuned" if args.tuned else "default"
+    print(f"closed-loop MPC solves, {args.seeds} seeds each (N = 30, dt = 0.1 s), {weights} "
+          "weights")
     for row in rows:
         print(f"  {row.variant:<15} {row.solver:<9} on {row.scenario:<11}: median "
               f"{row.median_ms:7.3f} ms, p99 {row.p99_ms:7.3f} ms over {row.solves} solves; "
@@ -238,6 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "configuration (default: 20)")
     bench.add_argument("--no-reference", action="store_true",
                        help="mpc: skip the casadi.Opti + Ipopt reference")
+    bench.add_argument("--tuned", action="store_true",
+                       help="mpc: the scenarios' tuned weights instead of the defaults")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     bench.set_defaults(handler=_bench)
 

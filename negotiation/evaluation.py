@@ -48,7 +48,7 @@ from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import Action, Agent
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
-from negotiation.rollout import run_episode
+from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
 
 START_METHOD = "forkserver"
@@ -399,13 +399,10 @@ def _trajectory(vehicle: _TimedVehicle, env: SharedSpaceEnv) -> Trajectory:
 
 def _play_chunk(chunk: _Chunk) -> list[RunResult]:
     """Build the env and agents here, in the worker, and play the chunk's runs in order."""
-    scenario = chunk.scenario
-    env = SharedSpaceEnv(scenario)
-    vehicle = _TimedVehicle(vehicle_factory(chunk.controller)(VEHICLE, scenario))
-    pedestrian = pedestrian_factory(scenario.pedestrian_model)
-    agents: dict[str, Agent] = {VEHICLE: vehicle}
-    for name in env.pedestrian_agents:
-        agents[name] = pedestrian(name, scenario)
+    env = SharedSpaceEnv(chunk.scenario)
+    agents = build_agents(env, chunk.controller)
+    vehicle = _TimedVehicle(agents[VEHICLE])
+    agents[VEHICLE] = vehicle
     results = []
     for run, seed in chunk.runs:
         vehicle.keep_trajectory = run < chunk.trajectory_runs
@@ -564,7 +561,6 @@ def record_representative_runs(
 ) -> dict[str, Path]:
     """Replay each controller's representative run into ``<out_dir>/<controller>.rrd``."""
     from negotiation.recording import Recorder
-    from negotiation.rollout import build_agents
 
     paths = {}
     for controller in result.controllers:

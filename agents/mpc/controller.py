@@ -172,6 +172,28 @@ class MpcVehicle:
         self.last_solution: MpcSolution | None = None
         self._plan: MpcSolution | None = None
 
+    @classmethod
+    def from_scenario(
+        cls, scenario: Scenario, kind: str, solver: str = "fast", tuned: bool = True
+    ) -> MpcVehicle:
+        """The ``<kind>-mpc`` controller with the scenario's overrides.
+
+        Args:
+            scenario: the scenario; its overrides give ``mixed``, controller choices and,
+                if ``tuned``, the tuned ``MpcParams`` (weights).
+            kind: ``"explicit"`` or ``"implicit"``.
+            solver: ``"fast"`` or ``"reference"``.
+            tuned: use the scenario's ``MpcParams`` overrides; False keeps the defaults.
+        """
+        overrides = scenario.overrides_for(f"{kind}-mpc")
+        mixed = bool(overrides.pop("mixed", False))
+        if not tuned:
+            overrides = {k: v for k, v in overrides.items() if k in CONTROLLER_FIELDS}
+        return cls(
+            scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides),
+            controller=controller_params_for(overrides), solver=solver,
+        )
+
     def reset(self, seed: int | None = None) -> None:
         """Forget plans, warm starts and counters."""
         self.problem.reset()
