@@ -22,10 +22,12 @@ install: $(STAMP)
 # recording per controller of a representative run (the one with the median J).
 CONTROLLERS := rule-based,implicit-mpc,explicit-mpc
 demo: $(STAMP)
+	@start=$$(date +%s); \
 	$(BIN)/negotiation evaluate --scenario paper-sfm --controllers $(CONTROLLERS) --runs 100 \
-	  --seed 0 --out results/paper-sfm --record
+	  --seed 0 --out results/paper-sfm --record && \
 	$(BIN)/negotiation evaluate --scenario paper-mixed --controllers $(CONTROLLERS) --runs 100 \
-	  --seed 0 --out results/paper-mixed --record
+	  --seed 0 --out results/paper-mixed --record && \
+	echo "make demo: both evaluations and recordings in $$(( $$(date +%s) - start )) s"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

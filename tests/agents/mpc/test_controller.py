@@ -5,6 +5,7 @@ import pytest
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.agents.sfm_pedestrian import SocialForcePedestrian
 from negotiation.agents.simple import ConstantSpeedPedestrian
@@ -132,16 +133,26 @@ def test_a_plan_with_nan_is_rejected() -> None:
     assert np.isfinite(action["plan"]).all()
 
 
-@pytest.mark.parametrize("name", ["explicit-mpc", "implicit-mpc"])
-def test_no_collision_over_100_seeds_of_paper_sfm(name: str) -> None:
+@pytest.mark.parametrize("kind", ["explicit", "implicit"])
+def test_no_collision_over_100_seeds_of_paper_sfm_with_untuned_weights(kind: str) -> None:
     scenario = get_scenario("paper-sfm")
     env = SharedSpaceEnv(scenario)
-    vehicle = vehicle_factory(name)(VEHICLE, env.scenario)
+    vehicle = MpcVehicle(env.scenario, kind)  # default MpcParams: the untuned weights
+    assert vehicle.params.w_dist == MpcParams().w_dist
     pedestrian = SocialForcePedestrian("pedestrian_0", env.scenario)
     results = [run_episode(env, {VEHICLE: vehicle, "pedestrian_0": pedestrian}, seed)
                for seed in range(100)]
     assert sum(r.collided for r in results) == 0
     assert sum(r.truncated for r in results) == 0
+
+
+@pytest.mark.parametrize("name", ["explicit-mpc", "implicit-mpc"])
+def test_shipped_controllers_read_the_scenarios_tuned_weights(name: str) -> None:
+    scenario = get_scenario("paper-mixed")
+    vehicle = vehicle_factory(name)(VEHICLE, scenario)
+    assert isinstance(vehicle, MpcVehicle) and vehicle.problem.mixed
+    assert vehicle.params.w_dist == scenario.controller_overrides[name]["w_dist"]
+    assert vehicle.controller.lowering_max_speed == 0.3
 
 
 def test_mixed_variant_keeps_clear_of_a_constant_speed_walker() -> None:
