@@ -9,9 +9,10 @@ values); tactical plans are stacked and checked at once.
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,14 +27,29 @@ VEHICLE_FIELDS = frozenset(
 )
 PEDESTRIAN_FIELDS = frozenset({"velocity", "intention", "decision", "plan", "plan_length"})
 
+_VEHICLE_NAMES = (VEHICLE,)
+_N_DECISIONS = len(PedestrianDecision)
+_N_EHMI = len(Ehmi)
+_N_VEHICLE_DECISIONS = len(VehicleDecision)
+
+
 def pedestrian_name(index: int) -> str:
     """Agent name of pedestrian ``index``."""
     return f"pedestrian_{index}"
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleSignals:
-    """The vehicle's checked action."""
+@functools.cache
+def _pedestrian_names(n: int) -> tuple[str, ...]:
+    """Names of pedestrians ``0 … n-1`` (cached: built once, not on every step)."""
+    return tuple(pedestrian_name(k) for k in range(n))
+
+
+class VehicleSignals(NamedTuple):
+    """The vehicle's checked action.
+
+    Built on every step, so a named tuple: immutable and typed like a frozen
+    dataclass at a quarter of the construction cost.
+    """
 
     acceleration: float  # [m/s^2]
     emergency_brake: bool
@@ -43,9 +59,8 @@ class VehicleSignals:
     plan_length: int
 
 
-@dataclass(frozen=True, slots=True)
-class PedestrianSignals:
-    """The pedestrians' checked actions, stacked over pedestrians."""
+class PedestrianSignals(NamedTuple):
+    """The pedestrians' checked actions, stacked over pedestrians (a named tuple, see above)."""
 
     velocity: NDArray[np.float64]  # (N, 2) [m/s]
     intention: NDArray[np.float64]  # (N,) [-]
@@ -105,40 +120,44 @@ def _velocity(name: str, value: Any, limit: float) -> tuple[float, float]:
 
 
 def _plans(
-    names: Sequence[str], actions: Sequence[Mapping[str, Any]], horizon: int
-) -> tuple[NDArray[np.float64], list[int]]:
-    """Tactical plans ``(len, H, 2)`` with rows past ``plan_length`` zeroed, and the lengths."""
-    lengths = [
-        _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
-        for name, action in zip(names, actions, strict=True)
-    ]
+    names: Sequence[str],
+    actions: Sequence[Mapping[str, Any]],
+    horizon: int,
+    lengths: Sequence[int],
+) -> NDArray[np.float64]:
+    """Tactical plans ``(len, H, 2)`` with rows past ``plan_length`` zeroed.
+
+    ``lengths`` are the checked ``plan_length`` of each action.
+    """
     sending = [i for i, length in enumerate(lengths) if length]
     if not sending:
-        return np.zeros((len(names), horizon, 2)), lengths
+        return np.zeros((len(names), horizon, 2))
     given = [actions[i].get("plan", ()) for i in sending]
     for i, plan in zip(sending, given, strict=True):
-        if np.shape(plan) != (horizon, 2):
+        shape = plan.shape if type(plan) is np.ndarray else np.shape(plan)
+        if shape != (horizon, 2):
             raise ValueError(
                 f"{names[i]}.plan must have shape ({horizon}, 2) when plan_length is "
                 f"{lengths[i]}, got {np.shape(plan)}"
             )
     stacked = np.array(given, dtype=np.float64)
-    if min(lengths[i] for i in sending) < horizon:
-        valid = np.arange(horizon)[None, :, None] < np.array([lengths[i] for i in sending])[
-            :, None, None
-        ]
+    sent_lengths = [lengths[i] for i in sending]
+    if min(sent_lengths) < horizon:  # full plans (the usual case) need no zeroing
+        valid = np.arange(horizon)[None, :, None] < np.array(sent_lengths)[:, None, None]
         stacked = np.where(valid, stacked, 0.0)
-    if not np.isfinite(stacked).all():
+    # a finite sum proves every value finite (NaN and inf propagate); only a non-finite
+    # sum, which an overflow of large finite values can give too, needs the exact check
+    if not math.isfinite(stacked.sum()) and not np.isfinite(stacked).all():
         finite = np.isfinite(stacked).all(axis=(1, 2))
         bad = sending[int(np.flatnonzero(~finite)[0])]
         raise ValueError(
             f"{names[bad]}.plan holds a non-finite value in its first {lengths[bad]} rows"
         )
     if len(sending) == len(names):
-        return stacked, lengths
+        return stacked
     plans = np.zeros((len(names), horizon, 2))
     plans[sending] = stacked
-    return plans, lengths
+    return plans
 
 
 def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> VehicleSignals:
@@ -149,8 +168,7 @@ def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> Vehic
     horizon = scenario.plan_horizon
     length = _choice(VEHICLE, "plan_length", get("plan_length", 0), horizon + 1)
     if length:
-        plans, _ = _plans([VEHICLE], [action], horizon)
-        plan = plans[0]
+        plan = _plans(_VEHICLE_NAMES, (action,), horizon, (length,))[0]
     else:
         plan = np.zeros((horizon, 2))
     return VehicleSignals(
@@ -159,8 +177,8 @@ def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> Vehic
             v.max_acceleration,
         ),
         emergency_brake=bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2)),
-        ehmi=_choice(VEHICLE, "ehmi", get("ehmi", 0), len(Ehmi)),
-        decision=_choice(VEHICLE, "decision", get("decision", 0), len(VehicleDecision)),
+        ehmi=_choice(VEHICLE, "ehmi", get("ehmi", 0), _N_EHMI),
+        decision=_choice(VEHICLE, "decision", get("decision", 0), _N_VEHICLE_DECISIONS),
         plan=plan,
         plan_length=length,
     )
@@ -172,18 +190,21 @@ def check_pedestrian_actions(
     """Check the actions of all pedestrians and stack them in pedestrian order."""
     horizon = scenario.plan_horizon
     v_max = scenario.pedestrian.max_speed
-    names = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
+    names = _pedestrian_names(scenario.n_pedestrians)
     given = [actions[name] for name in names]
     velocities = []
     intentions = []
     decisions = []
-    n_decisions = len(PedestrianDecision)
+    lengths = []
     for name, action in zip(names, given, strict=True):
         _check_fields(name, action, PEDESTRIAN_FIELDS, "velocity")
         velocities.append(_velocity(name, action["velocity"], v_max))
         intentions.append(_number(name, "intention", action.get("intention", 0.0), 0.0, 1.0))
-        decisions.append(_choice(name, "decision", action.get("decision", 0), n_decisions))
-    plans, lengths = _plans(names, given, horizon)
+        decisions.append(_choice(name, "decision", action.get("decision", 0), _N_DECISIONS))
+    # plan lengths after all scalars, so a bad scalar is reported before a bad plan length
+    for name, action in zip(names, given, strict=True):
+        lengths.append(_choice(name, "plan_length", action.get("plan_length", 0), horizon + 1))
+    plans = _plans(names, given, horizon, lengths)
     return PedestrianSignals(
         velocity=np.array(velocities),
         intention=np.array(intentions),
