@@ -8,7 +8,7 @@ receiver sees the silent value (NONE, OFF, intention 0, no plan) and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,9 +22,8 @@ TACTICAL = int(Level.TACTICAL)
 OPERATIONAL = int(Level.OPERATIONAL)
 
 
-@dataclass(frozen=True, slots=True)
-class Delivery:
-    """What reached each side in one step.
+class Delivery(NamedTuple):
+    """What reached each side in one step (a named tuple: built on every step).
 
     Attributes:
         channel_open: ``(N, 4)`` levels open (1) on each vehicle-pedestrian channel.
@@ -46,6 +45,13 @@ class Delivery:
     ehmi: NDArray[np.integer]
     vehicle_decision: NDArray[np.integer]
     vehicle_plan_length: NDArray[np.integer]
+
+
+def _filled(n: int, value: int) -> NDArray[np.int64]:
+    """``(n,)`` copies of ``value``; empty + fill costs half of ``np.full`` on small arrays."""
+    array = np.empty(n, dtype=np.int64)
+    array.fill(value)
+    return array
 
 
 def deliver(
@@ -71,9 +77,9 @@ def deliver(
             pedestrian_decision=pedestrians.decision,
             pedestrian_plan=pedestrians.plan,
             pedestrian_plan_length=pedestrians.plan_length,
-            ehmi=np.full(zones.shape, vehicle.ehmi),
-            vehicle_decision=np.full(zones.shape, vehicle.decision),
-            vehicle_plan_length=np.full(zones.shape, vehicle.plan_length),
+            ehmi=_filled(zones.size, vehicle.ehmi),
+            vehicle_decision=_filled(zones.size, vehicle.decision),
+            vehicle_plan_length=_filled(zones.size, vehicle.plan_length),
         )
     cooperation = open_[:, COOPERATION]
     strategic = open_[:, STRATEGIC]

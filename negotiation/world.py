@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,9 +40,10 @@ class WorldState:
     zones: NDArray[np.int64]
 
 
-@dataclass(frozen=True, slots=True)
-class Contact:
+class Contact(NamedTuple):
     """How the vehicle and the pedestrians stand relative to each other.
+
+    A named tuple (immutable, typed): it is built on every step.
 
     Attributes:
         clearance: ``(N,)`` gap between footprint and each pedestrian's body [m].
@@ -95,18 +97,22 @@ def world_step(
 def contact(world: WorldState, scenario: Scenario) -> Contact:
     """Clearances, collision, passing and open conflicts of a world state."""
     radius = scenario.pedestrian.radius
-    positions = world.positions
-    gap = footprint_clearance(world.vehicle.x, scenario.vehicle, positions) - radius
-    rear = world.vehicle.x - scenario.vehicle.half_length
-    behind = positions[:, 0] + radius < rear
-    collided = bool(gap.min() <= 0.0)
     vehicle = scenario.vehicle
+    half_length = vehicle.half_length
+    vehicle_x = world.vehicle.x
+    positions = world.positions
+    gap = footprint_clearance(vehicle_x, vehicle, positions)
+    gap -= radius  # in place: the clearance array is ours
+    collided = bool(gap.min() <= 0.0)
+    # every body is behind the rear iff the foremost one is: x + r is monotone in x, so
+    # max(x) + r < rear gives the same verdict as testing each pedestrian
+    passed = bool(positions[:, 0].max() + radius < vehicle_x - half_length)
     return Contact(
         clearance=np.maximum(gap, 0.0) if collided else gap,
         collided=collided,
-        passed=bool(behind.all()),
+        passed=passed,
         ttc=time_to_collision(
-            world.vehicle.x, world.vehicle.speed, positions, world.velocities,
-            vehicle.half_length, vehicle.half_width, radius, scenario.scoring,
+            vehicle_x, world.vehicle.speed, positions, world.velocities,
+            half_length, vehicle.half_width, radius, scenario.scoring,
         ),
     )

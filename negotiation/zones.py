@@ -73,5 +73,8 @@ class ZoneGeometry:
             zone codes (``Zone`` values), shape ``(N,)``.
 
         """
-        # searchsorted puts a value equal to a bound into the inner zone
-        return np.searchsorted((self.road_half_width, self.near_zone_edge), np.abs(y))
+        # searchsorted puts a value equal to a bound into the inner zone; the method of an
+        # array skips np.searchsorted's conversion of a tuple (half the cost on small input)
+        bounds = np.array((self.road_half_width, self.near_zone_edge))
+        zones: NDArray[np.int64] = bounds.searchsorted(np.abs(y))
+        return zones
