@@ -115,6 +115,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             self._observation_spaces[name] = pedestrian_observation
         self._gating_table = _frozen(scenario.gating.table)
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
+        self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
         self._rng = np.random.default_rng()
         self._world: WorldState | None = None
         self._initial: InitialState | None = None
@@ -206,7 +207,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._tracker.update(touch.ttc, world.vehicle.acceleration, touch.clearance)
         self._world = world
         terminated = touch.collided or touch.passed
-        truncated = not terminated and world.step >= self.scenario.max_steps
+        truncated = not terminated and world.step >= self._max_steps
         if self.recorder is not None:
             self.recorder.log_step(
                 StepRecord(
@@ -301,23 +302,28 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 "plan_length": delivery.pedestrian_plan_length,
             }
         emergency = int(emergency_brake)
-        tactical = delivery.vehicle_plan_length
+        # per-pedestrian scalars as Python ints in one call each, not one index per pedestrian
+        zone_codes = zones.tolist()
+        ehmi = delivery.ehmi.tolist()
+        decisions = delivery.vehicle_decision.tolist()
+        tactical = delivery.vehicle_plan_length.tolist()
+        live = set(self.agents)
         for k, name in enumerate(self.pedestrian_agents):
-            if name not in self.agents:
+            if name not in live:
                 continue
             observations[name] = {
                 "time": time,
                 "self": states[k],
                 "persona": self._personas[k],
-                "zone": int(zones[k]),
+                "zone": zone_codes[k],
                 "vehicle": vehicle_state,
                 "pedestrians": states,
                 "zones": zones,
                 "channel_open": channel_open[k],
-                "ehmi": int(delivery.ehmi[k]),
-                "decision": int(delivery.vehicle_decision[k]),
+                "ehmi": ehmi[k],
+                "decision": decisions[k],
                 "plan": vehicle_plan if tactical[k] else self._silent_plan,
-                "plan_length": int(tactical[k]),
+                "plan_length": tactical[k],
                 "emergency_brake": emergency,
             }
         return observations
