@@ -69,7 +69,7 @@ def deliver(
         pedestrians: the pedestrians' signals.
 
     """
-    open_ = gating_table[zones]
+    open_ = gating_table.take(zones, axis=0)  # take: a third of the cost of fancy indexing
     if open_.all():  # every level open on every channel: everything is delivered
         return Delivery(
             channel_open=open_,
