@@ -99,9 +99,14 @@ def _number(name: str, field: str, value: Any, low: float, high: float) -> float
 
 def _choice(name: str, field: str, value: Any, n: int) -> int:
     """One value of a Discrete(n) space."""
-    if isinstance(value, np.ndarray) and value.size == 1 and value.dtype.kind in "iub":
+    # a plain int, the usual case, is told apart by its type alone before the isinstance tests
+    plain = type(value) is int
+    if (
+        not plain and isinstance(value, np.ndarray) and value.size == 1
+        and value.dtype.kind in "iub"
+    ):
         value = value.item()
-    if not isinstance(value, (int, np.integer)) or not 0 <= value < n:
+    if not (plain or isinstance(value, (int, np.integer))) or not 0 <= value < n:
         raise ValueError(f"{name}.{field} must be an integer in [0, {n - 1}], got {value!r}")
     return int(value)
 
