@@ -10,7 +10,6 @@ values); tactical plans are stacked and checked at once.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -150,9 +149,7 @@ def _plans(
     if min(sent_lengths) < horizon:  # full plans (the usual case) need no zeroing
         valid = np.arange(horizon)[None, :, None] < np.array(sent_lengths)[:, None, None]
         stacked = np.where(valid, stacked, 0.0)
-    # a finite sum proves every value finite (NaN and inf propagate); only a non-finite
-    # sum, which an overflow of large finite values can give too, needs the exact check
-    if not math.isfinite(stacked.sum()) and not np.isfinite(stacked).all():
+    if not np.isfinite(stacked).all():
         finite = np.isfinite(stacked).all(axis=(1, 2))
         bad = sending[int(np.flatnonzero(~finite)[0])]
         raise ValueError(
