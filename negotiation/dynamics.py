@@ -125,8 +125,9 @@ def pedestrian_step(
     velocities = commanded_velocities
     speed_squared = (velocities * velocities).sum(axis=1)
     if speed_squared.max() > params.max_speed**2:
-        speed = np.sqrt(speed_squared)
-        velocities = velocities * np.minimum(1.0, params.max_speed / speed)[:, None]
+        # a standing pedestrian beside a fast one: its speed floor keeps the division finite
+        speed = np.maximum(np.sqrt(speed_squared), params.max_speed)
+        velocities = velocities * (params.max_speed / speed)[:, None]
     return positions + velocities * dt, velocities
 
 

@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pytest
 
@@ -69,3 +71,12 @@ def test_footprint_clearance() -> None:
 def test_bad_vehicle_params_are_rejected(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         VehicleParams(**kwargs)
+
+
+def test_speed_cap_with_a_standing_pedestrian_warns_nothing() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, velocities = pedestrian_step(
+            np.zeros((2, 2)), np.array([[0.0, 0.0], [3.0, 0.0]]), PedestrianParams(), 0.1
+        )
+    assert velocities.tolist() == [[0.0, 0.0], [2.5, 0.0]]
