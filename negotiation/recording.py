@@ -151,13 +151,13 @@ class Recorder:
         zones = record.zones_at_send
         n = open_.shape[0]
 
+        def status(level: Level, k: int) -> str:
+            if open_[k, level]:
+                return "delivered"
+            return f"dropped: {Zone(int(zones[k])).name.lower()} zone"
+
         def receivers(level: Level) -> str:
-            parts = []
-            for k in range(n):
-                status = "delivered" if open_[k, level] else (
-                    f"dropped: {Zone(int(zones[k])).name.lower()} zone")
-                parts.append(f"{pedestrian_name(k)} {status}")
-            return "; ".join(parts)
+            return "; ".join(f"{pedestrian_name(k)} {status(level, k)}" for k in range(n))
 
         def text(level: Level, sender: str, message: str, delivered: bool) -> None:
             log(f"levels/{level.label}/{sender}",
@@ -189,21 +189,16 @@ class Recorder:
         # each pedestrian -> the vehicle
         for k in range(n):
             name = pedestrian_name(k)
-            zone = Zone(int(zones[k])).name.lower()
-
-            def status(level: Level, k: int = k, zone: str = zone) -> str:
-                return "delivered" if open_[k, level] else f"dropped: {zone} zone"
-
             text(Level.COOPERATION, name,
-                 f"intention {sent_p.intention[k]:.2f} -> vehicle {status(Level.COOPERATION)}",
+                 f"intention {sent_p.intention[k]:.2f} -> vehicle {status(Level.COOPERATION, k)}",
                  bool(open_[k, Level.COOPERATION]))
             text(Level.STRATEGIC, name,
                  f"{PedestrianDecision(int(sent_p.decision[k])).name} -> vehicle "
-                 f"{status(Level.STRATEGIC)}", bool(open_[k, Level.STRATEGIC]))
+                 f"{status(Level.STRATEGIC, k)}", bool(open_[k, Level.STRATEGIC]))
             length = int(sent_p.plan_length[k])
             if length:
                 text(Level.TACTICAL, name,
-                     f"path of {length} steps -> vehicle {status(Level.TACTICAL)}",
+                     f"path of {length} steps -> vehicle {status(Level.TACTICAL, k)}",
                      bool(open_[k, Level.TACTICAL]))
                 log(f"levels/tactical/{name}/plan",
                     rr.LineStrips2D([sent_p.plan[k, :length]],
