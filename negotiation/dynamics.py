@@ -7,7 +7,9 @@ Pedestrians are point masses that follow a commanded velocity up to a speed cap.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -71,9 +73,11 @@ class PedestrianParams:
         require_positive("PedestrianParams.max_speed", self.max_speed, "m/s")
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleState:
-    """State of the vehicle: position [m], speed [m/s], applied acceleration [m/s^2]."""
+class VehicleState(NamedTuple):
+    """State of the vehicle: position [m], speed [m/s], applied acceleration [m/s^2].
+
+    A named tuple (immutable, typed): a new one is built on every step.
+    """
 
     x: float
     speed: float
@@ -132,19 +136,26 @@ def pedestrian_step(
 
 
 def footprint_clearance(
-    vehicle_x: float, params: VehicleParams, positions: NDArray[np.float64]
+    offsets: NDArray[np.float64], params: VehicleParams
 ) -> NDArray[np.float64]:
     """Distance from each point to the vehicle's rectangular footprint.
 
     Args:
-        vehicle_x: centre of the footprint on ``y = 0`` [m].
+        offsets: ``(N, 2)`` points relative to the footprint's centre [m].
         params: vehicle shape.
-        positions: ``(N, 2)`` points [m].
 
     Returns:
         ``(N,)`` distances [m], 0 for points inside the footprint.
 
     """
-    along = np.maximum(np.abs(positions[:, 0] - vehicle_x) - params.half_length, 0.0)
-    across = np.maximum(np.abs(positions[:, 1]) - params.half_width, 0.0)
-    return np.hypot(along, across)
+    outside = np.abs(offsets)
+    outside -= (params.half_length, params.half_width)
+    np.maximum(outside, 0.0, out=outside)
+    return np.hypot(outside[:, 0], outside[:, 1])
+
+
+def clearance_of(offset_x: float, offset_y: float, params: VehicleParams) -> float:
+    """``footprint_clearance`` of one point in plain floats (cheaper for a few) [m]."""
+    along = max(abs(offset_x) - params.half_length, 0.0)
+    across = max(abs(offset_y) - params.half_width, 0.0)
+    return math.hypot(along, across)

@@ -204,7 +204,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             self.scenario,
         )
         touch = contact(world, self.scenario)
-        self._tracker.update(touch.ttc, world.vehicle.acceleration, touch.clearance)
+        self._tracker.update(touch.ttc, world.vehicle.acceleration, touch.closest)
         self._world = world
         terminated = touch.collided or touch.passed
         truncated = not terminated and world.step >= self._max_steps

@@ -51,55 +51,84 @@ class ScoreParams:
 
 
 def time_to_collision(
-    vehicle_x: float,
-    vehicle_speed: float,
-    positions: NDArray[np.float64],
+    offsets: NDArray[np.float64],
     velocities: NDArray[np.float64],
-    half_length: float,
-    half_width: float,
-    radius: float,
+    vehicle_speed: float,
+    reach: NDArray[np.float64],
     params: ScoreParams,
 ) -> NDArray[np.float64]:
     """Kinematic TTC of the crossing conflict with each pedestrian, capped.
 
+    The conflict is a slab test in the vehicle's frame: the body is inside the
+    footprint grown by its radius while ``|offset + closing * t| <= reach`` holds
+    on both axes, with the closing velocity ``(-v_vehicle, vy_pedestrian)``.
+
     Args:
-        vehicle_x: vehicle position (centre) [m].
+        offsets: ``(N, 2)`` pedestrian positions relative to the vehicle's centre [m].
+        velocities: ``(N, 2)`` pedestrian velocities [m/s] (only ``vy`` counts).
         vehicle_speed: vehicle speed along +x [m/s].
-        positions: ``(N, 2)`` pedestrian positions [m].
-        velocities: ``(N, 2)`` pedestrian velocities [m/s].
-        half_length: half the vehicle's length [m].
-        half_width: half the vehicle's width [m].
-        radius: pedestrian body radius [m].
+        reach: ``(2,)`` half length and half width of the footprint, each grown by
+            the pedestrian's radius [m].
         params: metric constants.
 
     Returns:
         ``(N,)`` TTC [s] in ``[0, ttc_cap]``.
     """
-    x = positions[:, 0]
-    y = positions[:, 1]
-    front = vehicle_x + half_length + radius  # the footprint, grown by the body radius
-    rear = vehicle_x - half_length - radius
-    if vehicle_speed > params.speed_floor:
-        vehicle_in = (x - front) / vehicle_speed
-        vehicle_out = (x - rear) / vehicle_speed
-    else:  # standing: covers the body for ever if it does now, else never
-        covered = (x <= front) & (x >= rear)
-        vehicle_in = np.where(covered, -np.inf, np.inf)
-        vehicle_out = -vehicle_in
-    band = half_width + radius
-    vy = velocities[:, 1]
-    # crossing times of the band's edges; with vy = 0 IEEE division gives the right
-    # infinities: (-inf, inf) for a body standing inside the band, empty otherwise (a
-    # creeping body, |vy| tiny, enters the band beyond ttc_cap: the same verdict)
+    closing = velocities.copy()
+    # slower than the floor the vehicle stands: it covers the body for ever if it does now
+    closing[:, 0] = -vehicle_speed if vehicle_speed > params.speed_floor else 0.0
+    # crossing times of the slab edges; a zero closing speed gives the right IEEE
+    # infinities: (-inf, inf) for a body inside the slab, empty otherwise (a creeping
+    # body, |vy| tiny, enters beyond ttc_cap: the same verdict)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        edge_low = (-band - y) / vy
-        edge_high = (band - y) / vy
-    pedestrian_in = np.fmin(edge_low, edge_high)  # fmin/fmax drop the NaN of 0/0
-    pedestrian_out = np.fmax(edge_low, edge_high)
-    start = np.maximum(np.maximum(vehicle_in, pedestrian_in), 0.0)
-    end = np.minimum(vehicle_out, pedestrian_out)
-    ttc = np.where(end >= start, start, params.ttc_cap)
-    return np.minimum(ttc, params.ttc_cap)
+        low = (-reach - offsets) / closing
+        high = (reach - offsets) / closing
+    # fmin/fmax drop the NaN of 0/0 (a body exactly on an edge of a standing slab)
+    entry = np.maximum.reduce(np.fmin(low, high), axis=1)
+    exit_ = np.minimum.reduce(np.fmax(low, high), axis=1)
+    np.maximum(entry, 0.0, out=entry)  # only conflicts ahead count
+    ttc = np.where(exit_ >= entry, entry, params.ttc_cap)
+    return np.minimum(ttc, params.ttc_cap, out=ttc)
+
+
+def _slab(offset: float, closing: float, reach: float) -> tuple[float, float]:
+    """Times [s] a coordinate moving at ``closing`` is inside ``[-reach, reach]``.
+
+    The scalar twin of one axis of ``time_to_collision``, to the same IEEE verdicts:
+    without motion the interval is everything (strictly inside) or empty.
+    """
+    if closing == 0.0:
+        return (-math.inf, math.inf) if -reach < offset < reach else (math.inf, -math.inf)
+    low = (-reach - offset) / closing
+    high = (reach - offset) / closing
+    return (low, high) if low <= high else (high, low)
+
+
+def time_to_collision_of(
+    offset_x: float,
+    offset_y: float,
+    velocity_y: float,
+    vehicle_speed: float,
+    reach: tuple[float, float],
+    params: ScoreParams,
+) -> float:
+    """``time_to_collision`` of one pedestrian in plain floats (cheaper for a few).
+
+    Args:
+        offset_x: pedestrian position relative to the vehicle's centre, along x [m].
+        offset_y: the same across [m].
+        velocity_y: the pedestrian's lateral velocity [m/s].
+        vehicle_speed: vehicle speed along +x [m/s].
+        reach: footprint half length and half width, each grown by the body radius [m].
+        params: metric constants.
+
+    """
+    closing = -vehicle_speed if vehicle_speed > params.speed_floor else 0.0
+    entry_x, exit_x = _slab(offset_x, closing, reach[0])
+    entry_y, exit_y = _slab(offset_y, velocity_y, reach[1])
+    entry = max(entry_x, entry_y, 0.0)
+    ttc = entry if min(exit_x, exit_y) >= entry else params.ttc_cap
+    return min(ttc, params.ttc_cap)
 
 
 def score(
@@ -142,15 +171,12 @@ class MetricsTracker:
         self.min_clearance = math.inf
 
     def update(
-        self,
-        ttc: NDArray[np.float64],
-        vehicle_acceleration: float,
-        clearance: NDArray[np.float64],
+        self, ttc: NDArray[np.float64], vehicle_acceleration: float, closest: float
     ) -> None:
-        """Fold one step in: TTC [s], the vehicle's acceleration [m/s^2], clearances [m]."""
-        self.ttc_min = min(self.ttc_min, ttc.min())
+        """Fold one step in: TTCs [s], the vehicle's acceleration [m/s^2], smallest gap [m]."""
+        self.ttc_min = min(self.ttc_min, float(np.minimum.reduce(ttc)))
         self.max_abs_acceleration = max(self.max_abs_acceleration, abs(vehicle_acceleration))
-        self.min_clearance = min(self.min_clearance, clearance.min())
+        self.min_clearance = min(self.min_clearance, closest)
 
     def result(
         self, total_time: float, collided: bool, passed: bool, truncated: bool

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -10,11 +11,12 @@ from numpy.typing import NDArray
 
 from negotiation.dynamics import (
     VehicleState,
+    clearance_of,
     footprint_clearance,
     pedestrian_step,
     vehicle_step,
 )
-from negotiation.metrics import time_to_collision
+from negotiation.metrics import time_to_collision, time_to_collision_of
 from negotiation.scenarios.base import InitialState, Scenario
 
 
@@ -47,6 +49,7 @@ class Contact(NamedTuple):
 
     Attributes:
         clearance: ``(N,)`` gap between footprint and each pedestrian's body [m].
+        closest: the smallest of those gaps [m].
         collided: the footprint touches a pedestrian.
         passed: the vehicle's rear is past every pedestrian.
         ttc: ``(N,)`` time-to-collision with each pedestrian [s] (see ``negotiation.metrics``).
@@ -54,9 +57,18 @@ class Contact(NamedTuple):
     """
 
     clearance: NDArray[np.float64]
+    closest: float
     collided: bool
     passed: bool
     ttc: NDArray[np.float64]
+
+
+@functools.lru_cache(maxsize=16)
+def _reach(half_length: float, half_width: float, radius: float) -> NDArray[np.float64]:
+    """``(2,)`` half extents of the footprint grown by the body radius [m] (built once)."""
+    reach = np.array((half_length + radius, half_width + radius))
+    reach.flags.writeable = False
+    return reach
 
 
 def initial_world(initial: InitialState, scenario: Scenario) -> WorldState:
@@ -94,25 +106,67 @@ def world_step(
     )
 
 
+# up to this many pedestrians the contact is computed in plain floats: numpy's per-call
+# overhead (~0.3-1 µs on arrays of a few elements) outweighs its loop below it
+SCALAR_CONTACT_MAX = 4
+
+
 def contact(world: WorldState, scenario: Scenario) -> Contact:
     """Clearances, collision, passing and open conflicts of a world state."""
-    radius = scenario.pedestrian.radius
-    vehicle = scenario.vehicle
-    half_length = vehicle.half_length
-    vehicle_x = world.vehicle.x
-    positions = world.positions
-    gap = footprint_clearance(vehicle_x, vehicle, positions)
-    gap -= radius  # in place: the clearance array is ours
-    collided = bool(gap.min() <= 0.0)
+    if world.positions.shape[0] <= SCALAR_CONTACT_MAX:
+        return contact_scalar(world, scenario)
+    return contact_vectorised(world, scenario)
+
+
+def _contact(
+    gap: NDArray[np.float64], closest: float, front_offset: float, ttc: NDArray[np.float64],
+    scenario: Scenario,
+) -> Contact:
+    """The verdicts from the gaps less the radius [m] and the foremost body's x offset [m]."""
+    collided = closest <= 0.0
     # every body is behind the rear iff the foremost one is: x + r is monotone in x, so
     # max(x) + r < rear gives the same verdict as testing each pedestrian
-    passed = bool(positions[:, 0].max() + radius < vehicle_x - half_length)
+    passed = front_offset + scenario.pedestrian.radius < -scenario.vehicle.half_length
     return Contact(
         clearance=np.maximum(gap, 0.0) if collided else gap,
+        closest=max(closest, 0.0),
         collided=collided,
         passed=passed,
-        ttc=time_to_collision(
-            vehicle_x, world.vehicle.speed, positions, world.velocities,
-            half_length, vehicle.half_width, radius, scenario.scoring,
-        ),
+        ttc=ttc,
     )
+
+
+def contact_vectorised(world: WorldState, scenario: Scenario) -> Contact:
+    """``contact`` in numpy, for many pedestrians."""
+    radius = scenario.pedestrian.radius
+    vehicle = scenario.vehicle
+    offsets = world.positions - (world.vehicle.x, 0.0)  # in the vehicle's frame
+    gap = footprint_clearance(offsets, vehicle)
+    gap -= radius  # in place: the clearance array is ours
+    ttc = time_to_collision(
+        offsets, world.velocities, world.vehicle.speed,
+        _reach(vehicle.half_length, vehicle.half_width, radius), scenario.scoring,
+    )
+    return _contact(
+        gap, float(np.minimum.reduce(gap)), float(np.maximum.reduce(offsets[:, 0])), ttc,
+        scenario,
+    )
+
+
+def contact_scalar(world: WorldState, scenario: Scenario) -> Contact:
+    """``contact`` in plain floats, one pedestrian at a time, for a few pedestrians."""
+    radius = scenario.pedestrian.radius
+    vehicle = scenario.vehicle
+    vehicle_x = world.vehicle.x
+    speed = world.vehicle.speed
+    reach = (vehicle.half_length + radius, vehicle.half_width + radius)
+    scoring = scenario.scoring
+    gaps = []
+    ttcs = []
+    offsets_x = []
+    for (x, y), (_, vy) in zip(world.positions.tolist(), world.velocities.tolist(), strict=True):
+        dx = x - vehicle_x
+        offsets_x.append(dx)
+        gaps.append(clearance_of(dx, y, vehicle) - radius)
+        ttcs.append(time_to_collision_of(dx, y, vy, speed, reach, scoring))
+    return _contact(np.array(gaps), min(gaps), max(offsets_x), np.array(ttcs), scenario)

@@ -56,8 +56,8 @@ def test_pedestrian_speed_is_capped() -> None:
 
 def test_footprint_clearance() -> None:
     params = VehicleParams(length=4.0, width=2.0)
-    points = np.array([[0.0, 0.0], [5.0, 0.0], [2.0, 4.0], [5.0, 5.0]])
-    assert footprint_clearance(0.0, params, points) == pytest.approx([0.0, 3.0, 3.0, 5.0])
+    offsets = np.array([[0.0, 0.0], [5.0, 0.0], [2.0, 4.0], [-5.0, -5.0]])  # from the centre
+    assert footprint_clearance(offsets, params) == pytest.approx([0.0, 3.0, 3.0, 5.0])
 
 
 @pytest.mark.parametrize(

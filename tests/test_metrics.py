@@ -8,9 +8,10 @@ HALF_LENGTH, HALF_WIDTH, RADIUS = 2.0, 1.0, 0.5
 
 def ttc(vehicle_x: float, speed: float, positions: list, velocities: list,
         params: ScoreParams | None = None) -> np.ndarray:
-    return time_to_collision(vehicle_x, speed, np.array(positions, dtype=float),
-                             np.array(velocities, dtype=float), HALF_LENGTH, HALF_WIDTH,
-                             RADIUS, params or ScoreParams())
+    offsets = np.array(positions, dtype=float) - (vehicle_x, 0.0)
+    reach = np.array((HALF_LENGTH + RADIUS, HALF_WIDTH + RADIUS))
+    return time_to_collision(offsets, np.array(velocities, dtype=float), speed, reach,
+                             params or ScoreParams())
 
 
 def test_ttc_is_when_the_occupancy_intervals_start_to_overlap() -> None:

@@ -1,0 +1,55 @@
+"""The world's contact: the plain-float path for a few pedestrians equals the numpy one."""
+
+import numpy as np
+import pytest
+
+from negotiation.dynamics import VehicleState
+from negotiation.scenarios import get_scenario
+from negotiation.world import WorldState, contact_scalar, contact_vectorised
+from negotiation.zones import Zone
+
+SCENARIO = get_scenario("crossing")
+
+
+def world(vehicle_x: float, speed: float, positions: np.ndarray, velocities: np.ndarray
+          ) -> WorldState:
+    zones = np.full(len(positions), int(Zone.SAFE), dtype=np.int64)
+    return WorldState(0, 0.0, VehicleState(vehicle_x, speed), positions, velocities, zones)
+
+
+def assert_same_contact(state: WorldState) -> None:
+    scalar = contact_scalar(state, SCENARIO)
+    vectorised = contact_vectorised(state, SCENARIO)
+    assert scalar.collided == vectorised.collided
+    assert scalar.passed == vectorised.passed
+    assert scalar.closest == pytest.approx(vectorised.closest, abs=1e-12)
+    np.testing.assert_allclose(scalar.clearance, vectorised.clearance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(scalar.ttc, vectorised.ttc, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_scalar_contact_equals_the_vectorised_one_on_random_states(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    positions = rng.uniform((-8.0, -5.0), (8.0, 5.0), (n, 2))
+    velocities = rng.normal(0.0, 1.0, (n, 2))
+    speed = float(rng.choice([0.0, 0.03, rng.uniform(0.0, 10.0)]))
+    assert_same_contact(world(float(rng.uniform(-6.0, 6.0)), speed, positions, velocities))
+
+
+def test_scalar_contact_equals_the_vectorised_one_on_edge_cases() -> None:
+    reach_x = SCENARIO.vehicle.half_length + SCENARIO.pedestrian.radius
+    reach_y = SCENARIO.vehicle.half_width + SCENARIO.pedestrian.radius
+    positions = np.array([
+        [0.0, 0.0],  # inside the footprint: a collision
+        [reach_x, 0.5], [-reach_x, 0.5],  # on the front and rear edges of the grown slab
+        [1.0, reach_y], [1.0, -reach_y],  # on the lateral edges
+        [5.0, -3.0], [-5.0, 3.0],
+    ])
+    velocities = np.array([
+        [0.0, 0.0], [0.0, 0.0], [0.0, -0.0], [0.0, 0.0], [0.0, 1.0], [0.0, 1e-300], [0.0, -1.2],
+    ])
+    for speed in (0.0, 0.05, 0.051, 6.0):
+        for k in range(len(positions)):
+            assert_same_contact(world(0.0, speed, positions[k:k + 1], velocities[k:k + 1]))
+        assert_same_contact(world(0.0, speed, positions, velocities))
