@@ -26,7 +26,6 @@ VEHICLE_FIELDS = frozenset(
 )
 PEDESTRIAN_FIELDS = frozenset({"velocity", "intention", "decision", "plan", "plan_length"})
 
-_VEHICLE_NAMES = (VEHICLE,)
 _N_DECISIONS = len(PedestrianDecision)
 _N_EHMI = len(Ehmi)
 _N_VEHICLE_DECISIONS = len(VehicleDecision)
@@ -38,9 +37,9 @@ def pedestrian_name(index: int) -> str:
 
 
 @functools.cache
-def _pedestrian_names(n: int) -> tuple[str, ...]:
-    """Names of pedestrians ``0 … n-1`` (cached: built once, not on every step)."""
-    return tuple(pedestrian_name(k) for k in range(n))
+def _seat_names(n: int) -> tuple[str, ...]:
+    """The vehicle, then pedestrians ``0 … n-1`` (cached: built once, not on every step)."""
+    return (VEHICLE, *(pedestrian_name(k) for k in range(n)))
 
 
 class VehicleSignals(NamedTuple):
@@ -82,6 +81,16 @@ def _check_fields(name: str, action: Any, allowed: frozenset[str], command: str)
 
 def _number(name: str, field: str, value: Any, low: float, high: float) -> float:
     """One number of a Box of shape (1,) (a bare scalar or a one-item list is accepted too)."""
+    if type(value) is np.ndarray and value.shape == (1,) and value.dtype.kind == "f":
+        number = value.item()  # the space's own form, the usual case: no more tests needed
+    else:
+        number = _any_number(name, field, value, low, high)
+    if not low <= number <= high:  # also rejects NaN
+        raise ValueError(f"{name}.{field} must lie in [{low}, {high}], got {number!r}")
+    return number
+
+
+def _any_number(name: str, field: str, value: Any, low: float, high: float) -> float:
     if isinstance(value, (list, tuple)):
         value = np.asarray(value)
     if isinstance(value, np.ndarray):
@@ -90,10 +99,7 @@ def _number(name: str, field: str, value: Any, low: float, high: float) -> float
         value = value.item()
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
         raise ValueError(f"{name}.{field} must be a number in [{low}, {high}], got {value!r}")
-    number = float(value)
-    if not low <= number <= high:  # also rejects NaN
-        raise ValueError(f"{name}.{field} must lie in [{low}, {high}], got {number!r}")
-    return number
+    return float(value)
 
 
 def _choice(name: str, field: str, value: Any, n: int) -> int:
@@ -149,9 +155,9 @@ def _plans(
     if min(sent_lengths) < horizon:  # full plans (the usual case) need no zeroing
         valid = np.arange(horizon)[None, :, None] < np.array(sent_lengths)[:, None, None]
         stacked = np.where(valid, stacked, 0.0)
-    if not np.isfinite(stacked).all():
-        finite = np.isfinite(stacked).all(axis=(1, 2))
-        bad = sending[int(np.flatnonzero(~finite)[0])]
+    finite = np.isfinite(stacked)
+    if not np.logical_and.reduce(finite, axis=None):  # .all() without its Python wrapper
+        bad = sending[int(np.flatnonzero(~finite.all(axis=(1, 2)))[0])]
         raise ValueError(
             f"{names[bad]}.plan holds a non-finite value in its first {lengths[bad]} rows"
         )
@@ -162,55 +168,48 @@ def _plans(
     return plans
 
 
-def check_vehicle_action(action: Mapping[str, Any], scenario: Scenario) -> VehicleSignals:
-    """Check the vehicle's action and return it as typed signals."""
-    _check_fields(VEHICLE, action, VEHICLE_FIELDS, "acceleration")
-    v = scenario.vehicle
-    get = action.get
-    horizon = scenario.plan_horizon
-    length = _choice(VEHICLE, "plan_length", get("plan_length", 0), horizon + 1)
-    if length:
-        plan = _plans(_VEHICLE_NAMES, (action,), horizon, (length,))[0]
-    else:
-        plan = np.zeros((horizon, 2))
-    return VehicleSignals(
-        acceleration=_number(
-            VEHICLE, "acceleration", action["acceleration"], v.min_acceleration,
-            v.max_acceleration,
-        ),
-        emergency_brake=bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2)),
-        ehmi=_choice(VEHICLE, "ehmi", get("ehmi", 0), _N_EHMI),
-        decision=_choice(VEHICLE, "decision", get("decision", 0), _N_VEHICLE_DECISIONS),
-        plan=plan,
-        plan_length=length,
-    )
-
-
-def check_pedestrian_actions(
+def check_actions(
     actions: Mapping[str, Mapping[str, Any]], scenario: Scenario
-) -> PedestrianSignals:
-    """Check the actions of all pedestrians and stack them in pedestrian order."""
+) -> tuple[VehicleSignals, PedestrianSignals]:
+    """Check the actions of the vehicle and of all pedestrians (in pedestrian order).
+
+    Every scalar is checked before any plan, so a bad scalar is reported first;
+    the plans of all seats are stacked and checked in one go.
+    """
     horizon = scenario.plan_horizon
+    v = scenario.vehicle
+    vehicle = actions[VEHICLE]
+    _check_fields(VEHICLE, vehicle, VEHICLE_FIELDS, "acceleration")
+    get = vehicle.get
+    acceleration = _number(
+        VEHICLE, "acceleration", vehicle["acceleration"], v.min_acceleration, v.max_acceleration
+    )
+    emergency_brake = bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2))
+    ehmi = _choice(VEHICLE, "ehmi", get("ehmi", 0), _N_EHMI)
+    decision = _choice(VEHICLE, "decision", get("decision", 0), _N_VEHICLE_DECISIONS)
     v_max = scenario.pedestrian.max_speed
-    names = _pedestrian_names(scenario.n_pedestrians)
+    names = _seat_names(scenario.n_pedestrians)
     given = [actions[name] for name in names]
     velocities = []
     intentions = []
     decisions = []
-    lengths = []
-    for name, action in zip(names, given, strict=True):
+    for name, action in zip(names[1:], given[1:], strict=True):
         _check_fields(name, action, PEDESTRIAN_FIELDS, "velocity")
         velocities.append(_velocity(name, action["velocity"], v_max))
         intentions.append(_number(name, "intention", action.get("intention", 0.0), 0.0, 1.0))
         decisions.append(_choice(name, "decision", action.get("decision", 0), _N_DECISIONS))
-    # plan lengths after all scalars, so a bad scalar is reported before a bad plan length
-    for name, action in zip(names, given, strict=True):
-        lengths.append(_choice(name, "plan_length", action.get("plan_length", 0), horizon + 1))
+    lengths = [
+        _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
+        for name, action in zip(names, given, strict=True)
+    ]
     plans = _plans(names, given, horizon, lengths)
-    return PedestrianSignals(
-        velocity=np.array(velocities),
-        intention=np.array(intentions),
-        decision=np.array(decisions, dtype=np.int64),
-        plan=plans,
-        plan_length=np.array(lengths, dtype=np.int64),
+    return (
+        VehicleSignals(acceleration, emergency_brake, ehmi, decision, plans[0], lengths[0]),
+        PedestrianSignals(
+            velocity=np.array(velocities),
+            intention=np.array(intentions),
+            decision=np.array(decisions, dtype=np.int64),
+            plan=plans[1:],
+            plan_length=np.array(lengths[1:], dtype=np.int64),
+        ),
     )

@@ -21,8 +21,7 @@ from negotiation.actions import (
     VEHICLE,
     PedestrianSignals,
     VehicleSignals,
-    check_pedestrian_actions,
-    check_vehicle_action,
+    check_actions,
     pedestrian_name,
 )
 from negotiation.bus import Delivery, deliver
@@ -191,8 +190,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         missing = [agent for agent in self.agents if agent not in actions]
         if missing:
             raise ValueError(f"actions lack the live agents {missing}")
-        vehicle = check_vehicle_action(actions[VEHICLE], self.scenario)
-        pedestrians = check_pedestrian_actions(actions, self.scenario)
+        vehicle, pedestrians = check_actions(actions, self.scenario)
 
         delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
         sent_zones = world.zones

@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from negotiation.actions import VEHICLE, check_pedestrian_actions
+from negotiation.actions import VEHICLE, check_actions
 from negotiation.agents.keyboard import KeyboardPedestrian, KeyCommand
 from negotiation.agents.protocol import Agent
 from negotiation.agents.scripted import ScriptedPedestrian, load_script, save_script
@@ -102,7 +102,7 @@ def test_actions_are_valid_and_logged(scenario: Scenario) -> None:
     observations, _ = env.reset(seed=0)
     press(walker, "up", "8", "c")
     action = walker.act(observations[PEDESTRIAN])
-    checked = check_pedestrian_actions({PEDESTRIAN: action}, scenario)
+    _, checked = check_actions({VEHICLE: {"acceleration": 0.0}, PEDESTRIAN: action}, scenario)
     assert checked.velocity[0].tolist() == [0.0, 0.2]
     assert checked.intention[0] == 0.8
     assert checked.decision[0] == PedestrianDecision.CROSS
