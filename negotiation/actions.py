@@ -143,14 +143,12 @@ def _plans(
     if not sending:
         return np.zeros((len(names), horizon, 2))
     given = [actions[i].get("plan", ()) for i in sending]
-    for i, plan in zip(sending, given, strict=True):
-        shape = plan.shape if type(plan) is np.ndarray else np.shape(plan)
-        if shape != (horizon, 2):
-            raise ValueError(
-                f"{names[i]}.plan must have shape ({horizon}, 2) when plan_length is "
-                f"{lengths[i]}, got {np.shape(plan)}"
-            )
-    stacked = np.array(given, dtype=np.float64)
+    try:  # stack first and look at each plan only if that fails: the usual case is valid
+        stacked = np.array(given, dtype=np.float64)
+    except (TypeError, ValueError):
+        stacked = None
+    if stacked is None or stacked.shape != (len(sending), horizon, 2):
+        raise _bad_plan([names[i] for i in sending], given, [lengths[i] for i in sending], horizon)
     sent_lengths = [lengths[i] for i in sending]
     if min(sent_lengths) < horizon:  # full plans (the usual case) need no zeroing
         valid = np.arange(horizon)[None, :, None] < np.array(sent_lengths)[:, None, None]
@@ -166,6 +164,27 @@ def _plans(
     plans = np.zeros((len(names), horizon, 2))
     plans[sending] = stacked
     return plans
+
+
+def _bad_plan(
+    names: Sequence[str], plans: Sequence[Any], lengths: Sequence[int], horizon: int
+) -> ValueError:
+    """The error for the first of ``plans`` that is not an ``(H, 2)`` array of numbers."""
+    for name, plan, length in zip(names, plans, lengths, strict=True):
+        try:
+            shape: object = np.shape(plan)
+        except ValueError:  # rows of different lengths
+            shape = "rows of different lengths"
+        if shape != (horizon, 2):
+            return ValueError(
+                f"{name}.plan must have shape ({horizon}, 2) when plan_length is "
+                f"{length}, got {shape}"
+            )
+        try:
+            np.asarray(plan, dtype=np.float64)
+        except (TypeError, ValueError):
+            return ValueError(f"{name}.plan must hold numbers, got {repr(plan)[:60]}")
+    raise AssertionError("no bad plan among the plans")  # pragma: no cover
 
 
 def check_actions(
@@ -190,26 +209,23 @@ def check_actions(
     v_max = scenario.pedestrian.max_speed
     names = _seat_names(scenario.n_pedestrians)
     given = [actions[name] for name in names]
-    velocities = []
-    intentions = []
+    motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
     decisions = []
     for name, action in zip(names[1:], given[1:], strict=True):
         _check_fields(name, action, PEDESTRIAN_FIELDS, "velocity")
-        velocities.append(_velocity(name, action["velocity"], v_max))
-        intentions.append(_number(name, "intention", action.get("intention", 0.0), 0.0, 1.0))
+        vx, vy = _velocity(name, action["velocity"], v_max)
+        motions.append(
+            (vx, vy, _number(name, "intention", action.get("intention", 0.0), 0.0, 1.0))
+        )
         decisions.append(_choice(name, "decision", action.get("decision", 0), _N_DECISIONS))
     lengths = [
         _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
         for name, action in zip(names, given, strict=True)
     ]
     plans = _plans(names, given, horizon, lengths)
+    motion = np.array(motions)
+    codes = np.array((decisions, lengths[1:]), dtype=np.int64)
     return (
         VehicleSignals(acceleration, emergency_brake, ehmi, decision, plans[0], lengths[0]),
-        PedestrianSignals(
-            velocity=np.array(velocities),
-            intention=np.array(intentions),
-            decision=np.array(decisions, dtype=np.int64),
-            plan=plans[1:],
-            plan_length=np.array(lengths[1:], dtype=np.int64),
-        ),
+        PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[1:], codes[1]),
     )

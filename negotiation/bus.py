@@ -8,6 +8,7 @@ receiver sees the silent value (NONE, OFF, intention 0, no plan) and
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -47,10 +48,11 @@ class Delivery(NamedTuple):
     vehicle_plan_length: NDArray[np.integer]
 
 
-def _filled(n: int, value: int) -> NDArray[np.int64]:
-    """``(n,)`` copies of ``value``; empty + fill costs half of ``np.full`` on small arrays."""
-    array = np.empty(n, dtype=np.int64)
-    array.fill(value)
+@functools.lru_cache(maxsize=256)
+def _broadcast(n: int, value: int) -> NDArray[np.int64]:
+    """``(n,)`` read-only copies of ``value``, built once: a vehicle's signals change seldom."""
+    array = np.full(n, value, dtype=np.int64)
+    array.flags.writeable = False
     return array
 
 
@@ -70,16 +72,17 @@ def deliver(
 
     """
     open_ = gating_table.take(zones, axis=0)  # take: a third of the cost of fancy indexing
-    if open_.all():  # every level open on every channel: everything is delivered
+    # every level open on every channel: everything is delivered (.all() without its wrapper)
+    if np.logical_and.reduce(open_, axis=None):
         return Delivery(
             channel_open=open_,
             intention=pedestrians.intention,
             pedestrian_decision=pedestrians.decision,
             pedestrian_plan=pedestrians.plan,
             pedestrian_plan_length=pedestrians.plan_length,
-            ehmi=_filled(zones.size, vehicle.ehmi),
-            vehicle_decision=_filled(zones.size, vehicle.decision),
-            vehicle_plan_length=_filled(zones.size, vehicle.plan_length),
+            ehmi=_broadcast(zones.size, vehicle.ehmi),
+            vehicle_decision=_broadcast(zones.size, vehicle.decision),
+            vehicle_plan_length=_broadcast(zones.size, vehicle.plan_length),
         )
     cooperation = open_[:, COOPERATION]
     strategic = open_[:, STRATEGIC]

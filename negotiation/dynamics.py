@@ -127,8 +127,8 @@ def pedestrian_step(
 
     """
     velocities = commanded_velocities
-    speed_squared = (velocities * velocities).sum(axis=1)
-    if speed_squared.max() > params.max_speed**2:
+    speed_squared = np.add.reduce(velocities * velocities, axis=1)
+    if np.maximum.reduce(speed_squared) > params.max_speed**2:  # .max() without its wrapper
         # a standing pedestrian beside a fast one: its speed floor keeps the division finite
         speed = np.maximum(np.sqrt(speed_squared), params.max_speed)
         velocities = velocities * (params.max_speed / speed)[:, None]

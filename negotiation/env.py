@@ -281,8 +281,10 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         emergency_brake: bool,
     ) -> dict[str, Observation]:
         vehicle = world.vehicle
-        time = _frozen(np.array([world.time]))
-        vehicle_state = _frozen(np.array([vehicle.x, vehicle.speed, vehicle.acceleration]))
+        # time and the vehicle's state as views of one read-only array (one allocation)
+        clock = _frozen(np.array((world.time, vehicle.x, vehicle.speed, vehicle.acceleration)))
+        time = clock[:1]
+        vehicle_state = clock[1:]
         states = _frozen(np.concatenate((world.positions, world.velocities), axis=1))
         zones = _frozen(world.zones.copy())
         channel_open = _frozen(delivery.channel_open)

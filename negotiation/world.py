@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -20,9 +19,8 @@ from negotiation.metrics import time_to_collision, time_to_collision_of
 from negotiation.scenarios.base import InitialState, Scenario
 
 
-@dataclass(frozen=True, slots=True)
-class WorldState:
-    """Everything that moves.
+class WorldState(NamedTuple):
+    """Everything that moves (a named tuple, immutable and typed: built on every step).
 
     Attributes:
         step: steps since the start.

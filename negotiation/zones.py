@@ -6,6 +6,7 @@ symmetric about it, so a pedestrian's zone depends on ``|y|`` only.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -75,6 +76,15 @@ class ZoneGeometry:
         """
         # searchsorted puts a value equal to a bound into the inner zone; the method of an
         # array skips np.searchsorted's conversion of a tuple (half the cost on small input)
-        bounds = np.array((self.road_half_width, self.near_zone_edge))
-        zones: NDArray[np.int64] = bounds.searchsorted(np.abs(y))
+        zones: NDArray[np.int64] = _bounds(self.road_width, self.near_zone_depth).searchsorted(
+            np.abs(y)
+        )
         return zones
+
+
+@functools.lru_cache(maxsize=16)
+def _bounds(road_width: float, near_zone_depth: float) -> NDArray[np.float64]:
+    """The outer edges of the road and of the near zone [m], built once per geometry."""
+    edges = np.array((0.5 * road_width, 0.5 * road_width + near_zone_depth))
+    edges.flags.writeable = False
+    return edges

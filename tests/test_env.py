@@ -72,8 +72,8 @@ def test_channels_follow_each_pedestrians_zone() -> None:
     env.reset(seed=0)
     positions = env.world.positions.copy()
     positions[1, 1] = -8.0  # the second pedestrian stands in the safe zone
-    env._world = dataclasses.replace(  # a test-only rearrangement of the world
-        env.world, positions=positions, zones=scenario.zones.zones_of(positions[:, 1])
+    env._world = env.world._replace(  # a test-only rearrangement of the world
+        positions=positions, zones=scenario.zones.zones_of(positions[:, 1])
     )
     observations, *_ = env.step(
         {"vehicle": cruise(decision=VehicleDecision.GO),
@@ -160,6 +160,12 @@ def test_observations_lie_in_their_spaces() -> None:
         ({"acceleration": [0.0], "horn": 1}, walk(), r"unknown fields \['horn'\]"),
         ({"ehmi": 1}, walk(), "lacks its operational command 'acceleration'"),
         (cruise(), walk(intention=1.5), r"pedestrian_0.intention must lie in \[0.0, 1.0\]"),
+        ({"acceleration": 0.0, "plan": [[0.0, 1.0]] * 29, "plan_length": 30}, walk(),
+         r"vehicle.plan must have shape \(30, 2\) when plan_length is 30, got \(29, 2\)"),
+        ({"acceleration": 0.0, "plan": [[0.0, 1.0]] * 29 + [[0.0]], "plan_length": 30}, walk(),
+         r"vehicle.plan must have shape \(30, 2\) .*got rows of different lengths"),
+        (cruise(), {"velocity": [0.0, 1.0], "plan": [["a", "b"]] * 30, "plan_length": 30},
+         r"pedestrian_0.plan must hold numbers"),
     ],
 )
 def test_actions_outside_the_space_are_rejected(vehicle: dict, pedestrian: dict,
