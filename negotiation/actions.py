@@ -149,7 +149,7 @@ def _plans(
         stacked = None
     if stacked is None or stacked.shape != (len(sending), horizon, 2):
         raise _bad_plan([names[i] for i in sending], given, [lengths[i] for i in sending], horizon)
-    sent_lengths = [lengths[i] for i in sending]
+    sent_lengths = lengths if len(sending) == len(lengths) else [lengths[i] for i in sending]
     if min(sent_lengths) < horizon:  # full plans (the usual case) need no zeroing
         valid = np.arange(horizon)[None, :, None] < np.array(sent_lengths)[:, None, None]
         stacked = np.where(valid, stacked, 0.0)

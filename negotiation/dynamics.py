@@ -127,11 +127,10 @@ def pedestrian_step(
 
     """
     velocities = commanded_velocities
-    speed_squared = np.add.reduce(velocities * velocities, axis=1)
-    if np.maximum.reduce(speed_squared) > params.max_speed**2:  # .max() without its wrapper
+    speed = np.hypot(velocities[:, 0], velocities[:, 1])
+    if np.maximum.reduce(speed) > params.max_speed:  # .max() without its Python wrapper
         # a standing pedestrian beside a fast one: its speed floor keeps the division finite
-        speed = np.maximum(np.sqrt(speed_squared), params.max_speed)
-        velocities = velocities * (params.max_speed / speed)[:, None]
+        velocities = velocities * (params.max_speed / np.maximum(speed, params.max_speed))[:, None]
     return positions + velocities * dt, velocities
 
 
@@ -154,8 +153,18 @@ def footprint_clearance(
     return np.hypot(outside[:, 0], outside[:, 1])
 
 
-def clearance_of(offset_x: float, offset_y: float, params: VehicleParams) -> float:
-    """``footprint_clearance`` of one point in plain floats (cheaper for a few) [m]."""
-    along = max(abs(offset_x) - params.half_length, 0.0)
-    across = max(abs(offset_y) - params.half_width, 0.0)
+def clearance_of(
+    offset_x: float, offset_y: float, half_length: float, half_width: float
+) -> float:
+    """``footprint_clearance`` of one point in plain floats (cheaper for a few) [m].
+
+    Args:
+        offset_x: the point relative to the footprint's centre, along x [m].
+        offset_y: the same across [m].
+        half_length: half the footprint's length [m].
+        half_width: half the footprint's width [m].
+
+    """
+    along = max(abs(offset_x) - half_length, 0.0)
+    across = max(abs(offset_y) - half_width, 0.0)
     return math.hypot(along, across)

@@ -202,7 +202,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             self.scenario,
         )
         touch = contact(world, self.scenario)
-        self._tracker.update(touch.ttc, world.vehicle.acceleration, touch.closest)
+        self._tracker.update(touch.soonest, world.vehicle.acceleration, touch.closest)
         self._world = world
         terminated = touch.collided or touch.passed
         truncated = not terminated and world.step >= self._max_steps
@@ -282,12 +282,16 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     ) -> dict[str, Observation]:
         vehicle = world.vehicle
         # time and the vehicle's state as views of one read-only array (one allocation)
-        clock = _frozen(np.array((world.time, vehicle.x, vehicle.speed, vehicle.acceleration)))
+        clock = np.array((world.time, vehicle.x, vehicle.speed, vehicle.acceleration))
+        clock.flags.writeable = False
         time = clock[:1]
         vehicle_state = clock[1:]
-        states = _frozen(np.concatenate((world.positions, world.velocities), axis=1))
-        zones = _frozen(world.zones.copy())
-        channel_open = _frozen(delivery.channel_open)
+        states = np.concatenate((world.positions, world.velocities), axis=1)
+        states.flags.writeable = False
+        zones = world.zones.copy()
+        zones.flags.writeable = False
+        channel_open = delivery.channel_open
+        channel_open.flags.writeable = False
         observations: dict[str, Observation] = {}
         if VEHICLE in self.agents:
             observations[VEHICLE] = {

@@ -170,11 +170,9 @@ class MetricsTracker:
         self.max_abs_acceleration = 0.0
         self.min_clearance = math.inf
 
-    def update(
-        self, ttc: NDArray[np.float64], vehicle_acceleration: float, closest: float
-    ) -> None:
-        """Fold one step in: TTCs [s], the vehicle's acceleration [m/s^2], smallest gap [m]."""
-        self.ttc_min = min(self.ttc_min, float(np.minimum.reduce(ttc)))
+    def update(self, soonest: float, vehicle_acceleration: float, closest: float) -> None:
+        """Fold one step in: smallest TTC [s], vehicle acceleration [m/s^2], smallest gap [m]."""
+        self.ttc_min = min(self.ttc_min, soonest)
         self.max_abs_acceleration = max(self.max_abs_acceleration, abs(vehicle_acceleration))
         self.min_clearance = min(self.min_clearance, closest)
 

@@ -51,6 +51,7 @@ class Contact(NamedTuple):
         collided: the footprint touches a pedestrian.
         passed: the vehicle's rear is past every pedestrian.
         ttc: ``(N,)`` time-to-collision with each pedestrian [s] (see ``negotiation.metrics``).
+        soonest: the smallest of those times [s].
 
     """
 
@@ -59,6 +60,7 @@ class Contact(NamedTuple):
     collided: bool
     passed: bool
     ttc: NDArray[np.float64]
+    soonest: float
 
 
 @functools.lru_cache(maxsize=16)
@@ -118,9 +120,12 @@ def contact(world: WorldState, scenario: Scenario) -> Contact:
 
 def _contact(
     gap: NDArray[np.float64], closest: float, front_offset: float, ttc: NDArray[np.float64],
-    scenario: Scenario,
+    soonest: float, scenario: Scenario,
 ) -> Contact:
-    """The verdicts from the gaps less the radius [m] and the foremost body's x offset [m]."""
+    """The verdicts from gaps (less the radius), x offset of the foremost body and TTCs.
+
+    Gaps and offsets in [m], TTCs in [s]; ``closest`` and ``soonest`` are their minima.
+    """
     collided = closest <= 0.0
     # every body is behind the rear iff the foremost one is: x + r is monotone in x, so
     # max(x) + r < rear gives the same verdict as testing each pedestrian
@@ -131,6 +136,7 @@ def _contact(
         collided=collided,
         passed=passed,
         ttc=ttc,
+        soonest=soonest,
     )
 
 
@@ -147,17 +153,18 @@ def contact_vectorised(world: WorldState, scenario: Scenario) -> Contact:
     )
     return _contact(
         gap, float(np.minimum.reduce(gap)), float(np.maximum.reduce(offsets[:, 0])), ttc,
-        scenario,
+        float(np.minimum.reduce(ttc)), scenario,
     )
 
 
 def contact_scalar(world: WorldState, scenario: Scenario) -> Contact:
     """``contact`` in plain floats, one pedestrian at a time, for a few pedestrians."""
     radius = scenario.pedestrian.radius
-    vehicle = scenario.vehicle
+    half_length = scenario.vehicle.half_length
+    half_width = scenario.vehicle.half_width
     vehicle_x = world.vehicle.x
     speed = world.vehicle.speed
-    reach = (vehicle.half_length + radius, vehicle.half_width + radius)
+    reach = (half_length + radius, half_width + radius)
     scoring = scenario.scoring
     gaps = []
     ttcs = []
@@ -165,6 +172,8 @@ def contact_scalar(world: WorldState, scenario: Scenario) -> Contact:
     for (x, y), (_, vy) in zip(world.positions.tolist(), world.velocities.tolist(), strict=True):
         dx = x - vehicle_x
         offsets_x.append(dx)
-        gaps.append(clearance_of(dx, y, vehicle) - radius)
+        gaps.append(clearance_of(dx, y, half_length, half_width) - radius)
         ttcs.append(time_to_collision_of(dx, y, vy, speed, reach, scoring))
-    return _contact(np.array(gaps), min(gaps), max(offsets_x), np.array(ttcs), scenario)
+    return _contact(
+        np.array(gaps), min(gaps), max(offsets_x), np.array(ttcs), min(ttcs), scenario
+    )

@@ -23,6 +23,7 @@ def assert_same_contact(state: WorldState) -> None:
     assert scalar.collided == vectorised.collided
     assert scalar.passed == vectorised.passed
     assert scalar.closest == pytest.approx(vectorised.closest, abs=1e-12)
+    assert scalar.soonest == pytest.approx(vectorised.soonest, abs=1e-12)
     np.testing.assert_allclose(scalar.clearance, vectorised.clearance, rtol=0, atol=1e-12)
     np.testing.assert_allclose(scalar.ttc, vectorised.ttc, rtol=0, atol=1e-12)
 
