@@ -11,10 +11,11 @@ and the pedestrian's body is inside the vehicle's lateral band
 ``|y| <= W/2 + r`` during ``[t_p_in, t_p_out]`` (from its lateral speed). If
 the two intervals overlap in the future, ``TTC`` is the time the overlap starts
 (0 if it has started); otherwise, or beyond ``ttc_cap``, it is ``ttc_cap``. A
-vehicle (or pedestrian) slower than its speed floor does not move into the
-conflict, so TTC is finite (``ttc_cap``) when the vehicle stands still (a standing
-pedestrian likewise never enters the vehicle's band). Only
-conflicts ahead count: intervals that lie in the past give ``ttc_cap``.
+vehicle slower than its speed floor does not move into the conflict, so TTC is
+finite (``ttc_cap``) when the vehicle stands still (a pedestrian with no lateral
+speed likewise never enters the vehicle's band). Only
+conflicts ahead count: intervals that lie in the past give ``ttc_cap``. In code
+this is a slab test on the pedestrian's offset from the vehicle's centre.
 ``TTC_min`` is the smallest value over the episode and all pedestrians.
 
 Score (paper eq. (11)): ``J = k1 TTC_min - k2 t_tot - k3 |a_max| - collision_penalty``
