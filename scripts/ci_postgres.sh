@@ -8,13 +8,14 @@
 #
 #   export NEGOTIATION_TEST_POSTGRES_URL="$(bash scripts/ci_postgres.sh)"
 #
-# Environment: NEGOTIATION_PG_PORT (default 5432).
+# Environment: NEGOTIATION_PG_PORT (default 5432), NEGOTIATION_PG_CLUSTER (default main).
+# A server killed without a shutdown leaves lock files behind; stale ones are removed.
 set -euo pipefail
 
 PORT="${NEGOTIATION_PG_PORT:-5432}"
 NAME=negotiation
 PASSWORD=negotiation
-CLUSTER=main
+CLUSTER="${NEGOTIATION_PG_CLUSTER:-main}"
 
 log() { echo "ci_postgres: $*" >&2; }
 
@@ -47,8 +48,32 @@ if [ "$cluster_port" != "$PORT" ]; then
   PORT="$cluster_port"
 fi
 
+# A server killed without shutting down (a session's processes end before CI runs) leaves
+# its lock files behind. Once process IDs are reused, PostgreSQL takes such a lock for a
+# live server ("lock file ... already exists") and refuses to start. A lock is stale when
+# its first line is not the ID of a running postgres process.
+is_postgres_pid() { [ -n "$1" ] && [ "$(cat "/proc/$1/comm" 2>/dev/null)" = "postgres" ]; }
+
+# Removes the lock file $1 (and the socket $2, if given) when the lock is stale.
+remove_stale_lock() {
+  local lock="$1" socket="${2:-}" pid
+  [ -f "$lock" ] || return 0
+  pid="$(head -n 1 "$lock")"
+  if ! is_postgres_pid "$pid"; then
+    log "removing stale lock $lock (process $pid is not a running postgres)"
+    rm -f "$lock" ${socket:+"$socket"}
+  fi
+}
+
 status="$(pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" '$1 == v && $2 == c {print $4}')"
 if [ "$status" != "online" ]; then
+  data_dir="$(pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" '$1 == v && $2 == c {print $6}')"
+  socket_dirs="$(pg_conftool -s "$VERSION" "$CLUSTER" show unix_socket_directories 2>/dev/null || true)"
+  socket_dirs="${socket_dirs:-/var/run/postgresql}"
+  remove_stale_lock "$data_dir/postmaster.pid"
+  for dir in ${socket_dirs//,/ }; do
+    remove_stale_lock "$dir/.s.PGSQL.$PORT.lock" "$dir/.s.PGSQL.$PORT"
+  done
   log "starting cluster $VERSION/$CLUSTER"
   # Without systemd (containers, CI) pg_ctlcluster starts the server directly.
   pg_ctlcluster "$VERSION" "$CLUSTER" start >&2

@@ -1,0 +1,111 @@
+"""The CI's PostgreSQL bootstrap survives a server that was killed without a shutdown.
+
+A session's processes are killed before CI runs, so the server's lock files outlive it. When
+a lock names a process ID that a later boot has given to another process of user postgres,
+PostgreSQL refuses to start ("lock file ... already exists"). This test kills a throwaway
+cluster of its own, points its locks at such a process and runs the script again.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "ci_postgres.sh"
+CLUSTER = "negotiation_stale_lock_test"
+PORT = "5499"
+
+
+def _bootstrap() -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "NEGOTIATION_PG_PORT": PORT, "NEGOTIATION_PG_CLUSTER": CLUSTER}
+    return subprocess.run(["bash", str(SCRIPT)], capture_output=True, text=True, env=env,
+                          stdin=subprocess.DEVNULL, timeout=900)
+
+
+def _cluster_field(index: int) -> str:
+    listed = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True, check=True)
+    for line in listed.stdout.splitlines():
+        fields = line.split()
+        if fields[1] == CLUSTER:
+            return fields[index]
+    raise AssertionError(f"cluster {CLUSTER} is not listed:\n{listed.stdout}")
+
+
+def _drop_cluster() -> None:
+    listed = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True)
+    for line in listed.stdout.splitlines():
+        version, name = line.split()[:2]
+        if name == CLUSTER:
+            subprocess.run(["pg_dropcluster", "--stop", version, CLUSTER], capture_output=True)
+
+
+@pytest.fixture
+def throwaway_cluster() -> Iterator[None]:
+    if os.geteuid() != 0:
+        message = "the bootstrap script installs and starts PostgreSQL, which needs root"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"{message}; CI=true, so this test may not be skipped")
+        pytest.skip(message)
+    _drop_cluster()
+    try:
+        yield
+    finally:
+        _drop_cluster()
+
+
+def _kill_server(data_dir: Path) -> None:
+    postmaster = int((data_dir / "postmaster.pid").read_text().split()[0])
+    children = subprocess.run(["pgrep", "-P", str(postmaster)], capture_output=True, text=True)
+    for pid in [postmaster, *map(int, children.stdout.split())]:
+        os.kill(pid, signal.SIGKILL)
+    deadline = time.monotonic() + 30
+    while Path(f"/proc/{postmaster}").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def _point_lock_at(lock: Path, pid: int) -> None:
+    lines = lock.read_text().splitlines()
+    lock.write_text("\n".join([str(pid), *lines[1:]]) + "\n")
+
+
+def test_bootstrap_removes_locks_of_a_killed_server(throwaway_cluster: None) -> None:
+    first = _bootstrap()
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.strip().endswith(f"@127.0.0.1:{PORT}/negotiation")
+
+    data_dir = Path(_cluster_field(5))
+    _kill_server(data_dir)
+    assert _cluster_field(3) == "down"
+    # Another process of user postgres now holds the ID the locks name.
+    impostor = subprocess.Popen(["runuser", "-u", "postgres", "--", "sleep", "300"])
+    sleeper = impostor.pid
+    try:
+        time.sleep(0.3)
+        # runuser forks the command for its PAM session, or runs it in its own process.
+        children = subprocess.run(["pgrep", "-P", str(impostor.pid)], capture_output=True,
+                                  text=True).stdout.split()
+        sleeper = int(children[0]) if children else impostor.pid
+        socket_lock = Path(f"/var/run/postgresql/.s.PGSQL.{PORT}.lock")
+        for lock in (socket_lock, data_dir / "postmaster.pid"):
+            _point_lock_at(lock, sleeper)
+
+        second = _bootstrap()
+        assert second.returncode == 0, second.stderr
+        assert f"removing stale lock {socket_lock}" in second.stderr
+        assert _cluster_field(3) == "online"
+    finally:
+        # runuser reaps its child and then exits itself.
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(sleeper, signal.SIGKILL)
+        try:
+            impostor.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            impostor.kill()
+            impostor.wait()
