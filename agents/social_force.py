@@ -51,6 +51,7 @@ integrates with semi-implicit Euler: ``v' = v + a dt``, ``x' = x + v' dt``, with
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -71,6 +72,7 @@ __all__ = [
     "sfm_step",
     "social_forces",
     "update_states",
+    "vectorised_step",
     "vehicle_repulsion",
 ]
 
@@ -1120,117 +1122,6 @@ def _step_arrays(
     return px, py, vx, vy, states
 
 
-def _rollout_single(
-    px: float,
-    py: float,
-    vx: float,
-    vy: float,
-    st: int,
-    gx: float,
-    gy: float,
-    v0: float,
-    threshold: float,
-    intent: bool,
-    veh_x: float,
-    veh_v: float,
-    veh_length: float,
-    veh_width: float,
-    p: SocialForceParams,
-    dt: float,
-    horizon: int,
-) -> tuple[list[float], float, float, int]:
-    """Pure-Python rollout of one pedestrian; the model of ``_step_arrays``, term by term.
-
-    For N = 1 plain floats beat numpy by an order of magnitude (no per-call
-    array overhead).
-
-    Returns:
-        ``(flat positions x0, y0, x1, y1, ... of length 2 (horizon + 1),
-        final vx, final vy, final state)``.
-
-    """
-    sqrt = math.sqrt
-    exp = math.exp
-    copysign = math.copysign
-    sgn = 1.0 if gy >= 0.0 else -1.0
-    r = p.radius
-    half_l = 0.5 * veh_length
-    half_w = 0.5 * veh_width
-    arrive_at = -(p.wait_distance + p.arrival_tolerance)
-    finish_at = p.road_half_width + r
-    wait_y = sgn * -p.wait_distance
-    soft2 = p.destination_softening**2
-    gain = p.destination_gain / p.mass
-    v_max = p.max_speed
-    a_max = p.max_accel
-    a_max_dt = a_max * dt
-    hurry_on = p.hurry_when_threatened and veh_v > 0.0
-    veh_on = p.vehicle_strength != 0.0
-    veh_c = _vehicle_log_amplitude(p) if veh_on else 0.0
-    veh_b = -p.vehicle_range
-    out = [px, py]
-    for k in range(horizon):
-        xv = veh_x + veh_v * (k * dt)
-        front = xv + half_l
-        # --- transitions (Yang et al. 2020), as in _transition
-        lateral = sgn * py
-        if st == _APPROACH:
-            if lateral >= arrive_at:
-                st = _WAIT
-        elif st == _CROSS:
-            if lateral >= finish_at:
-                st = _FINISH
-        if st == _WAIT and intent:
-            if px < (xv - half_l) - r:
-                st = _CROSS
-            elif px > threshold * veh_v + (front + r) if veh_v > 0.0 else px >= front + r:
-                st = _CROSS
-        # --- destination force (Yang et al. 2020)
-        ex = gx - px
-        ey = (gy if st >= _CROSS else wait_y) - py
-        v0e = v0
-        if hurry_on and st == _CROSS:
-            d_lon = px - (r + front)
-            if d_lon > 0.0:
-                d_rem = finish_at - lateral
-                if d_lon * v0 < d_rem * veh_v:
-                    v0e = min(d_rem * veh_v / d_lon, v_max)
-        fac = v0e / sqrt(ex * ex + ey * ey + soft2)
-        ax = (fac * ex - vx) * gain
-        ay = (fac * ey - vy) * gain
-        # --- vehicle repulsion (Yang et al. 2020), from the nearest point of the rectangle
-        if veh_on:
-            dx = px - xv
-            cx = max(abs(dx) - half_l, 0.0)
-            cy = max(abs(py) - half_w, 0.0)
-            d = sqrt(cx * cx + cy * cy)
-            m = exp(d * veh_b + veh_c)
-            if d > 0.0:
-                m /= d
-                ax += m * copysign(cx, dx)
-                ay += m * copysign(cy, py)
-            else:
-                ux = dx
-                uy = py
-                if ux == 0.0 and uy == 0.0:
-                    uy = -sgn
-                m /= sqrt(ux * ux + uy * uy)
-                ax += m * ux
-                ay += m * uy
-        # --- caps and semi-implicit Euler, as in _integrate
-        s = a_max_dt / max(sqrt(ax * ax + ay * ay), a_max)
-        vx = vx + ax * s
-        vy = vy + ay * s
-        s = v_max / max(sqrt(vx * vx + vy * vy), v_max)
-        vx *= s
-        vy *= s
-        px = px + vx * dt
-        py = py + vy * dt
-        out.append(px)
-        out.append(py)
-    return out, vx, vy, st
-
-
 def _pairs_to_array(x: FloatArray, y: FloatArray) -> FloatArray:
     """Stack two ``(N,)`` arrays into an ``(N, 2)`` array (faster than ``np.stack``)."""
     out = np.empty((x.shape[0], 2))
@@ -1239,44 +1130,73 @@ def _pairs_to_array(x: FloatArray, y: FloatArray) -> FloatArray:
     return out
 
 
-def _first_threshold(
-    state: SfmState, yield_signal: ArrayLike | None, p: SocialForceParams
-) -> float:
-    """Effective gap threshold of the only pedestrian [s]."""
-    return float(_effective_thresholds(state.gap_thresholds, yield_signal, p).reshape(-1)[0])
+@functools.lru_cache(maxsize=64)
+def _kernel_constants(p: SocialForceParams) -> FloatArray:
+    """The parameters in the slots ``sfm_kernel.rollout`` reads, read-only."""
+    from negotiation.agents import sfm_kernel  # compiles on first use (numba)
+
+    c = np.empty(sfm_kernel.N_CONSTANTS)
+    c[sfm_kernel.RADIUS] = p.radius
+    c[sfm_kernel.GAIN] = p.destination_gain / p.mass
+    c[sfm_kernel.SOFTENING2] = p.destination_softening**2
+    c[sfm_kernel.MAX_SPEED] = p.max_speed
+    c[sfm_kernel.MAX_ACCEL] = p.max_accel
+    c[sfm_kernel.PED_STRENGTH] = p.ped_strength
+    c[sfm_kernel.PED_RANGE] = p.ped_range
+    c[sfm_kernel.ELLIPSE_STEP] = p.ellipse_step_time
+    c[sfm_kernel.FOV_LIMIT] = -math.cos(math.radians(0.5 * p.fov_deg))
+    c[sfm_kernel.FOV_WEIGHT] = p.fov_weight_outside
+    vehicle_on = p.vehicle_strength != 0.0
+    c[sfm_kernel.VEHICLE_ON] = float(vehicle_on)
+    c[sfm_kernel.VEHICLE_RANGE] = p.vehicle_range
+    c[sfm_kernel.VEHICLE_LOG_AMPLITUDE] = _vehicle_log_amplitude(p) if vehicle_on else 0.0
+    c[sfm_kernel.WAIT_DISTANCE] = p.wait_distance
+    c[sfm_kernel.ARRIVE_AT] = -(p.wait_distance + p.arrival_tolerance)
+    c[sfm_kernel.FINISH_AT] = p.road_half_width + p.radius
+    c[sfm_kernel.HURRY] = float(p.hurry_when_threatened)
+    c[sfm_kernel.DEGENERATE_BB2] = _DEGENERATE_BB2
+    c[sfm_kernel.DEGENERATE_DIST] = _DEGENERATE_DIST
+    c[sfm_kernel.FOCUS_FLOOR_M2] = _FOCUS_FLOOR_M2
+    c.flags.writeable = False
+    return c
 
 
-def _rollout_state(
+def _rollout(
     state: SfmState,
     vehicle: VehicleSnapshot,
     params: SocialForceParams,
     dt: float,
     horizon: int,
     yield_signal: ArrayLike | None,
-) -> tuple[list[float], float, float, int]:
-    """Run ``_rollout_single`` on a one-pedestrian state."""
-    pos = state.positions
-    vel = state.velocities
-    goal = state.goals
-    return _rollout_single(
-        float(pos[0, 0]),
-        float(pos[0, 1]),
-        float(vel[0, 0]),
-        float(vel[0, 1]),
-        int(state.crossing_states[0]),
-        float(goal[0, 0]),
-        float(goal[0, 1]),
-        float(state.desired_speeds[0]),
-        _first_threshold(state, yield_signal, params),
-        bool(state.intent[0]),
+) -> tuple[FloatArray, FloatArray, IntArray]:
+    """Run the compiled model: ``(positions (horizon + 1, N, 2), velocities, states)``."""
+    from negotiation.agents import sfm_kernel  # compiles on first use (numba)
+
+    n = state.positions.shape[0]
+    positions = np.empty((horizon + 1, n, 2))
+    velocities = np.empty((n, 2))
+    states = np.empty(n, dtype=np.int64)
+    sfm_kernel.rollout(
+        np.asarray(state.positions, dtype=np.float64),
+        np.asarray(state.velocities, dtype=np.float64),
+        np.asarray(state.crossing_states, dtype=np.int64),
+        np.asarray(state.goals, dtype=np.float64),
+        np.asarray(state.desired_speeds, dtype=np.float64),
+        np.asarray(
+            _effective_thresholds(state.gap_thresholds, yield_signal, params), dtype=np.float64
+        ),
+        np.asarray(state.intent, dtype=np.bool_),
         vehicle.x,
         vehicle.v,
         vehicle.length,
         vehicle.width,
-        params,
+        _kernel_constants(params),
         dt,
-        horizon,
+        positions,
+        velocities,
+        states,
     )
+    return positions, velocities, states
 
 
 def sfm_step(
@@ -1291,6 +1211,8 @@ def sfm_step(
     Updates the crossing states from the current positions and vehicle, then
     integrates the social forces of the new states with semi-implicit Euler
     (``|a| <= max_accel``, ``|v| <= max_speed``). Inputs are not modified.
+    Runs the compiled model (``sfm_kernel``); ``vectorised_step`` is the same
+    step in numpy.
 
     Args:
         state: pedestrians now (N of them).
@@ -1309,39 +1231,55 @@ def sfm_step(
         raise ValueError(f"dt must be > 0 s, got {dt!r}")
     if state.positions.shape[0] == 0:
         return state
-    if state.positions.shape[0] == 1:
-        out, vx, vy, st = _rollout_state(state, vehicle, params, dt, 1, yield_signal)
-        positions = np.array([[out[2], out[3]]])
-        velocities = np.array([[vx, vy]])
-        states = np.array([st], dtype=np.int64)
-    else:
-        pos = state.positions
-        vel = state.velocities
-        gy = state.goals[:, 1]
-        px, py, vx_a, vy_a, states = _step_arrays(
-            pos[:, 0],
-            pos[:, 1],
-            vel[:, 0],
-            vel[:, 1],
-            state.crossing_states,
-            state.goals[:, 0],
-            gy,
-            _directions(gy),
-            state.desired_speeds,
-            _effective_thresholds(state.gap_thresholds, yield_signal, params),
-            state.intent,
-            vehicle.x,
-            vehicle.v,
-            vehicle.length,
-            vehicle.width,
-            params,
-            dt,
-        )
-        positions = _pairs_to_array(px, py)
-        velocities = _pairs_to_array(vx_a, vy_a)
+    positions, velocities, states = _rollout(state, vehicle, params, dt, 1, yield_signal)
     return SfmState(
-        positions,
+        positions[1],
         velocities,
+        states,
+        state.goals,
+        state.desired_speeds,
+        state.gap_thresholds,
+        state.intent,
+    )
+
+
+def vectorised_step(
+    state: SfmState,
+    vehicle: VehicleSnapshot,
+    params: SocialForceParams,
+    dt: float,
+    yield_signal: ArrayLike | None = None,
+) -> SfmState:
+    """``sfm_step`` in vectorised numpy: the model's reference definition, ``(N,)`` arrays."""
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0 s, got {dt!r}")
+    if state.positions.shape[0] == 0:
+        return state
+    pos = state.positions
+    vel = state.velocities
+    gy = state.goals[:, 1]
+    px, py, vx, vy, states = _step_arrays(
+        pos[:, 0],
+        pos[:, 1],
+        vel[:, 0],
+        vel[:, 1],
+        state.crossing_states,
+        state.goals[:, 0],
+        gy,
+        _directions(gy),
+        state.desired_speeds,
+        _effective_thresholds(state.gap_thresholds, yield_signal, params),
+        state.intent,
+        vehicle.x,
+        vehicle.v,
+        vehicle.length,
+        vehicle.width,
+        params,
+        dt,
+    )
+    return SfmState(
+        _pairs_to_array(px, py),
+        _pairs_to_array(vx, vy),
         states,
         state.goals,
         state.desired_speeds,
@@ -1380,46 +1318,6 @@ def predict_positions(
         raise ValueError(f"dt must be > 0 s, got {dt!r}")
     if horizon < 0:
         raise ValueError(f"horizon must be >= 0, got {horizon!r}")
-    n = state.positions.shape[0]
-    if n == 1:
-        out, _, _, _ = _rollout_state(state, vehicle, params, dt, horizon, yield_signal)
-        return np.array(out).reshape(horizon + 1, 1, 2)
-    result = np.empty((horizon + 1, n, 2))
-    result[0] = state.positions
-    if n == 0:
-        return result
-    px = state.positions[:, 0]
-    py = state.positions[:, 1]
-    vx = state.velocities[:, 0]
-    vy = state.velocities[:, 1]
-    states = state.crossing_states
-    gx = state.goals[:, 0]
-    gy = state.goals[:, 1]
-    sgn = _directions(gy)
-    v0 = state.desired_speeds
-    intent = state.intent
-    thresholds = _effective_thresholds(state.gap_thresholds, yield_signal, params)
-    veh_x, veh_v, length, width = vehicle.x, vehicle.v, vehicle.length, vehicle.width
-    for k in range(horizon):
-        px, py, vx, vy, states = _step_arrays(
-            px,
-            py,
-            vx,
-            vy,
-            states,
-            gx,
-            gy,
-            sgn,
-            v0,
-            thresholds,
-            intent,
-            veh_x + veh_v * (k * dt),
-            veh_v,
-            length,
-            width,
-            params,
-            dt,
-        )
-        result[k + 1, :, 0] = px
-        result[k + 1, :, 1] = py
-    return result
+    positions, _, _ = _rollout(state, vehicle, params, dt, horizon, yield_signal)
+    return positions
+

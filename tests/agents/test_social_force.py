@@ -21,6 +21,7 @@ from negotiation.agents.social_force import (
     sfm_step,
     social_forces,
     update_states,
+    vectorised_step,
     vehicle_repulsion,
 )
 
@@ -597,36 +598,95 @@ def test_predict_positions_shape_and_consistency_with_sfm_step(n: int) -> None:
     assert predict_positions(state, vehicle, PARAMS, DT, 0).shape == (1, n, 2)
 
 
-def test_single_pedestrian_fast_path_equals_vectorised_path() -> None:
-    # a second pedestrian 1 km away exerts exactly zero force (exp underflows),
-    # so the N = 2 numpy path must reproduce the N = 1 pure-Python path
-    for vehicle in (VehicleSnapshot(-12.5, 6.0), VehicleSnapshot(-3.0, 0.0)):
-        for y0, code in ((-3.5, 0), (-2.0, 1), (-0.5, 2), (1.0, 2)):
-            alone = initial_state(
-                [[0.3, y0]],
-                [[0.3, 6.0]],
-                [True],
-                [1.3],
-                [2.0],
-                crossing_states=[code],
-                velocities=[[0.1, 1.2]],
-            )
-            pair = initial_state(
-                [[0.3, y0], [1000.0, -40.0]],
-                [[0.3, 6.0], [1000.0, 6.0]],
-                [True, True],
-                [1.3, 1.4],
-                [2.0, 4.0],
-                crossing_states=[code, 0],
-                velocities=[[0.1, 1.2], [0.0, 1.0]],
-            )
-            a = predict_positions(alone, vehicle, PARAMS, DT, 30)[:, 0]
-            b = predict_positions(pair, vehicle, PARAMS, DT, 30)[:, 0]
-            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
-            sa = sfm_step(alone, vehicle, PARAMS, DT)
-            sb = sfm_step(pair, vehicle, PARAMS, DT)
-            np.testing.assert_allclose(sa.velocities[0], sb.velocities[0], rtol=0, atol=1e-12)
-            assert sa.crossing_states[0] == sb.crossing_states[0]
+def degenerate_scene() -> tuple[SfmState, VehicleSnapshot]:
+    """Degenerate pairs in and outside the field of view; pedestrians on and in the car."""
+    positions = [
+        [0.0, -3.0], [0.0, -3.0],  # coincident, both standing
+        [2.0, -3.0], [2.0, -3.0],  # coincident, the second walking
+        [4.0, -3.0], [4.0, -2.0],  # the first lies on the second's step y = v dt, behind it
+        [6.0, -3.0], [6.0, -3.0 - 1e-7],  # 0.1 um apart, the second behind the first
+        [10.0, 0.0],  # exactly at the vehicle's centre
+        [11.0, 0.5],  # inside the footprint
+        [10.0, 0.9],  # on the footprint's edge
+    ]
+    velocities = [
+        [0.0, 0.0], [0.0, 0.0],
+        [0.0, 0.0], [0.0, 1.0],
+        [0.0, 0.0], [0.0, -1.0],
+        [0.0, 0.0], [0.0, 0.0],
+        [0.0, 1.0], [0.5, 0.5], [0.0, 0.0],
+    ]
+    n = len(positions)
+    goals = np.column_stack((np.array(positions)[:, 0], np.full(n, 6.0)))
+    goals[4, 1] = -6.0  # walks away from the one whose step it lies on: outside the view
+    state = initial_state(positions, goals, np.ones(n, bool), np.full(n, 1.3), np.full(n, 2.0),
+                          velocities=velocities,
+                          crossing_states=[0, 0, 1, 1, 2, 2, 0, 0, 2, 2, 1])
+    return state, VehicleSnapshot(10.0, 3.0)
+
+
+def assert_same_step(compiled: SfmState, vectorised: SfmState) -> None:
+    np.testing.assert_allclose(compiled.positions, vectorised.positions, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(compiled.velocities, vectorised.velocities, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(compiled.crossing_states, vectorised.crossing_states)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        PARAMS,
+        SocialForceParams(ellipse_step_time=0.0),
+        SocialForceParams(fov_weight_outside=1.0, hurry_when_threatened=False),
+        SocialForceParams(fov_deg=120.0, fov_weight_outside=0.2, ellipse_step_time=1.0),
+        SocialForceParams(ped_strength=0.0, vehicle_strength=0.0),
+        SocialForceParams(reacts_to_yield=True),
+    ],
+)
+def test_compiled_step_equals_vectorised_step(params: SocialForceParams) -> None:
+    # sfm_step runs the compiled kernel; vectorised_step is the numpy definition. Compared
+    # step by step along the numpy trajectory, so that differences cannot accumulate.
+    rng = np.random.default_rng(77)
+    for n in (1, 2, 3, 7, 25):
+        for _ in range(6):
+            pos, vel, states, goals, v0s, vehicle = random_scene(rng, n)
+            gaps = rng.uniform(1.0, 6.0, n)
+            state = initial_state(pos, goals, rng.random(n) < 0.8, v0s, gaps,
+                                  velocities=vel, crossing_states=states)
+            yield_signal = rng.random(n) < 0.5
+            for _ in range(5):
+                compiled = sfm_step(state, vehicle, params, DT, yield_signal=yield_signal)
+                state = vectorised_step(state, vehicle, params, DT, yield_signal=yield_signal)
+                assert_same_step(compiled, state)
+    state, vehicle = degenerate_scene()
+    for _ in range(5):
+        compiled = sfm_step(state, vehicle, params, DT)
+        state = vectorised_step(state, vehicle, params, DT)
+        assert np.all(np.isfinite(compiled.velocities))
+        assert_same_step(compiled, state)
+
+
+def test_compiled_prediction_follows_the_vectorised_steps() -> None:
+    rng = np.random.default_rng(8)
+    pos, vel, states, goals, v0s, vehicle = random_scene(rng, 6)
+    state = initial_state(pos, goals, np.ones(6, bool), v0s, np.full(6, 2.0),
+                          velocities=vel, crossing_states=states)
+    prediction = predict_positions(state, vehicle, PARAMS, DT, 20)
+    for k in range(20):
+        moved = VehicleSnapshot(vehicle.x + vehicle.v * (k * DT), vehicle.v)
+        state = vectorised_step(state, moved, PARAMS, DT)
+        np.testing.assert_allclose(prediction[k + 1], state.positions, rtol=0, atol=1e-10)
+
+
+def test_compiled_step_takes_any_array_layout_and_integer_type() -> None:
+    state = one_pedestrian()
+    strided = dataclasses.replace(
+        state,
+        positions=np.repeat(state.positions, 2, axis=1)[:, ::2],
+        crossing_states=state.crossing_states.astype(np.int32),
+    )
+    strided.positions.flags.writeable = False
+    assert not strided.positions.flags.c_contiguous
+    assert_same_step(sfm_step(strided, FAR, PARAMS, DT), sfm_step(state, FAR, PARAMS, DT))
 
 
 def test_predict_positions_rejects_bad_arguments() -> None:
