@@ -1199,6 +1199,21 @@ def _rollout(
     return positions, velocities, states
 
 
+def _advanced(
+    state: SfmState, positions: FloatArray, velocities: FloatArray, crossing_states: IntArray
+) -> SfmState:
+    """``state`` with new positions, velocities and crossing states; the rest is shared."""
+    return SfmState(
+        positions,
+        velocities,
+        crossing_states,
+        state.goals,
+        state.desired_speeds,
+        state.gap_thresholds,
+        state.intent,
+    )
+
+
 def sfm_step(
     state: SfmState,
     vehicle: VehicleSnapshot,
@@ -1232,15 +1247,7 @@ def sfm_step(
     if state.positions.shape[0] == 0:
         return state
     positions, velocities, states = _rollout(state, vehicle, params, dt, 1, yield_signal)
-    return SfmState(
-        positions[1],
-        velocities,
-        states,
-        state.goals,
-        state.desired_speeds,
-        state.gap_thresholds,
-        state.intent,
-    )
+    return _advanced(state, positions[1], velocities, states)
 
 
 def vectorised_step(
@@ -1277,15 +1284,7 @@ def vectorised_step(
         params,
         dt,
     )
-    return SfmState(
-        _pairs_to_array(px, py),
-        _pairs_to_array(vx, vy),
-        states,
-        state.goals,
-        state.desired_speeds,
-        state.gap_thresholds,
-        state.intent,
-    )
+    return _advanced(state, _pairs_to_array(px, py), _pairs_to_array(vx, vy), states)
 
 
 def predict_positions(

@@ -493,15 +493,17 @@ def random_scene(
     return positions, velocities, states, goals, v0s, vehicle
 
 
-@pytest.mark.parametrize(
-    "params",
-    [
-        PARAMS,
-        SocialForceParams(ellipse_step_time=0.0),
-        SocialForceParams(fov_weight_outside=1.0, hurry_when_threatened=False),
-        SocialForceParams(fov_deg=120.0, fov_weight_outside=0.2, ellipse_step_time=1.0),
-    ],
-)
+# Parameter sets for the equality tests: the default model, the circular potential, no
+# field of view and no hurry rule, a narrow field of view with a short ellipse step.
+MODEL_VARIANTS = [
+    PARAMS,
+    SocialForceParams(ellipse_step_time=0.0),
+    SocialForceParams(fov_weight_outside=1.0, hurry_when_threatened=False),
+    SocialForceParams(fov_deg=120.0, fov_weight_outside=0.2, ellipse_step_time=1.0),
+]
+
+
+@pytest.mark.parametrize("params", MODEL_VARIANTS)
 def test_vectorised_forces_equal_reference_loop(params: SocialForceParams) -> None:
     rng = np.random.default_rng(20240615)
     for n in (2, 3, 7, 25):
@@ -634,10 +636,7 @@ def assert_same_step(compiled: SfmState, vectorised: SfmState) -> None:
 @pytest.mark.parametrize(
     "params",
     [
-        PARAMS,
-        SocialForceParams(ellipse_step_time=0.0),
-        SocialForceParams(fov_weight_outside=1.0, hurry_when_threatened=False),
-        SocialForceParams(fov_deg=120.0, fov_weight_outside=0.2, ellipse_step_time=1.0),
+        *MODEL_VARIANTS,
         SocialForceParams(ped_strength=0.0, vehicle_strength=0.0),
         SocialForceParams(reacts_to_yield=True),
     ],
