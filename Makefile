@@ -31,7 +31,7 @@ demo: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/mypy negotiation agents levels scenarios
+	$(BIN)/mypy negotiation agents levels scenarios tests
 
 test: lint
 	$(BIN)/python -m pytest

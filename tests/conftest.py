@@ -15,9 +15,9 @@ def scenario() -> Scenario:
 
 
 def cruise(acceleration: float = 0.0, horizon: int = 30, **signals: object) -> dict:
-    return vehicle_action(acceleration, horizon=horizon, **signals)  # type: ignore[arg-type]
+    return vehicle_action(acceleration, horizon=horizon, **signals)
 
 
 def walk(vx: float = 0.0, vy: float = 0.0, horizon: int = 30, **signals: object) -> dict:
     signals.setdefault("intention", 0.8)
-    return pedestrian_action(np.array([vx, vy]), horizon=horizon, **signals)  # type: ignore[arg-type]
+    return pedestrian_action(np.array([vx, vy]), horizon=horizon, **signals)

@@ -41,7 +41,7 @@ def plugin(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
         "[negotiation.pedestrians]\nbold-entry = outside_policies:Bold\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))
-    import outside_policies  # type: ignore[import-not-found]
+    import outside_policies
 
     outside_policies.CALLS.clear()
     return outside_policies

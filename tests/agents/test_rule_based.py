@@ -11,7 +11,7 @@ from negotiation.rollout import run_episode
 from negotiation.scenarios import get_scenario
 
 
-def episode(scenario_name: str, seed: int, **initial: float) -> tuple[SharedSpaceEnv, dict]:
+def episode(scenario_name: str, seed: int, **initial: object) -> tuple[SharedSpaceEnv, dict]:
     scenario = get_scenario(scenario_name)
     if initial:
         scenario = dataclasses.replace(
