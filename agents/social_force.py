@@ -59,6 +59,14 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from negotiation.validation import (
+    require_finite,
+    require_interval,
+    require_non_negative,
+    require_ordered,
+    require_positive,
+)
+
 __all__ = [
     "CrossingState",
     "SfmState",
@@ -116,28 +124,6 @@ class CrossingState(IntEnum):
     WAIT = 1
     CROSS = 2
     FINISH = 3
-
-
-def _check_range(
-    name: str,
-    value: float,
-    low: float,
-    high: float,
-    *,
-    low_open: bool = False,
-    high_open: bool = False,
-    unit: str = "",
-) -> None:
-    """Raise ``ValueError`` naming ``name``, ``value`` and the allowed range."""
-    ok = math.isfinite(value) and (value > low if low_open else value >= low)
-    ok = ok and (value < high if high_open else value <= high)
-    if not ok:
-        left = "(" if low_open else "["
-        right = ")" if high_open else "]"
-        suffix = f" {unit}" if unit else ""
-        raise ValueError(
-            f"{name} must be a finite number in {left}{low}, {high}{right}{suffix}, got {value!r}"
-        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -230,100 +216,58 @@ class SocialForceParams:
     yield_gap_factor: float = 0.5  # [-] our choice
 
     def __post_init__(self) -> None:
-        inf = math.inf
-        _check_range("mass", self.mass, 0.0, inf, low_open=True, high_open=True, unit="kg")
-        _check_range("radius", self.radius, 0.0, 2.0, low_open=True, unit="m")
-        _check_range(
-            "destination_gain", self.destination_gain, 0.0, inf, low_open=True, unit="N s/m"
-        )
-        _check_range(
-            "destination_softening", self.destination_softening, 0.0, inf, low_open=True, unit="m"
-        )
-        _check_range("max_speed", self.max_speed, 0.0, inf, low_open=True, unit="m/s")
-        _check_range("max_accel", self.max_accel, 0.0, inf, low_open=True, unit="m/s^2")
-        _check_range(
-            "desired_speed_min",
-            self.desired_speed_min,
-            0.0,
-            inf,
-            low_open=True,
-            high_open=True,
-            unit="m/s",
-        )
+        require_positive("SocialForceParams.mass", self.mass, "kg")
+        require_interval("SocialForceParams.radius", self.radius, 0.0, 2.0, low_open=True, unit="m")
+        require_positive("SocialForceParams.destination_gain", self.destination_gain, "N s/m")
+        require_positive("SocialForceParams.destination_softening", self.destination_softening, "m")
+        require_positive("SocialForceParams.max_speed", self.max_speed, "m/s")
+        require_positive("SocialForceParams.max_accel", self.max_accel, "m/s^2")
+        require_positive("SocialForceParams.desired_speed_min", self.desired_speed_min, "m/s")
         # Not tied to max_speed: a desired speed above the cap is simply capped.
-        _check_range(
-            "desired_speed_max",
-            self.desired_speed_max,
-            self.desired_speed_min,
-            inf,
-            low_open=True,
-            high_open=True,
-            unit="m/s (desired_speed_min < max)",
+        require_positive("SocialForceParams.desired_speed_max", self.desired_speed_max, "m/s")
+        require_ordered(
+            "SocialForceParams.desired_speed_min", self.desired_speed_min,
+            "desired_speed_max", self.desired_speed_max, "m/s",
         )
-        _check_range(
-            "desired_speed_mean",
-            self.desired_speed_mean,
-            self.desired_speed_min,
-            self.desired_speed_max,
-            unit="m/s (between desired_speed_min and desired_speed_max)",
+        require_interval(
+            "SocialForceParams.desired_speed_mean", self.desired_speed_mean,
+            self.desired_speed_min, self.desired_speed_max,
+            unit="m/s, between desired_speed_min and desired_speed_max",
         )
-        _check_range("desired_speed_std", self.desired_speed_std, 0.0, inf, unit="m/s")
-        _check_range("ped_strength", self.ped_strength, 0.0, inf, unit="m^2/s^2")
-        _check_range("ped_range", self.ped_range, 0.0, inf, low_open=True, unit="m")
-        _check_range("ellipse_step_time", self.ellipse_step_time, 0.0, 10.0, unit="s")
-        _check_range("fov_deg", self.fov_deg, 0.0, 360.0, low_open=True, unit="deg")
-        _check_range("fov_weight_outside", self.fov_weight_outside, 0.0, 1.0)
-        _check_range("vehicle_strength", self.vehicle_strength, 0.0, inf, unit="N")
-        _check_range("vehicle_range", self.vehicle_range, 0.0, inf, low_open=True, unit="1/m")
-        _check_range("vehicle_margin", self.vehicle_margin, 0.0, 5.0, unit="m")
-        _check_range("gap_min", self.gap_min, 0.0, inf, low_open=True, high_open=True, unit="s")
-        _check_range(
-            "gap_max",
-            self.gap_max,
-            self.gap_min,
-            inf,
-            low_open=True,
-            high_open=True,
-            unit="s (gap_min < gap_max)",
+        require_non_negative("SocialForceParams.desired_speed_std", self.desired_speed_std, "m/s")
+        require_non_negative("SocialForceParams.ped_strength", self.ped_strength, "m^2/s^2")
+        require_positive("SocialForceParams.ped_range", self.ped_range, "m")
+        require_interval(
+            "SocialForceParams.ellipse_step_time", self.ellipse_step_time, 0.0, 10.0, unit="s"
         )
-        _check_range(
-            "gap_mean",
-            self.gap_mean,
-            self.gap_min,
-            self.gap_max,
-            unit="s (between gap_min and gap_max)",
+        require_interval(
+            "SocialForceParams.fov_deg", self.fov_deg, 0.0, 360.0, low_open=True, unit="deg"
         )
-        _check_range("gap_std", self.gap_std, 0.0, inf, unit="s")
-        _check_range(
-            "road_width", self.road_width, 0.0, inf, low_open=True, high_open=True, unit="m"
+        require_interval("SocialForceParams.fov_weight_outside", self.fov_weight_outside, 0.0, 1.0)
+        require_non_negative("SocialForceParams.vehicle_strength", self.vehicle_strength, "N")
+        require_positive("SocialForceParams.vehicle_range", self.vehicle_range, "1/m")
+        require_interval(
+            "SocialForceParams.vehicle_margin", self.vehicle_margin, 0.0, 5.0, unit="m"
         )
-        _check_range(
-            "near_zone_depth",
-            self.near_zone_depth,
-            0.0,
-            inf,
-            low_open=True,
-            high_open=True,
-            unit="m",
+        require_positive("SocialForceParams.gap_min", self.gap_min, "s")
+        require_positive("SocialForceParams.gap_max", self.gap_max, "s")
+        require_ordered("SocialForceParams.gap_min", self.gap_min, "gap_max", self.gap_max, "s")
+        require_interval(
+            "SocialForceParams.gap_mean", self.gap_mean, self.gap_min, self.gap_max,
+            unit="s, between gap_min and gap_max",
         )
-        _check_range(
-            "kerb_offset",
-            self.kerb_offset,
-            0.0,
-            self.near_zone_depth,
-            high_open=True,
-            unit="m (the waiting point must lie in the near zone)",
+        require_non_negative("SocialForceParams.gap_std", self.gap_std, "s")
+        require_positive("SocialForceParams.road_width", self.road_width, "m")
+        require_positive("SocialForceParams.near_zone_depth", self.near_zone_depth, "m")
+        require_interval(
+            "SocialForceParams.kerb_offset", self.kerb_offset, 0.0, self.near_zone_depth,
+            high_open=True, unit="m, the waiting point must lie in the near zone",
         )
-        _check_range(
-            "arrival_tolerance",
-            self.arrival_tolerance,
-            0.0,
-            inf,
-            low_open=True,
-            high_open=True,
-            unit="m",
+        require_positive("SocialForceParams.arrival_tolerance", self.arrival_tolerance, "m")
+        require_interval(
+            "SocialForceParams.yield_gap_factor", self.yield_gap_factor, 0.0, 1.0,
+            low_open=True, unit="-",
         )
-        _check_range("yield_gap_factor", self.yield_gap_factor, 0.0, 1.0, low_open=True, unit="(-)")
 
     @property
     def relaxation_time(self) -> float:
@@ -359,12 +303,10 @@ class VehicleSnapshot:
     width: float = 1.8  # [m]
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.x):
-            raise ValueError(f"x must be a finite number (m), got {self.x!r}")
-        if not math.isfinite(self.v):
-            raise ValueError(f"v must be a finite number (m/s), got {self.v!r}")
-        _check_range("length", self.length, 0.0, math.inf, low_open=True, high_open=True, unit="m")
-        _check_range("width", self.width, 0.0, math.inf, low_open=True, high_open=True, unit="m")
+        require_finite("VehicleSnapshot.x", self.x, "m")
+        require_finite("VehicleSnapshot.v", self.v, "m/s")
+        require_positive("VehicleSnapshot.length", self.length, "m")
+        require_positive("VehicleSnapshot.width", self.width, "m")
 
 
 @dataclass(frozen=True, slots=True)

@@ -25,8 +25,26 @@ def require_non_negative(name: str, value: float, unit: str) -> None:
 
 def require_in_range(name: str, value: float, low: float, high: float, unit: str) -> None:
     """Require ``low <= value <= high``."""
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{name} must lie in [{low}, {high}] [{unit}], got {value!r}")
+    require_interval(name, value, low, high, unit=unit)
+
+
+def require_interval(
+    name: str,
+    value: float,
+    low: float,
+    high: float,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+    unit: str = "",
+) -> None:
+    """Require a finite ``value`` between ``low`` and ``high``, each end open or closed."""
+    ok = math.isfinite(value) and (value > low if low_open else value >= low)
+    if not (ok and (value < high if high_open else value <= high)):
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        suffix = f" [{unit}]" if unit else ""
+        raise ValueError(f"{name} must lie in {left}{low}, {high}{right}{suffix}, got {value!r}")
 
 
 def require_ordered(low_name: str, low: float, high_name: str, high: float, unit: str) -> None:

@@ -7,8 +7,9 @@ naming the field, the value and the allowed range.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
+
+from negotiation.validation import require_in_range, require_interval, require_ordered
 
 # field name -> (lower, upper, lower inclusive, upper inclusive)
 _RANGES: dict[str, tuple[float, float, bool, bool]] = {
@@ -141,22 +142,11 @@ class MpcParams:
             elif isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"MpcParams.{f.name}={value!r} must be a real number")
             lo, hi, lo_inc, hi_inc = _RANGES[f.name]
-            ok = math.isfinite(value) and (value >= lo if lo_inc else value > lo)
-            ok = ok and (value <= hi if hi_inc else value < hi)
-            if not ok:
-                lb, rb = ("[" if lo_inc else "("), ("]" if hi_inc else ")")
-                raise ValueError(
-                    f"MpcParams.{f.name}={value!r} is outside the allowed range {lb}{lo}, {hi}{rb}"
-                )
-        if not self.v_min < self.v_max:
-            raise ValueError(
-                f"MpcParams.v_min={self.v_min} must be below v_max={self.v_max}"
+            require_interval(
+                f"MpcParams.{f.name}", value, lo, hi, low_open=not lo_inc, high_open=not hi_inc
             )
-        if not self.v_min <= self.v_ref <= self.v_max:
-            raise ValueError(
-                f"MpcParams.v_ref={self.v_ref} is outside the allowed range "
-                f"[v_min={self.v_min}, v_max={self.v_max}]"
-            )
+        require_ordered("MpcParams.v_min", self.v_min, "v_max", self.v_max, "m/s")
+        require_in_range("MpcParams.v_ref", self.v_ref, self.v_min, self.v_max, "m/s")
 
     @property
     def horizon_s(self) -> float:
