@@ -10,7 +10,7 @@ equal to 1e-12. Compiled with IEEE semantics (no ``fastmath``), cached on disk
 after the first call.
 
 The model's parameters arrive packed in one read-only float array (built by
-``social_force._kernel_constants``); the index names below say which slot holds what.
+``stepping._kernel_constants``); the index names below say which slot holds what.
 """
 
 from __future__ import annotations
