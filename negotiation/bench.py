@@ -18,6 +18,7 @@ from negotiation.agents.social_force import (
     predict_positions,
     sample_pedestrians,
     sfm_step,
+    vectorised_step,
 )
 from negotiation.env import SharedSpaceEnv
 from negotiation.scenarios import get_scenario
@@ -98,7 +99,11 @@ def _crowd(n: int, rng: np.random.Generator, params: SocialForceParams) -> SfmSt
 
 
 def bench_pedestrians(calls: int = 2000, seed: int = 0) -> list[CallTiming]:
-    """Time ``sfm_step`` for 1 and 50 pedestrians and a 30-step ``predict_positions``."""
+    """Time ``sfm_step`` for 1 and 50 pedestrians and a 30-step ``predict_positions``.
+
+    Also ``vectorised_step`` for 50, the numpy definition that ``sfm_step``'s
+    compiled kernel replaces (no target: it is the reference, not the hot path).
+    """
     rng = np.random.default_rng(seed)
     params = SocialForceParams()
     vehicle = VehicleSnapshot(-12.5, 6.0)
@@ -111,6 +116,11 @@ def bench_pedestrians(calls: int = 2000, seed: int = 0) -> list[CallTiming]:
             return sfm_step(crowd, vehicle, params, 0.1)
 
         rows.append(CallTiming("sfm_step", n, _median_call_us(step, calls), target))
+
+    def numpy_step(crowd: SfmState = crowd) -> SfmState:
+        return vectorised_step(crowd, vehicle, params, 0.1)
+
+    rows.append(CallTiming("vectorised_step (numpy)", n, _median_call_us(numpy_step, calls), None))
     alone = _crowd(1, rng, params)
     rows.append(CallTiming(
         "predict_positions (30 steps)", 1,

@@ -54,3 +54,15 @@ def test_bench_env_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
     rows = json.loads(capsys.readouterr().out)
     assert [row["n_pedestrians"] for row in rows] == [1, 20]
     assert all(row["median_us"] > 0 for row in rows)
+
+
+def test_bench_pedestrians_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "pedestrians", "--steps", "200", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(row["what"], row["n_pedestrians"], row["target_us"]) for row in rows] == [
+        ("sfm_step", 1, None),
+        ("sfm_step", 50, 100.0),
+        ("vectorised_step (numpy)", 50, None),
+        ("predict_positions (30 steps)", 1, 100.0),
+    ]
+    assert all(row["median_us"] > 0 for row in rows)
