@@ -86,7 +86,6 @@ def _step_arrays(
     return px, py, vx, vy, states
 
 
-
 @functools.lru_cache(maxsize=64)
 def _kernel_constants(p: SocialForceParams) -> FloatArray:
     """The parameters in the slots ``kernel.rollout`` reads, read-only."""
