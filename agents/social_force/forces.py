@@ -37,7 +37,6 @@ def _rowdot(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.einsum("ij,ij->i", a, b)
 
 
-
 def destinations(
     goals: FloatArray, crossing_states: IntArray, params: SocialForceParams
 ) -> FloatArray:
@@ -460,8 +459,6 @@ def vehicle_repulsion(
         params,
     )
     return _pairs_to_array(ax, ay)
-
-
 
 
 def _pairs_to_array(x: FloatArray, y: FloatArray) -> FloatArray:

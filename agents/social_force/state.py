@@ -33,7 +33,6 @@ class CrossingState(IntEnum):
     FINISH = 3
 
 
-
 @dataclass(frozen=True, slots=True)
 class VehicleSnapshot:
     """The vehicle as the pedestrians see it at one instant.
