@@ -37,12 +37,18 @@ if [ -z "$VERSION" ] || [ ! -x "/usr/lib/postgresql/$VERSION/bin/postgres" ] \
 fi
 log "PostgreSQL $VERSION"
 
-if ! pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" '$1 == v && $2 == c {found=1} END {exit !found}'; then
+# Field $1 of this cluster's line in pg_lsclusters (3 port, 4 status, 6 data directory);
+# empty if the cluster does not exist.
+cluster_field() {
+  pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" -v f="$1" '$1 == v && $2 == c {print $f}'
+}
+
+if [ -z "$(cluster_field 2)" ]; then
   log "creating cluster $VERSION/$CLUSTER on port $PORT"
   pg_createcluster --port "$PORT" "$VERSION" "$CLUSTER" >&2
 fi
 
-cluster_port="$(pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" '$1 == v && $2 == c {print $3}')"
+cluster_port="$(cluster_field 3)"
 if [ "$cluster_port" != "$PORT" ]; then
   log "cluster $VERSION/$CLUSTER listens on port $cluster_port, not $PORT; using $cluster_port"
   PORT="$cluster_port"
@@ -65,9 +71,9 @@ remove_stale_lock() {
   fi
 }
 
-status="$(pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" '$1 == v && $2 == c {print $4}')"
+status="$(cluster_field 4)"
 if [ "$status" != "online" ]; then
-  data_dir="$(pg_lsclusters -h | awk -v v="$VERSION" -v c="$CLUSTER" '$1 == v && $2 == c {print $6}')"
+  data_dir="$(cluster_field 6)"
   socket_dirs="$(pg_conftool -s "$VERSION" "$CLUSTER" show unix_socket_directories 2>/dev/null || true)"
   socket_dirs="${socket_dirs:-/var/run/postgresql}"
   remove_stale_lock "$data_dir/postmaster.pid"

@@ -29,21 +29,26 @@ def _bootstrap() -> subprocess.CompletedProcess[str]:
                           stdin=subprocess.DEVNULL, timeout=900)
 
 
-def _cluster_field(index: int) -> str:
+def _cluster_line() -> list[str] | None:
+    """This test's cluster's fields in pg_lsclusters (version, name, port, status, ...)."""
     listed = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True, check=True)
     for line in listed.stdout.splitlines():
         fields = line.split()
         if fields[1] == CLUSTER:
-            return fields[index]
-    raise AssertionError(f"cluster {CLUSTER} is not listed:\n{listed.stdout}")
+            return fields
+    return None
+
+
+def _cluster_field(index: int) -> str:
+    fields = _cluster_line()
+    assert fields is not None, f"cluster {CLUSTER} is not listed by pg_lsclusters"
+    return fields[index]
 
 
 def _drop_cluster() -> None:
-    listed = subprocess.run(["pg_lsclusters", "-h"], capture_output=True, text=True)
-    for line in listed.stdout.splitlines():
-        version, name = line.split()[:2]
-        if name == CLUSTER:
-            subprocess.run(["pg_dropcluster", "--stop", version, CLUSTER], capture_output=True)
+    fields = _cluster_line()
+    if fields is not None:
+        subprocess.run(["pg_dropcluster", "--stop", fields[0], CLUSTER], capture_output=True)
 
 
 @pytest.fixture

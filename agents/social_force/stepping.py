@@ -26,6 +26,7 @@ from negotiation.agents.social_force.state import (
     SfmState,
     VehicleSnapshot,
 )
+from negotiation.validation import require_positive
 
 
 def _integrate(
@@ -198,8 +199,7 @@ def sfm_step(
         intent are shared with ``state``.
 
     """
-    if not dt > 0.0:
-        raise ValueError(f"dt must be > 0 s, got {dt!r}")
+    require_positive("dt", dt, "s")
     if state.positions.shape[0] == 0:
         return state
     positions, velocities, states = _rollout(state, vehicle, params, dt, 1, yield_signal)
@@ -214,8 +214,7 @@ def vectorised_step(
     yield_signal: ArrayLike | None = None,
 ) -> SfmState:
     """``sfm_step`` in vectorised numpy: the model's reference definition, ``(N,)`` arrays."""
-    if not dt > 0.0:
-        raise ValueError(f"dt must be > 0 s, got {dt!r}")
+    require_positive("dt", dt, "s")
     if state.positions.shape[0] == 0:
         return state
     pos = state.positions
@@ -269,8 +268,7 @@ def predict_positions(
         ``(horizon + 1, N, 2)`` positions [m]; index 0 is the current one.
 
     """
-    if not dt > 0.0:
-        raise ValueError(f"dt must be > 0 s, got {dt!r}")
+    require_positive("dt", dt, "s")
     if horizon < 0:
         raise ValueError(f"horizon must be >= 0, got {horizon!r}")
     positions, _, _ = _rollout(state, vehicle, params, dt, horizon, yield_signal)
