@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
 from negotiation.agents.mpc.controller import MpcVehicle
-from negotiation.agents.protocol import AgentFactory
+from negotiation.agents.protocol import Agent, AgentFactory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
 from negotiation.agents.sfm_pedestrian import MixedPedestrian, SocialForcePedestrian
@@ -115,10 +116,12 @@ def resolve(
         return registry[name]
     for entry in entry_points(group=group):
         if entry.name == name:
-            loaded: AgentFactory = entry.load()
-            return loaded
+            return checked_factory(name, entry.load())
     kind, _, argument = name.partition(":")
-    if argument and parametrised and kind in parametrised:
+    if parametrised and kind in parametrised:
+        if not argument.strip():
+            raise ValueError(f"{name!r} names no file; give {kind}:PATH with the path of a TOML "
+                             "script, e.g. scripted:walk.toml")
         return parametrised[kind](argument)
     if ":" in name:
         module_name, _, attribute = name.partition(":")
@@ -130,14 +133,50 @@ def resolve(
             factory: AgentFactory = getattr(module, attribute)
         except AttributeError:
             raise ValueError(f"module {module_name!r} has no attribute {attribute!r}") from None
-        if not callable(factory):
-            raise ValueError(f"{name!r} is not callable; expected a factory (name, scenario)")
-        return factory
+        return checked_factory(name, factory)
     known = sorted({*registry, *(entry.name for entry in entry_points(group=group))})
     raise ValueError(
         f"unknown agent {name!r}; known: {', '.join(known)} (or an entry point of group "
         f"{group!r}, or module:attribute)"
     )
+
+
+def checked_factory(name: str, factory: object) -> AgentFactory:
+    """``factory`` if it can be called as ``factory(agent_name, scenario)`` and builds an agent.
+
+    The signature is checked now (``os:getcwd`` fails here, before any episode); what the
+    factory returns is checked when it is called: an object with ``reset`` and ``act``.
+    """
+    expected = "a factory or class called as factory(agent_name, scenario)"
+    if not callable(factory):
+        raise ValueError(f"{name!r} is not callable; expected {expected}")
+    try:
+        inspect.signature(factory).bind("vehicle", None)
+        signature_known = True
+    except TypeError:
+        raise ValueError(f"{name!r} is not an agent factory: it cannot be called with two "
+                         f"arguments; expected {expected}") from None
+    except ValueError:  # no signature to inspect (some built-ins): the call tells
+        signature_known = False
+
+    def build(agent_name: str, scenario: Scenario) -> Agent:
+        try:
+            agent = factory(agent_name, scenario)
+        except TypeError as error:
+            if signature_known:
+                raise  # a fault inside a factory that takes the right arguments
+            raise ValueError(f"{name!r} is not an agent factory: calling it as "
+                             f"factory(agent_name, scenario) failed: {error}") from None
+        missing = [method for method in ("reset", "act")
+                   if not callable(getattr(agent, method, None))]
+        if missing:
+            methods = " and no ".join(f"{method}()" for method in missing)
+            raise ValueError(f"{name!r} built a {type(agent).__name__}, not an agent: it has no "
+                             f"{methods} method; expected {expected} returning an object with "
+                             "reset(seed) and act(observation)")
+        return agent
+
+    return build
 
 
 def vehicle_factory(name: str) -> AgentFactory:

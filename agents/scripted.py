@@ -11,14 +11,22 @@ time)::
     intention = 0.9
     decision = "CROSS"          # optional: NONE, CROSS or WAIT
 
-    # or waypoints: t [s], position (x, y) [m]
+    # or waypoints: t [s], position (x, y) [m] relative to the start
     [[waypoints]]
     t = 0.0
-    position = [0.0, -3.5]
+    position = [0.0, 0.0]
+    intention = 0.9
+    [[waypoints]]
+    t = 3.0
+    position = [0.0, 4.2]       # 4.2 m further on (+y) after 3 s
     intention = 0.9
 
 Times are simulation times as the pedestrian observes them; an entry applies
-from its ``t`` on. A recorded human run is saved in the timeline form, so
+from its ``t`` on. Waypoint positions are relative: the pedestrian starts where
+the scenario places it, and walks each leg's displacement (the difference of two
+consecutive positions) at constant velocity in the leg's time, then stops at the
+last waypoint. Only differences count, so the first waypoint (at ``t = 0``) may
+as well be ``[0, 0]``. A recorded human run is saved in the timeline form, so
 replaying it reproduces the run exactly.
 """
 
@@ -100,21 +108,36 @@ def _pair(entry: Mapping[str, Any], key: str, where: str) -> tuple[float, float]
     return x, y
 
 
+def _entries(data: Mapping[str, Any], key: str, source: str) -> list[Mapping[str, Any]]:
+    """The ``[[key]]`` entries; a single ``[key]`` table or a plain value is an error."""
+    entries = data[key]
+    if not isinstance(entries, list) or not all(isinstance(e, Mapping) for e in entries):
+        found = "a single table [" + key + "]" if isinstance(entries, Mapping) else repr(entries)
+        raise ValueError(f"{source}: {key!r} must be an array of tables, one [[{key}]] "
+                         f"header per entry; got {found}")
+    if not entries:
+        raise ValueError(f"{source}: {key!r} has no entries")
+    return entries
+
+
 def script_from_mapping(data: Mapping[str, Any], source: str = "script") -> PedestrianScript:
     """Build a script from parsed TOML (a ``timeline`` or a ``waypoints`` table array)."""
     if ("timeline" in data) == ("waypoints" in data):
         raise ValueError(f"{source}: give exactly one of 'timeline' or 'waypoints'")
     if "timeline" in data:
-        entries = data["timeline"]
+        entries = _entries(data, "timeline", source)
         times = [_number(e, "t", f"{source} timeline[{i}]") for i, e in enumerate(entries)]
         velocities = [
             _pair(e, "velocity", f"{source} timeline[{i}]") for i, e in enumerate(entries)
         ]
     else:
-        entries = data["waypoints"]
+        entries = _entries(data, "waypoints", source)
         if len(entries) < 2:
             raise ValueError(f"{source}: waypoints need at least two entries")
         times = [_number(e, "t", f"{source} waypoints[{i}]") for i, e in enumerate(entries)]
+        if times[0] != 0.0:
+            raise ValueError(f"{source}: the first waypoint is the start and must have t = 0.0, "
+                             f"got t = {times[0]!r}")
         points = np.array(
             [_pair(e, "position", f"{source} waypoints[{i}]") for i, e in enumerate(entries)]
         )

@@ -8,6 +8,8 @@ import sys
 from collections.abc import Sequence
 from dataclasses import asdict
 
+from negotiation.cli_errors import OneLineParser, integer_at_least, run_guarded
+
 
 def _run(args: argparse.Namespace) -> int:
     from negotiation.env import SharedSpaceEnv
@@ -16,6 +18,7 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = get_scenario(args.scenario)
     pedestrian_name = args.pedestrian or scenario.pedestrian_model
+    _check_recording_target(args)
     env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians)
     agents = build_agents(env, args.vehicle, pedestrian_name)
     recorder = None
@@ -45,6 +48,16 @@ def _run(args: argparse.Namespace) -> int:
         if args.rrd:
             print(f"recording written to {args.rrd}")
     return 0
+
+
+def _check_recording_target(args: argparse.Namespace) -> None:
+    """Fail now, not after the episode or a hung viewer: a usable --rrd path or display."""
+    from negotiation.viewer_check import check_recording_path, require_spawnable
+
+    if args.rrd is not None:
+        check_recording_path(args.rrd)
+    if args.spawn:
+        require_spawnable()
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -144,30 +157,41 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     from negotiation.evaluation import EvaluationConfig, evaluate
     from negotiation.report import markdown_table, table_caption, write_report
+    from negotiation.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
 
     config = EvaluationConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
                               trajectory_runs=args.trajectories, progress=not args.quiet)
     scenario = get_scenario(args.scenario)
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    out = Path(args.out or Path("results") / scenario.name)
+    folder = StagedFolder.open(out, force=args.force)  # before any episode is played
+    recordings: dict[str, Path] = {}
     try:
         result = evaluate(scenario, controllers, config)
-    except KeyboardInterrupt:
-        print("negotiation: interrupted; nothing written", file=sys.stderr)
-        return 130
-    out = Path(args.out or Path("results") / scenario.name)
-    files = write_report(result, out)
-    if args.record:
-        from negotiation.evaluation import record_representative_runs
+        files = write_report(result, folder.staging)
+        if args.record:
+            from negotiation.evaluation import record_representative_runs
 
-        for controller, path in record_representative_runs(result, scenario, out).items():
-            print(f"recording of {controller}'s median-J run: {path}", file=sys.stderr)
+            recordings = record_representative_runs(result, scenario, folder.staging)
+        folder.commit()
+    except KeyboardInterrupt:
+        folder.discard()
+        print(f"negotiation: interrupted; nothing written, {str(out)!r} is as it was",
+              file=sys.stderr)
+        return 130
+    except BaseException:
+        folder.discard()
+        raise
+    for controller, path in recordings.items():
+        print(f"recording of {controller}'s median-J run: {out / path.name}", file=sys.stderr)
     print(table_caption(result))
     print()
     print(markdown_table(result), end="")
-    print(f"\nreport {files.report_md}; runs {files.runs_csv}; summary {files.summary_json}; "
-          f"plots {files.j_distribution_png.name}, {files.trajectories_png.name}, "
-          f"{files.speed_profiles_png.name} ({result.wall_time:.1f} s)")
+    print(f"\nreport {out / files.report_md.name}; runs {out / files.runs_csv.name}; summary "
+          f"{out / files.summary_json.name}; plots {files.j_distribution_png.name}, "
+          f"{files.trajectories_png.name}, {files.speed_profiles_png.name} "
+          f"({result.wall_time:.1f} s)")
     return 0
 
 
@@ -208,7 +232,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="negotiation",
         description="Automated vehicles and pedestrians negotiating a shared space.",
     )
@@ -217,7 +241,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run one episode and print its metrics",
                               description="Run one episode and print its metrics.")
     run.add_argument("--scenario", default="crossing", help="scenario name (default: crossing)")
-    run.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    run.add_argument("--seed", type=integer_at_least(0), default=0,
+                     help="episode seed, an integer >= 0 (default: 0)")
     run.add_argument("--vehicle", default="cruise",
                      help="vehicle controller: registry name, entry point or module:attribute")
     run.add_argument("--pedestrian", default=None,
@@ -235,9 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
                                 description="Print benchmark figures.")
     bench.add_argument("target", choices=["env", "pedestrians", "mpc"],
                        help="what to benchmark: env step, social force model, MPC solves")
-    bench.add_argument("--steps", type=int, default=20_000, help="steps per configuration")
-    bench.add_argument("--seeds", type=int, default=20, help="mpc: closed-loop episodes per "
-                       "configuration (default: 20)")
+    bench.add_argument("--steps", type=integer_at_least(10), default=20_000,
+                       help="steps per configuration, >= 10 (pedestrians: STEPS // 10 calls)")
+    bench.add_argument("--seeds", type=integer_at_least(1), default=20, help="mpc: closed-loop "
+                       "episodes per configuration (default: 20)")
     bench.add_argument("--no-reference", action="store_true",
                        help="mpc: skip the casadi.Opti + Ipopt reference")
     bench.add_argument("--tuned", action="store_true",
@@ -252,7 +278,8 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--controller", required=True,
                       help="vehicle controller: registry name, entry point or module:attribute")
     play.add_argument("--scenario", default="crossing", help="scenario name (default: crossing)")
-    play.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    play.add_argument("--seed", type=integer_at_least(0), default=0,
+                      help="episode seed, an integer >= 0 (default: 0)")
     play.add_argument("--out", metavar="DIR", default=None,
                       help="folder of the saved run (default: results/play/<timestamp>)")
     play.add_argument("--speed-factor", type=float, default=1.0, metavar="F",
@@ -273,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  "points or module:attribute (default: the paper's three)")
     evaluation.add_argument("--runs", type=int, default=100, help="runs per controller "
                             "(default: 100)")
-    evaluation.add_argument("--seed", type=int, default=0,
+    evaluation.add_argument("--seed", type=integer_at_least(0), default=0,
                             help="base seed: run i plays episode_seed(seed, i) (default: 0)")
     evaluation.add_argument("--out", metavar="DIR", default=None,
                             help="output folder (default: results/<scenario>)")
@@ -282,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--trajectories", type=int, default=3, metavar="K",
                             help="first K runs plotted (default: 3)")
     evaluation.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluation.add_argument("--force", action="store_true",
+                            help="replace an earlier result in --out (the whole folder); "
+                                 "without it such a folder is refused")
     evaluation.add_argument("--record", action="store_true",
                             help="also write <out>/<controller>.rrd: a Rerun recording of each "
                                  "controller's representative run (the one with the median J)")
@@ -306,7 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="runs per trial (default: 50)")
     tuning.add_argument("--holdout-runs", type=int, default=100,
                         help="held-out runs of the best parameters (default: 100)")
-    tuning.add_argument("--seed", type=int, default=0,
+    tuning.add_argument("--seed", type=integer_at_least(0), default=0,
                         help="held-out base seed; training uses SEED + 1000 (default: 0)")
     tuning.add_argument("--sampler-seed", type=int, default=None, metavar="S",
                         help="TPE sampler seed (default: SEED); give parallel workers "
@@ -325,12 +355,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``negotiation`` command."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        result: int = args.handler(args)
-    except ValueError as error:
-        print(f"negotiation: error: {error}", file=sys.stderr)
-        return 2
-    return result
+    return run_guarded(lambda: int(args.handler(args)))
 
 
 if __name__ == "__main__":

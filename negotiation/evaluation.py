@@ -131,6 +131,8 @@ class RunResult:
     act_time_p99: float  # [s] vehicle act time, 99th percentile over this run's steps
     step_times: NDArray[np.float64] = field(compare=False, repr=False)  # (steps,) [s]
     trajectory: Trajectory | None = field(default=None, compare=False, repr=False)
+    # [s] the untimed warm-up act before the first run of a worker task (0 for the others)
+    warmup_time: float = field(default=0.0, compare=False)
 
     def row(self) -> dict[str, object]:
         """The plain-data fields, one CSV row (step times and trajectory left out)."""
@@ -179,6 +181,7 @@ class ControllerSummary:
     steps: int  # [-] vehicle decisions over all runs
     compute_time_mean: float  # [s] vehicle act time, mean over all steps of all runs
     compute_time_p99: float  # [s] vehicle act time, 99th percentile over all steps
+    warmup_time_max: float = 0.0  # [s] longest one-off warm-up act (excluded from the above)
 
     def as_dict(self) -> dict[str, object]:
         """Plain data for JSON; NaN becomes ``None``."""
@@ -335,6 +338,7 @@ def summarise(
         steps=int(step_times.size),
         compute_time_mean=float(step_times.mean()) if step_times.size else math.nan,
         compute_time_p99=float(np.percentile(step_times, 99)) if step_times.size else math.nan,
+        warmup_time_max=max(run.warmup_time for run in runs),
     )
 
 
@@ -397,10 +401,31 @@ def _trajectory(vehicle: _TimedVehicle, env: SharedSpaceEnv) -> Trajectory:
     )
 
 
+def warm_up(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> float:
+    """One untimed first step of every agent; returns the vehicle's act time [s].
+
+    The first ``act`` of a fresh controller pays one-off costs — loading or compiling the
+    numba kernels (the implicit MPC's pedestrian prediction, seconds when the cache is
+    cold), CasADi's first solve — that say nothing about the per-step compute time, so it
+    is played once here, before the timed runs, whose ``run_episode`` resets env and agents.
+    """
+    observations, _ = env.reset(seed=seed)
+    for offset, name in enumerate(env.possible_agents):
+        agents[name].reset(seed + offset)
+    elapsed = 0.0
+    for name in env.agents:
+        start = time.perf_counter()
+        agents[name].act(observations[name])
+        if name == VEHICLE:
+            elapsed = time.perf_counter() - start
+    return elapsed
+
+
 def _play_chunk(chunk: _Chunk) -> list[RunResult]:
     """Build the env and agents here, in the worker, and play the chunk's runs in order."""
     env = SharedSpaceEnv(chunk.scenario)
     agents = build_agents(env, chunk.controller)
+    warmup = warm_up(env, agents, chunk.runs[0][1])
     vehicle = _TimedVehicle(agents[VEHICLE])
     agents[VEHICLE] = vehicle
     results = []
@@ -426,6 +451,7 @@ def _play_chunk(chunk: _Chunk) -> list[RunResult]:
                 act_time_p99=float(np.percentile(step_times, 99)),
                 step_times=step_times,
                 trajectory=_trajectory(vehicle, env) if vehicle.keep_trajectory else None,
+                warmup_time=warmup if run == chunk.runs[0][0] else 0.0,
             )
         )
     return results
@@ -444,8 +470,24 @@ def worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
 
 
 def check_controllers(controllers: Sequence[str]) -> tuple[str, ...]:
-    """The controller names, each resolved once so that a typo fails before any work."""
-    names = tuple(controllers)
+    """The controller names, each resolved once so that a typo fails before any work.
+
+    Raises:
+        TypeError: ``controllers`` is one string (``"rule-based"``) or not a sequence of
+            strings.
+        ValueError: no, duplicate or unknown names.
+
+    """
+    if isinstance(controllers, str):
+        raise TypeError(f"controllers must be a list of names, e.g. [{controllers!r}], not the "
+                        f"string {controllers!r}")
+    try:
+        names = tuple(controllers)
+    except TypeError:
+        raise TypeError(f"controllers must be a list of names, got {controllers!r}") from None
+    wrong = [name for name in names if not isinstance(name, str)]
+    if wrong:
+        raise TypeError(f"controllers must be names (str), got {wrong[0]!r}")
     if not names:
         raise ValueError("no controllers given; name at least one vehicle controller")
     duplicates = sorted({name for name in names if names.count(name) > 1})
@@ -477,6 +519,12 @@ def evaluate(
         Every run (ordered by controller, then run index) and a summary per controller.
 
     """
+    if not isinstance(scenario, Scenario):
+        hint = f"get_scenario({scenario!r})" if isinstance(scenario, str) else "get_scenario(name)"
+        raise TypeError(f"scenario must be a Scenario (negotiation.scenarios.{hint}), got "
+                        f"{type(scenario).__name__} {scenario!r}")
+    if config is not None and not isinstance(config, EvaluationConfig):
+        raise TypeError(f"config must be an EvaluationConfig, got {type(config).__name__}")
     config = config or EvaluationConfig()
     names = check_controllers(controllers)
     pedestrian_factory(scenario.pedestrian_model)

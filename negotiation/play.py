@@ -269,6 +269,10 @@ class PlayApp:
         self.seed = seed
         self.out = Path(out) if out is not None else (
             DEFAULT_OUT_ROOT / datetime.now().strftime("%Y%m%d-%H%M%S"))
+        # the folders that saving will create (removed again if nothing is played)
+        self.created_folders = {
+            folder for folder in (self.out, *self.out.parents) if not folder.exists()
+        }
         self.speed_factor = speed_factor
         self.max_seconds = max_seconds
         self.params = params or PlayParams()
@@ -407,6 +411,7 @@ class PlayApp:
         recording = attempt.folder / "run.rrd"
         if not attempt.records:  # nothing played: leave no empty run behind
             recording.unlink(missing_ok=True)
+            self._remove_empty_folders(attempt.folder)
             return
         inputs = attempt.folder / "inputs.toml"
         figure = attempt.folder / "fig4.png"
@@ -434,6 +439,17 @@ class PlayApp:
                                  figure=figure, finished=summary is not None, metrics=summary,
                                  replay_command=command)
         self.saved.append(attempt.saved)
+
+    def _remove_empty_folders(self, folder: Path) -> None:
+        """Remove ``folder`` and the parents this app created, as long as they are empty."""
+        removable = folder != self.out or folder in self.created_folders  # attempt-k: ours
+        while removable:
+            try:
+                folder.rmdir()
+            except OSError:  # not empty (a screenshot, an earlier attempt): keep it
+                return
+            folder = folder.parent
+            removable = folder in self.created_folders
 
     def trace(self, attempt: _Attempt | None = None) -> Fig4Trace:
         """The per-step history of an attempt (default: the current one) for Fig. 4."""

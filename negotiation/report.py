@@ -24,6 +24,7 @@ from negotiation.evaluation import (
     RunResult,
     Trajectory,
 )
+from negotiation.result_folder import atomic_path
 
 RUNS_CSV = "runs.csv"
 SUMMARY_JSON = "summary.json"
@@ -61,7 +62,7 @@ class ReportFiles:
 def write_runs_csv(result: EvaluationResult, path: Path) -> Path:
     """One row per controller and run (see ``RunResult.row``)."""
     rows = [run.row() for run in result.runs]
-    with path.open("w", newline="") as stream:
+    with atomic_path(path) as temporary, temporary.open("w", newline="") as stream:
         writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
@@ -93,7 +94,18 @@ def summary_document(result: EvaluationResult) -> dict[str, object]:
 
 def write_summary_json(result: EvaluationResult, path: Path) -> Path:
     """``summary_document`` as indented JSON."""
-    path.write_text(json.dumps(summary_document(result), indent=2) + "\n")
+    _write_text(path, json.dumps(summary_document(result), indent=2) + "\n")
+    return path
+
+
+def _write_text(path: Path, text: str) -> None:
+    with atomic_path(path) as temporary:
+        temporary.write_text(text)
+
+
+def _save_figure(figure: Figure, path: Path) -> Path:
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=DPI)
     return path
 
 
@@ -167,8 +179,7 @@ def plot_j_distribution(result: EvaluationResult, path: Path) -> Path:
     axes.set_ylabel("J_overall [-]")
     axes.set_title(f"J per run, {result.scenario.name} ({result.config.runs} runs)")
     axes.grid(axis="y", alpha=0.3)
-    figure.savefig(path, dpi=DPI)
-    return path
+    return _save_figure(figure, path)
 
 
 def _trajectory_runs(result: EvaluationResult) -> list[int]:
@@ -190,8 +201,7 @@ def _run_title(result: EvaluationResult, index: int) -> str:
 def _empty(path: Path, message: str) -> Path:
     figure = Figure(figsize=(5.0, 2.0))
     figure.text(0.5, 0.5, message, ha="center", va="center")
-    figure.savefig(path, dpi=DPI)
-    return path
+    return _save_figure(figure, path)
 
 
 def _trajectory_grid(
@@ -223,8 +233,7 @@ def _trajectory_grid(
         grid[0][column].set_title(_run_title(result, index))
         grid[-1][column].set_xlabel("t [s]")
     grid[0][0].legend(fontsize="small")
-    figure.savefig(path, dpi=DPI)
-    return path
+    return _save_figure(figure, path)
 
 
 def plot_trajectories(result: EvaluationResult, path: Path) -> Path:
@@ -322,11 +331,16 @@ def report_markdown(result: EvaluationResult) -> str:
 
 
 def write_report(result: EvaluationResult, out_dir: str | Path) -> ReportFiles:
-    """Write every output into ``out_dir`` (created if missing)."""
+    """Write every output into ``out_dir`` (created if missing).
+
+    Each file is written under a temporary name and renamed into place when complete
+    (``atomic_path``), ``report.md`` last; ``negotiation evaluate`` in addition stages the
+    whole folder (``negotiation.result_folder``).
+    """
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
     table = folder / TABLE_MD
-    table.write_text(table_caption(result) + "\n\n" + markdown_table(result))
+    _write_text(table, table_caption(result) + "\n\n" + markdown_table(result))
     report = folder / REPORT_MD
     files = ReportFiles(
         runs_csv=write_runs_csv(result, folder / RUNS_CSV),
@@ -337,5 +351,5 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> ReportFiles:
         speed_profiles_png=plot_speed_profiles(result, folder / SPEEDS_PNG),
         report_md=report,
     )
-    report.write_text(report_markdown(result))
+    _write_text(report, report_markdown(result))
     return files

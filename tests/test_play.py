@@ -209,6 +209,13 @@ def test_max_seconds_ends_the_session(headless: None, tmp_path: Path) -> None:
 def test_nothing_played_leaves_no_files(headless: None, tmp_path: Path) -> None:
     app = play.PlayApp(CONTROLLER, out=tmp_path / "run", realtime=False, max_seconds=0.2)
     assert app.run() == []
+    assert list(tmp_path.iterdir()) == []  # no file and no empty folder
+
+
+def test_nothing_played_keeps_a_folder_that_existed(headless: None, tmp_path: Path) -> None:
+    (tmp_path / "run").mkdir()
+    app = play.PlayApp(CONTROLLER, out=tmp_path / "run", realtime=False, max_seconds=0.2)
+    assert app.run() == []
     assert list((tmp_path / "run").iterdir()) == []
 
 
