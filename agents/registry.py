@@ -121,7 +121,7 @@ def resolve(
     if parametrised and kind in parametrised:
         if not argument.strip():
             raise ValueError(f"{name!r} names no file; give {kind}:PATH with the path of a TOML "
-                             "script, e.g. scripted:walk.toml")
+                             "script, e.g. {kind}:walk.toml")
         return parametrised[kind](argument)
     if ":" in name:
         module_name, _, attribute = name.partition(":")
@@ -152,19 +152,16 @@ def checked_factory(name: str, factory: object) -> AgentFactory:
         raise ValueError(f"{name!r} is not callable; expected {expected}")
     try:
         inspect.signature(factory).bind("vehicle", None)
-        signature_known = True
     except TypeError:
         raise ValueError(f"{name!r} is not an agent factory: it cannot be called with two "
                          f"arguments; expected {expected}") from None
     except ValueError:  # no signature to inspect (some built-ins): the call tells
-        signature_known = False
+        pass
 
     def build(agent_name: str, scenario: Scenario) -> Agent:
         try:
             agent = factory(agent_name, scenario)
-        except TypeError as error:
-            if signature_known:
-                raise  # a fault inside a factory that takes the right arguments
+        except TypeError as error:  # e.g. operator:add, which takes two values of one kind
             raise ValueError(f"{name!r} is not an agent factory: calling it as "
                              f"factory(agent_name, scenario) failed: {error}") from None
         missing = [method for method in ("reset", "act")

@@ -49,7 +49,7 @@ def integer_at_least(low: int) -> Callable[[str], int]:
 
 def print_error(message: object) -> None:
     """One line on stderr: ``negotiation: error: <message>``."""
-    text = " ".join(str(message).split())  # no multi-line messages
+    text = " ".join(line.strip() for line in str(message).splitlines())  # one line
     print(f"negotiation: error: {text}", file=sys.stderr)
 
 
