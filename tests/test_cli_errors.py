@@ -176,4 +176,4 @@ def test_evaluate_python_api_rejects_a_string_of_controllers() -> None:
         evaluate(get_scenario("crossing"), "rule-based")
     with pytest.raises(TypeError, match=r"scenario must be a Scenario \(negotiation.scenarios."
                                         r"get_scenario\('crossing'\)\), got str 'crossing'"):
-        evaluate("crossing", ["cruise"])  # type: ignore[arg-type]
+        evaluate("crossing", ["cruise"])
