@@ -1,16 +1,31 @@
 #!/usr/bin/env bash
-# Install (from Debian's packages) and start a local PostgreSQL server for the tuning tests,
-# with a role and database "negotiation" (password "negotiation") on 127.0.0.1.
+# Install PostgreSQL (from Debian's packages) for the tuning tests, and on request start a
+# local server with a role and database "negotiation" (password "negotiation") on 127.0.0.1.
 #
-# Idempotent: installs only what is missing, creates the cluster, role and database only
-# once, starts the server only if it is down. Needs root (CI runs as root, without stdin).
-# Prints the connection URL as its last line on stdout; everything else goes to stderr:
+#   bash scripts/ci_postgres.sh --install-only   # what .ci/run does: the tests start and stop
+#                                                # private servers of their own
+#   export NEGOTIATION_TEST_POSTGRES_URL="$(bash scripts/ci_postgres.sh)"   # a shared server
 #
-#   export NEGOTIATION_TEST_POSTGRES_URL="$(bash scripts/ci_postgres.sh)"
+# Without --install-only: idempotent; installs only what is missing, creates the cluster, role
+# and database only once, starts the server only if it is down, and prints the connection URL
+# as its last line on stdout; everything else goes to stderr. --no-install never installs
+# (the tests run it so, and fail if PostgreSQL is missing). Needs root (CI runs as root,
+# without stdin).
 #
 # Environment: NEGOTIATION_PG_PORT (default 5432), NEGOTIATION_PG_CLUSTER (default main).
 # A server killed without a shutdown leaves lock files behind; stale ones are removed.
 set -euo pipefail
+
+INSTALL=yes
+START=yes
+for arg in "$@"; do
+  case "$arg" in
+    --install-only) START=no ;;
+    --no-install) INSTALL=no ;;
+    *) echo "ci_postgres: unknown option '$arg'; allowed: --install-only, --no-install" >&2
+       exit 2 ;;
+  esac
+done
 
 PORT="${NEGOTIATION_PG_PORT:-5432}"
 NAME=negotiation
@@ -29,6 +44,10 @@ newest_version() { ls /usr/lib/postgresql 2>/dev/null | sort -V | tail -n 1; }
 VERSION="$(newest_version)"
 if [ -z "$VERSION" ] || [ ! -x "/usr/lib/postgresql/$VERSION/bin/postgres" ] \
    || ! command -v pg_ctlcluster >/dev/null; then
+  if [ "$INSTALL" = no ]; then
+    log "PostgreSQL is not installed and --no-install was given; install it with: bash $0 --install-only"
+    exit 1
+  fi
   log "installing postgresql from Debian's packages"
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq >&2
@@ -36,6 +55,9 @@ if [ -z "$VERSION" ] || [ ! -x "/usr/lib/postgresql/$VERSION/bin/postgres" ] \
   VERSION="$(newest_version)"
 fi
 log "PostgreSQL $VERSION"
+if [ "$START" = no ]; then
+  exit 0
+fi
 
 # Field $1 of this cluster's line in pg_lsclusters (3 port, 4 status, 6 data directory);
 # empty if the cluster does not exist.

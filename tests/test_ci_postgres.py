@@ -3,30 +3,36 @@
 A session's processes are killed before CI runs, so the server's lock files outlive it. When
 a lock names a process ID that a later boot has given to another process of user postgres,
 PostgreSQL refuses to start ("lock file ... already exists"). This test kills a throwaway
-cluster of its own, points its locks at such a process and runs the script again.
+cluster of its own (a unique name, a free port: two test runs at once do not meet), points its
+locks at such a process and runs the script again. The script runs with ``--no-install``: the
+tests never install anything (``.ci/run`` does, with ``--install-only``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import signal
 import subprocess
 import time
+import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from tests.postgres_server import INSTALL_HINT, free_port
+
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "ci_postgres.sh"
-CLUSTER = "negotiation_stale_lock_test"
-PORT = "5499"
+CLUSTER = f"negotiation_stale_lock_{os.getpid()}_{uuid.uuid4().hex[:8]}"
+PORT = str(free_port())
 
 
 def _bootstrap() -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "NEGOTIATION_PG_PORT": PORT, "NEGOTIATION_PG_CLUSTER": CLUSTER}
-    return subprocess.run(["bash", str(SCRIPT)], capture_output=True, text=True, env=env,
-                          stdin=subprocess.DEVNULL, timeout=900)
+    return subprocess.run(["bash", str(SCRIPT), "--no-install"], capture_output=True,
+                          text=True, env=env, stdin=subprocess.DEVNULL, timeout=300)
 
 
 def _cluster_line() -> list[str] | None:
@@ -53,8 +59,12 @@ def _drop_cluster() -> None:
 
 @pytest.fixture
 def throwaway_cluster() -> Iterator[None]:
+    message = ""
     if os.geteuid() != 0:
-        message = "the bootstrap script installs and starts PostgreSQL, which needs root"
+        message = "the bootstrap script starts PostgreSQL clusters, which needs root"
+    elif shutil.which("pg_createcluster") is None:
+        message = f"PostgreSQL is not installed; install it with {INSTALL_HINT}"
+    if message:
         if os.environ.get("CI", "").lower() == "true":
             pytest.fail(f"{message}; CI=true, so this test may not be skipped")
         pytest.skip(message)

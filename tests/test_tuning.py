@@ -1,10 +1,12 @@
 import ast
+import contextlib
 import os
 import re
 import subprocess
 import sys
 import uuid
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 
 import optuna
@@ -22,8 +24,8 @@ from negotiation.tuning import (
     open_storage,
     tune,
 )
+from tests.postgres_server import PostgresUnavailable, private_server
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "ci_postgres.sh"
 POSTGRES_ENV = "NEGOTIATION_TEST_POSTGRES_URL"
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -148,33 +150,25 @@ def test_bad_tune_input_is_a_clear_cli_error(
 
 def _unavailable(message: str) -> None:
     if os.environ.get("CI", "").lower() == "true":
-        pytest.fail(
-            f"{message}. CI=true, so the PostgreSQL tuning test may not be skipped: run "
-            f"`export {POSTGRES_ENV}=$(bash scripts/ci_postgres.sh)` (as root) before the tests"
-        )
+        pytest.fail(f"{message}. CI=true, so the PostgreSQL tuning test may not be skipped")
     pytest.skip(message)
 
 
 @pytest.fixture(scope="module")
-def postgres_url() -> str:
+def postgres_url() -> Iterator[str]:
+    """A server of the test's own (started and stopped here), or the one ``POSTGRES_ENV`` names."""
     url = os.environ.get(POSTGRES_ENV, "")
-    if not url:
+    with contextlib.ExitStack() as stack:
+        if not url:
+            try:
+                url = stack.enter_context(private_server())
+            except PostgresUnavailable as error:
+                _unavailable(str(error))
         try:
-            started = subprocess.run(
-                ["bash", str(SCRIPT)], capture_output=True, text=True, timeout=900,
-                stdin=subprocess.DEVNULL,
-            )
-        except (OSError, subprocess.TimeoutExpired) as error:
-            _unavailable(f"{POSTGRES_ENV} is unset and {SCRIPT.name} could not run: {error}")
-        if started.returncode != 0 or not started.stdout.strip():
-            _unavailable(f"{POSTGRES_ENV} is unset and {SCRIPT.name} failed "
-                         f"(exit {started.returncode}): {started.stderr.strip()[-500:]}")
-        url = started.stdout.strip().splitlines()[-1]
-    try:
-        open_storage(url).remove_session()
-    except ValueError as error:
-        _unavailable(f"the PostgreSQL server at {hide_password(url)} is unreachable: {error}")
-    return url
+            open_storage(url).remove_session()
+        except ValueError as error:
+            _unavailable(f"the PostgreSQL server at {hide_password(url)} is unreachable: {error}")
+        yield url
 
 
 def test_two_processes_share_one_postgres_study(postgres_url: str, tmp_path: Path) -> None:
