@@ -24,9 +24,9 @@ CONTROLLERS := rule-based,implicit-mpc,explicit-mpc
 demo: $(STAMP)
 	@start=$$(date +%s); \
 	$(BIN)/negotiation evaluate --scenario paper-sfm --controllers $(CONTROLLERS) --runs 100 \
-	  --seed 0 --out results/paper-sfm --record && \
+	  --seed 0 --out results/paper-sfm --record --force && \
 	$(BIN)/negotiation evaluate --scenario paper-mixed --controllers $(CONTROLLERS) --runs 100 \
-	  --seed 0 --out results/paper-mixed --record && \
+	  --seed 0 --out results/paper-mixed --record --force && \
 	echo "make demo: both evaluations and recordings in $$(( $$(date +%s) - start )) s"
 
 lint: $(STAMP)
