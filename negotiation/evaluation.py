@@ -103,12 +103,17 @@ class Trajectory:
         time: ``(T,)`` simulation time [s].
         vehicle: ``(T, 3)`` vehicle x [m], speed [m/s], acceleration [m/s^2].
         pedestrians: ``(T, N, 4)`` pedestrian x, y [m] and vx, vy [m/s].
+        constant_speed: ``(N,)`` mixed model: which pedestrians walked at constant speed
+            (the others followed the scenario's pedestrian model); ``None``: not recorded.
+        crossing_intent: ``(N,)`` which pedestrians meant to cross; ``None``: not recorded.
 
     """
 
     time: NDArray[np.float64]
     vehicle: NDArray[np.float64]
     pedestrians: NDArray[np.float64]
+    constant_speed: NDArray[np.bool_] | None = None
+    crossing_intent: NDArray[np.bool_] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -396,8 +401,11 @@ def _trajectory(vehicle: _TimedVehicle, env: SharedSpaceEnv) -> Trajectory:
     states.append(np.array([world.vehicle.x, world.vehicle.speed, world.vehicle.acceleration]))
     pedestrians = [sample[2] for sample in vehicle.observed]
     pedestrians.append(np.concatenate((world.positions, world.velocities), axis=1))
+    initial = env.initial_state
     return Trajectory(
-        time=np.array(times), vehicle=np.stack(states), pedestrians=np.stack(pedestrians)
+        time=np.array(times), vehicle=np.stack(states), pedestrians=np.stack(pedestrians),
+        constant_speed=initial.constant_speed.copy(),
+        crossing_intent=initial.crossing_intent.copy(),
     )
 
 

@@ -2,8 +2,7 @@
 
 The Markdown table is laid out like the paper's Tables I and II: one column per controller,
 rows ``mean J_overall [95% CI]`` and ``average compute time per step [s]``, then extras.
-Plots use matplotlib's object interface (``Figure`` renders with Agg on ``savefig``), so
-no global backend is switched and no window opens.
+The plots are drawn by ``negotiation.plots``.
 """
 
 from __future__ import annotations
@@ -15,15 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-
 from negotiation.evaluation import (
     ControllerSummary,
     EvaluationResult,
     RunResult,
-    Trajectory,
 )
+from negotiation.plots import plot_j_distribution, plot_speed_profiles, plot_trajectories
 from negotiation.result_folder import atomic_path
 
 RUNS_CSV = "runs.csv"
@@ -41,9 +37,10 @@ SEED_CONVENTION = (
 INTERVAL_METHOD = "two-sided Student-t interval: mean ± t(1 - a/2, n - 1) s / sqrt(n)"
 COMPUTE_TIME_DEFINITION = (
     "wall time of the vehicle controller's act() per step [s], pooled over every step of "
-    "every run of that controller; mean and 99th percentile (linear interpolation) of those"
+    "every run of that controller; mean and 99th percentile (linear interpolation) of those. "
+    "One-off costs are excluded: each worker task first plays one untimed warm-up act "
+    "(numba kernels loaded or compiled, CasADi's first solve)"
 )
-DPI = 120  # [dots/inch] of the PNGs
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,12 +100,6 @@ def _write_text(path: Path, text: str) -> None:
         temporary.write_text(text)
 
 
-def _save_figure(figure: Figure, path: Path) -> Path:
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=DPI)
-    return path
-
-
 def _number(value: float, digits: int = 2) -> str:
     return "n/a" if math.isnan(value) else f"{value:.{digits}f}"
 
@@ -159,117 +150,6 @@ def table_caption(result: EvaluationResult) -> str:
     )
 
 
-# -- plots -----------------------------------------------------------------------------------
-
-
-def _colours(result: EvaluationResult) -> dict[str, str]:
-    return {name: f"C{k % 10}" for k, name in enumerate(result.controllers)}
-
-
-def plot_j_distribution(result: EvaluationResult, path: Path) -> Path:
-    """Box plot of J per controller with every run as a dot."""
-    figure = Figure(figsize=(1.8 + 1.6 * len(result.controllers), 4.0), layout="constrained")
-    axes = figure.subplots()
-    data = [[run.j_overall for run in result.runs_of(name)] for name in result.controllers]
-    axes.boxplot(data, tick_labels=list(result.controllers), showmeans=True, showfliers=False)
-    colours = _colours(result)
-    for k, (name, values) in enumerate(zip(result.controllers, data, strict=True), start=1):
-        spread = [k + 0.25 * ((i * 0.618_034) % 1.0 - 0.5) for i in range(len(values))]
-        axes.scatter(spread, values, s=8, alpha=0.5, color=colours[name], zorder=3)
-    axes.set_ylabel("J_overall [-]")
-    axes.set_title(f"J per run, {result.scenario.name} ({result.config.runs} runs)")
-    axes.grid(axis="y", alpha=0.3)
-    return _save_figure(figure, path)
-
-
-def _trajectory_runs(result: EvaluationResult) -> list[int]:
-    return sorted({run.run for run in result.runs if run.trajectory is not None})
-
-
-def _kept_run(result: EvaluationResult, controller: str, index: int) -> RunResult | None:
-    for run in result.runs_of(controller):
-        if run.run == index and run.trajectory is not None:
-            return run
-    return None
-
-
-def _run_title(result: EvaluationResult, index: int) -> str:
-    seed = next(run.seed for run in result.runs if run.run == index)
-    return f"run {index} (seed {seed})"
-
-
-def _empty(path: Path, message: str) -> Path:
-    figure = Figure(figsize=(5.0, 2.0))
-    figure.text(0.5, 0.5, message, ha="center", va="center")
-    return _save_figure(figure, path)
-
-
-def _trajectory_grid(
-    result: EvaluationResult,
-    path: Path,
-    panels: list[tuple[str, Callable[[Axes, Trajectory, str, str], None]]],
-) -> Path:
-    """One column per kept run, one row per panel; a cross marks where a collision ended it."""
-    indices = _trajectory_runs(result)
-    if not indices:
-        return _empty(path, "no trajectories kept (trajectory_runs = 0)")
-    figure = Figure(figsize=(4.0 * len(indices), 2.8 * len(panels)), layout="constrained")
-    grid = figure.subplots(len(panels), len(indices), squeeze=False, sharex="col")
-    colours = _colours(result)
-    for column, index in enumerate(indices):
-        for row, (label, draw) in enumerate(panels):
-            axes = grid[row][column]
-            for name in result.controllers:
-                run = _kept_run(result, name, index)
-                if run is None or run.trajectory is None:
-                    continue
-                draw(axes, run.trajectory, name, colours[name])
-                if run.collided:
-                    line = axes.get_lines()[-1]
-                    axes.plot(line.get_xdata()[-1:], line.get_ydata()[-1:], "x",
-                              color=colours[name], markersize=9)
-            axes.set_ylabel(label)
-            axes.grid(alpha=0.3)
-        grid[0][column].set_title(_run_title(result, index))
-        grid[-1][column].set_xlabel("t [s]")
-    grid[0][0].legend(fontsize="small")
-    return _save_figure(figure, path)
-
-
-def plot_trajectories(result: EvaluationResult, path: Path) -> Path:
-    """Vehicle x(t) and pedestrian y(t) of the first runs, one column per run."""
-    kerb = result.scenario.zones.road_half_width
-
-    def vehicle_x(axes: Axes, trajectory: Trajectory, name: str, colour: str) -> None:
-        axes.plot(trajectory.time, trajectory.vehicle[:, 0], color=colour, label=name)
-
-    def pedestrian_y(axes: Axes, trajectory: Trajectory, name: str, colour: str) -> None:
-        axes.axhspan(-kerb, kerb, color="0.85", zorder=0)
-        for k in range(trajectory.pedestrians.shape[1]):
-            axes.plot(trajectory.time, trajectory.pedestrians[:, k, 1], color=colour,
-                      label=name if k == 0 else None)
-
-    return _trajectory_grid(
-        result, path, [("vehicle x [m]", vehicle_x), ("pedestrian y [m] (road shaded)",
-                                                      pedestrian_y)]
-    )
-
-
-def plot_speed_profiles(result: EvaluationResult, path: Path) -> Path:
-    """Vehicle speed and acceleration over time of the first runs, one column per run."""
-
-    def speed(axes: Axes, trajectory: Trajectory, name: str, colour: str) -> None:
-        axes.plot(trajectory.time, trajectory.vehicle[:, 1], color=colour, label=name)
-
-    def acceleration(axes: Axes, trajectory: Trajectory, name: str, colour: str) -> None:
-        axes.plot(trajectory.time, trajectory.vehicle[:, 2], color=colour, label=name)
-
-    return _trajectory_grid(
-        result, path, [("vehicle speed [m/s]", speed), ("vehicle acceleration [m/s^2]",
-                                                        acceleration)]
-    )
-
-
 # -- the report ------------------------------------------------------------------------------
 
 
@@ -310,7 +190,10 @@ def report_markdown(result: EvaluationResult) -> str:
         "",
         f"- Seeds: {SEED_CONVENTION}.",
         f"- Interval around mean J ({100 * config.confidence:g}%): {INTERVAL_METHOD}.",
-        f"- Compute time: {COMPUTE_TIME_DEFINITION}.",
+        f"- Compute time: {COMPUTE_TIME_DEFINITION}; the longest warm-up act: "
+        + ", ".join(f"{s.controller} {_seconds(s.warmup_time_max)} s" for s in result.summaries)
+        + ".",
+        "- Higher J is better: J = k1 TTC_min - k2 t_tot - k3 |a_max| - penalty x collided.",
         f"- Wall time of the evaluation: {result.wall_time:.1f} s.",
     ]
     overrides = {name: scenario.overrides_for(name) for name in result.controllers}
