@@ -27,7 +27,7 @@ def trajectory(pedestrian_y: np.ndarray, *, constant_speed: bool = False,
                intent: bool = True) -> Trajectory:
     """Vehicle from x = -12.5 at 6 m/s; one pedestrian at x = 0.5 walking along ``y``."""
     steps = pedestrian_y.size
-    time = 0.1 * np.arange(steps)
+    time = 0.1 * np.arange(steps, dtype=np.float64)
     vehicle = np.column_stack([-12.5 + 6.0 * time, np.full(steps, 6.0), np.zeros(steps)])
     pedestrians = np.zeros((steps, 1, 4))
     pedestrians[:, 0, 0] = 0.5
