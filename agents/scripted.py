@@ -17,8 +17,8 @@ time)::
     position = [0.0, 0.0]
     intention = 0.9
     [[waypoints]]
-    t = 3.0
-    position = [0.0, 4.2]       # 4.2 m further on (+y) after 3 s
+    t = 4.0
+    position = [0.0, 6.0]       # 6 m further across (+y) after 4 s
     intention = 0.9
 
 Times are simulation times as the pedestrian observes them; an entry applies
