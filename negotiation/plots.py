@@ -14,6 +14,7 @@ no global backend is switched and no window opens. Each file is written atomical
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
 
@@ -27,8 +28,22 @@ from matplotlib.patches import Patch
 from negotiation.evaluation import EvaluationResult, RunResult, Trajectory
 from negotiation.result_folder import atomic_path
 
-DPI = 120  # [dots/inch] of the PNGs
-PLOTTED_RUNS = 3  # [-] runs shown side by side in trajectories.png and speed_profiles.png
+
+@dataclass(frozen=True, slots=True)
+class PlotParams:
+    """The choices the plots make."""
+
+    dpi: int = 120  # [dots/inch] of the PNGs
+    plotted_runs: int = 3  # [-] runs side by side in trajectories.png and speed_profiles.png
+
+    def __post_init__(self) -> None:
+        for name in ("dpi", "plotted_runs"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"PlotParams.{name} must be an integer >= 1, got {value!r}")
+
+
+PARAMS = PlotParams()
 MEDIAN: dict[str, Any] = {"color": "black", "linewidth": 1.5}
 MEAN: dict[str, Any] = {"marker": "D", "markerfacecolor": "white", "markeredgecolor": "black",
                         "markersize": 6}
@@ -43,7 +58,7 @@ Backdrop = Callable[[Axes, Trajectory], None]
 def save_figure(figure: Figure, path: Path) -> Path:
     """Render ``figure`` into ``path`` (PNG by the suffix), atomically."""
     with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=DPI)
+        figure.savefig(temporary, dpi=PARAMS.dpi)
     return path
 
 
@@ -142,7 +157,7 @@ def interacts(result: EvaluationResult, trajectory: Trajectory) -> bool:
     return bool((on_road & not_passed).any())
 
 
-def plotted_runs(result: EvaluationResult, count: int = PLOTTED_RUNS) -> list[int]:
+def plotted_runs(result: EvaluationResult, count: int = PARAMS.plotted_runs) -> list[int]:
     """Up to ``count`` kept run indices: runs with an interaction first, then the others."""
     kept = sorted({run.run for run in result.runs if run.trajectory is not None})
 

@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 VIEWER_PORT = 9876  # [-] the Rerun viewer's default gRPC port, as rr.spawn uses it
-CONNECT_TIMEOUT = 0.5  # [s] for each TCP probe (a running viewer, a remote X server)
+CONNECT_TIMEOUT = 0.5  # [s] per TCP probe (a viewer, a remote X server): a LAN answers in ms
 X11_SOCKET_DIR = Path("/tmp/.X11-unix")
 
 

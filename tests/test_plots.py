@@ -114,3 +114,11 @@ def test_collisions_get_their_own_axis_and_every_marker_a_legend(mixed: Scenario
 def test_without_collisions_one_axis(mixed: Scenario) -> None:
     figure = j_distribution_figure(result_of(mixed, [run(i, -3.0 - i, None) for i in range(5)]))
     assert len(figure.axes) == 1
+
+
+@pytest.mark.parametrize("field", ["dpi", "plotted_runs"])
+def test_bad_plot_params_are_rejected(field: str) -> None:
+    from negotiation.plots import PlotParams
+
+    with pytest.raises(ValueError, match=f"PlotParams.{field} must be an integer >= 1, got 0"):
+        PlotParams(**{field: 0})
