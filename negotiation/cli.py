@@ -306,9 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
                             help="output folder (default: results/<scenario>)")
     evaluation.add_argument("--jobs", type=int, default=None, metavar="J",
                             help="worker processes (default: CPU count; 1: no workers)")
-    evaluation.add_argument("--trajectories", type=int, default=20, metavar="K",
+    evaluation.add_argument("--trajectories", type=int, default=100, metavar="K",
                             help="keep the trajectories of the first K runs; the plots show 3 "
-                                 "of them, runs with an interaction first (default: 20)")
+                                 "of them, runs with an interaction first (default: 100)")
     evaluation.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluation.add_argument("--force", action="store_true",
                             help="replace an earlier result in --out (the whole folder); "
