@@ -11,7 +11,9 @@ $(STAMP): pyproject.toml
 	  echo "python3 -m venv failed; installing Debian's python3-venv"; \
 	  apt-get update -qq && apt-get install -y -qq python3-venv && $(PYTHON) -m venv $(VENV); }
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@# setuptools warns on every editable install that a folder named like the package
+	@# (negotiation/) may shadow it; here that folder is the package itself.
+	PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet -e '.[dev]'
 	-$(BIN)/rerun analytics disable >/dev/null 2>&1
 	touch $(STAMP)
 
