@@ -5,6 +5,7 @@ allowed; no Python traceback and no partial output are left behind.
 """
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -177,3 +178,40 @@ def test_evaluate_python_api_rejects_a_string_of_controllers() -> None:
     with pytest.raises(TypeError, match=r"scenario must be a Scenario \(negotiation.scenarios."
                                         r"get_scenario\('crossing'\)\), got str 'crossing'"):
         evaluate("crossing", ["cruise"])
+
+
+def test_ctrl_c_during_evaluate_leaves_no_partial_output(tmp_path: Path) -> None:
+    process = subprocess.Popen(
+        [sys.executable, "-m", "negotiation.cli", *EVALUATE, "--runs", "100000", "--out",
+         "results"], cwd=tmp_path, env=NO_DISPLAY, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(".results.staging-*")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert list(tmp_path.glob(".results.staging-*")), "evaluate made no staging folder"
+        time.sleep(1.0)  # episodes are being played
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 130, err
+    assert "Traceback" not in err
+    assert err.strip() == "negotiation: interrupted; nothing written, 'results' is as it was"
+    assert out == ""
+    assert files_in(tmp_path) == []
+
+
+def test_play_that_plays_nothing_leaves_no_folder(tmp_path: Path) -> None:
+    env = {**NO_DISPLAY, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
+    # the CLI starts paused, so a session with a time limit plays nothing
+    process = subprocess.run(
+        [sys.executable, "-m", "negotiation.cli", "play", "--controller", "cruise", "--out",
+         "runs/mine", "--max-seconds", "0.3", "--speed-factor", "30"], cwd=tmp_path, env=env,
+        capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert process.returncode == 0, process.stderr
+    assert "nothing played" in process.stdout
+    assert "Traceback" not in process.stderr
+    assert files_in(tmp_path) == []
