@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from gymnasium import spaces
+from gymnasium import logger, spaces
 from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
@@ -26,11 +26,21 @@ from negotiation.actions import (
 )
 from negotiation.bus import Delivery, deliver
 from negotiation.metrics import EpisodeMetrics, MetricsTracker
+from negotiation.render import HumanWindow, Image, RenderParams, draw_scene
+from negotiation.rewards import (
+    DensePedestrianReward,
+    DenseVehicleReward,
+    RewardSpec,
+    dense_pedestrian_rewards,
+    dense_vehicle_reward,
+    reward_spec,
+)
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
 from negotiation.spaces import (
     pedestrian_action_space,
     pedestrian_observation_space,
+    state_space,
     vehicle_action_space,
     vehicle_observation_space,
 )
@@ -66,14 +76,17 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
 
     Agents: ``vehicle`` and ``pedestrian_0`` … ``pedestrian_{N-1}``. The episode
     ends for all of them when the vehicle has passed every pedestrian or hit
-    one (termination) or at the scenario's time limit (truncation). The vehicle's
-    reward is ``J_overall`` on the last step and 0 before; the pedestrians' is 0.
-    The last step's infos carry the episode metrics under ``"metrics"``.
+    one (termination) or at the scenario's time limit (truncation). Rewards follow
+    ``rewards`` (``negotiation.rewards``); by default the vehicle's is ``J_overall``
+    on the last step (a truncated episode included) and 0 before, the pedestrians'
+    is 0. The last step's infos carry the episode metrics under ``"metrics"``.
+    ``state()`` is the global state for centralised critics (``state_space``).
 
     Observations share read-only arrays between agents; copy before mutating.
     """
 
-    metadata = {"name": "shared_space_v0", "render_modes": []}
+    metadata = {"name": "shared_space_v0", "render_modes": ["human", "rgb_array"],
+                "render_fps": 10}
 
     def __init__(
         self,
@@ -81,6 +94,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         *,
         n_pedestrians: int | None = None,
         recorder: Recorder | None = None,
+        render_mode: str | None = None,
+        rewards: RewardSpec | str = "paper",
+        render_params: RenderParams | None = None,
     ) -> None:
         """Build the env.
 
@@ -88,8 +104,19 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             scenario: a scenario or the name of a registered one.
             n_pedestrians: overrides the scenario's number of pedestrians.
             recorder: where to stream the run (Rerun); ``None`` records nothing.
+            render_mode: ``"rgb_array"`` (``render()`` returns a top-down image),
+                ``"human"`` (a window shows every step) or ``None`` (no rendering).
+            rewards: a reward specification or the name of a registered one
+                (``"paper"``, ``"dense"``; see ``negotiation.rewards``).
+            render_params: view and colours of the image (default ``RenderParams()``).
 
         """
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.rewards = reward_spec(rewards)
         if isinstance(scenario, str):
             scenario = get_scenario(scenario)
         if n_pedestrians is not None:
@@ -101,17 +128,26 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self.pedestrian_agents = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
         self.possible_agents = [VEHICLE, *self.pedestrian_agents]
         self.agents: list[str] = []
+        # every agent its own space objects: seeding one must not re-seed another
         self._action_spaces: dict[str, spaces.Space[Any]] = {
             VEHICLE: vehicle_action_space(scenario)
         }
         self._observation_spaces: dict[str, spaces.Space[Any]] = {
             VEHICLE: vehicle_observation_space(scenario)
         }
-        pedestrian_action = pedestrian_action_space(scenario)
-        pedestrian_observation = pedestrian_observation_space(scenario)
         for name in self.pedestrian_agents:
-            self._action_spaces[name] = pedestrian_action
-            self._observation_spaces[name] = pedestrian_observation
+            self._action_spaces[name] = pedestrian_action_space(scenario)
+            self._observation_spaces[name] = pedestrian_observation_space(scenario)
+        self.state_space = state_space(scenario)
+        self.render_mode = render_mode
+        self.render_params = render_params or RenderParams()
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / scenario.dt}
+        self._window = (
+            HumanWindow(1.0 / scenario.dt, "negotiation: shared space")
+            if render_mode == "human" else None
+        )
+        self._shown_plan: NDArray[np.float64] = np.zeros((0, 2))
+        self._shown_emergency = False
         self._gating_table = _frozen(scenario.gating.table)
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
@@ -142,6 +178,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._tracker = MetricsTracker(self.scenario.scoring)
         self._metrics = None
         self.agents = self.possible_agents[:]
+        self._shown_plan = np.zeros((0, 2))
+        self._shown_emergency = False
         self._personas = [
             _frozen(
                 np.array(
@@ -157,6 +195,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             )
             for k in range(self.scenario.n_pedestrians)
         ]
+        self._persona_table = np.stack(self._personas)
         silent = deliver(
             self._gating_table,
             self._world.zones,
@@ -172,6 +211,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         if self.recorder is not None:
             self.recorder.log_scenario(self.scenario, self._world)
         observations = self._observe(self._world, silent, self._silent_plan, False)
+        if self._window is not None:
+            self._window.show(self._draw())
         return observations, {agent: {} for agent in self.agents}
 
     def step(
@@ -190,9 +231,16 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         missing = [agent for agent in self.agents if agent not in actions]
         if missing:
             raise ValueError(f"actions lack the live agents {missing}")
+        if len(actions) > len(self.agents):
+            live = set(self.agents)
+            unknown = sorted(str(agent) for agent in actions if agent not in live)
+            raise ValueError(
+                f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
+            )
         vehicle, pedestrians = check_actions(actions, self.scenario)
 
         delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
+        sent_world = world
         sent_zones = world.zones
         world = world_step(
             world,
@@ -224,11 +272,20 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         plan = vehicle.plan
         plan.flags.writeable = False
         observations = self._observe(world, delivery, plan, vehicle.emergency_brake)
-        rewards = dict.fromkeys(agents, 0.0)
+        rewards = (
+            self._dense_rewards(sent_world, world, touch) if self.rewards.dense
+            else dict.fromkeys(agents, 0.0)
+        )
         infos: dict[str, dict[str, Any]] = {agent: {} for agent in agents}
+        if self.render_mode is not None:
+            self._shown_plan = plan[: vehicle.plan_length]
+            self._shown_emergency = vehicle.emergency_brake
+            if self._window is not None:
+                self._window.show(self._draw())
         if terminated or truncated:
             self._metrics = self._finish(touch, world, truncated)
-            rewards[VEHICLE] = self._metrics.j_overall
+            if not isinstance(self.rewards.vehicle, DenseVehicleReward):
+                rewards[VEHICLE] = self._metrics.j_overall
             summary = self._metrics.as_dict()
             for agent in agents:
                 infos[agent]["metrics"] = summary
@@ -236,6 +293,37 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         done_terminated = dict.fromkeys(agents, terminated)
         done_truncated = dict.fromkeys(agents, truncated)
         return observations, rewards, done_terminated, done_truncated, infos
+
+    def render(self) -> Image | None:
+        """The top-down image (``"rgb_array"``); ``"human"`` shows it and returns ``None``."""
+        if self.render_mode is None:
+            logger.warn("render() was called without a render_mode: SharedSpaceEnv(render_mode=...)")
+            return None
+        image = self._draw()
+        if self._window is not None:
+            self._window.show(image)
+            return None
+        return image
+
+    def close(self) -> None:
+        """Close the window of ``render_mode="human"``."""
+        if self._window is not None:
+            self._window.close()
+
+    def state(self) -> NDArray[np.float64]:
+        """The global state (``state_space``): time, vehicle, then per pedestrian its row.
+
+        ``[t, x_veh, v_veh, a_veh]`` followed, for each pedestrian, by
+        ``[x, y, vx, vy, zone, desired speed, I_ped, crossing intent, goal x, goal y,
+        constant-speed walker]`` (units as in the observations).
+        """
+        world = self.world
+        vehicle = world.vehicle
+        pedestrians = np.column_stack(
+            (world.positions, world.velocities, world.zones, self._persona_table)
+        )
+        head = (world.time, vehicle.x, vehicle.speed, vehicle.acceleration)
+        return np.concatenate((head, pedestrians.ravel()))
 
     # -- views for scripts -------------------------------------------------------------
 
@@ -264,6 +352,26 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         if agent not in self._action_spaces:
             raise ValueError(f"unknown agent {agent!r}; agents: {self.possible_agents}")
         return agent
+
+    def _draw(self) -> Image:
+        return draw_scene(
+            self.scenario, self.world, self._shown_plan, self._shown_emergency,
+            self.render_params,
+        )
+
+    def _dense_rewards(
+        self, before: WorldState, after: WorldState, touch: Contact
+    ) -> dict[str, float]:
+        spec = self.rewards
+        dt = self.scenario.dt
+        rewards = dict.fromkeys(self.agents, 0.0)
+        if isinstance(spec.vehicle, DenseVehicleReward):
+            rewards[VEHICLE] = dense_vehicle_reward(spec.vehicle, before, after, touch, dt)
+        if isinstance(spec.pedestrian, DensePedestrianReward):
+            goals = self.initial_state.goals
+            values = dense_pedestrian_rewards(spec.pedestrian, before, after, touch, goals, dt)
+            rewards.update(zip(self.pedestrian_agents, values.tolist(), strict=True))
+        return rewards
 
     def _finish(self, touch: Contact, world: WorldState, truncated: bool) -> EpisodeMetrics:
         return self._tracker.result(

@@ -114,3 +114,32 @@ def pedestrian_observation_space(scenario: Scenario) -> spaces.Dict:
             "emergency_brake": spaces.Discrete(2),
         }
     )
+
+
+STATE_HEAD = ("time", "vehicle_x", "vehicle_speed", "vehicle_acceleration")
+"""The first entries of the global state; then one row of ``STATE_ROW`` per pedestrian."""
+STATE_ROW = (
+    "x", "y", "vx", "vy", "zone", "desired_speed", "intention", "crossing_intent",
+    "goal_x", "goal_y", "constant_speed",
+)
+
+
+def state_space(scenario: Scenario) -> spaces.Box:
+    """The global state of ``SharedSpaceEnv.state()``: ``STATE_HEAD`` and a row per pedestrian.
+
+    Bounds are finite where the model gives them (time, speed, zone codes, flags,
+    intention, desired speed); positions, velocities and the applied acceleration
+    are unbounded (the initial positions are Gaussian).
+    """
+    v = scenario.vehicle
+    n = scenario.n_pedestrians
+    head_low = [0.0, -UNBOUNDED, v.min_speed, -UNBOUNDED]
+    head_high = [UNBOUNDED, UNBOUNDED, v.max_speed, UNBOUNDED]
+    v_max = scenario.pedestrian.max_speed
+    row_low = [-UNBOUNDED] * 4 + [0.0, 0.0, 0.0, 0.0, -UNBOUNDED, -UNBOUNDED, 0.0]
+    row_high = [UNBOUNDED] * 4 + [len(Zone) - 1, v_max, 1.0, 1.0, UNBOUNDED, UNBOUNDED, 1.0]
+    return spaces.Box(
+        low=np.array(head_low + row_low * n),
+        high=np.array(head_high + row_high * n),
+        dtype=np.float64,
+    )

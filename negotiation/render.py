@@ -1,0 +1,214 @@
+"""Top-down image of the crossing for ``render_mode="rgb_array"`` and ``"human"``.
+
+Drawn in numpy on an ``(H, W, 3)`` ``uint8`` array: the safe and near zones and
+the road as bands, the vehicle as its footprint (red rim while it brakes in an
+emergency) with its tactical plan as dots along the road, the pedestrians as
+discs coloured by zone with a line showing where their velocity takes them in
+``arrow_time``. ``"human"`` shows the same image in a pygame window.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from negotiation.scenarios.base import Scenario
+from negotiation.validation import require_ordered, require_positive
+from negotiation.world import WorldState
+from negotiation.zones import Zone
+
+Colour = tuple[int, int, int]
+Image = NDArray[np.uint8]
+
+
+@dataclass(frozen=True, slots=True)
+class RenderParams:
+    """View, scale and colours of the top-down image."""
+
+    pixels_per_metre: float = 20.0  # [px/m]
+    x_min: float = -16.0  # [m] left edge of the view (the vehicle starts at -12.5 m)
+    x_max: float = 16.0  # [m] right edge
+    y_min: float = -7.0  # [m] bottom edge (pedestrians start at about -3.5 m)
+    y_max: float = 7.0  # [m] top edge
+    arrow_time: float = 1.0  # [s] the velocity line ends where the pedestrian is after this
+    safe_zone: Colour = (52, 92, 62)
+    near_zone: Colour = (150, 118, 46)
+    road: Colour = (84, 84, 88)
+    lane_marking: Colour = (225, 225, 225)
+    vehicle: Colour = (40, 110, 220)
+    emergency: Colour = (235, 40, 40)
+    plan: Colour = (130, 200, 255)
+    pedestrian_road: Colour = (230, 60, 60)
+    pedestrian_near: Colour = (245, 165, 40)
+    pedestrian_safe: Colour = (90, 210, 110)
+    arrow: Colour = (235, 235, 235)
+
+    def __post_init__(self) -> None:
+        require_positive("RenderParams.pixels_per_metre", self.pixels_per_metre, "px/m")
+        require_ordered("RenderParams.x_min", self.x_min, "RenderParams.x_max", self.x_max, "m")
+        require_ordered("RenderParams.y_min", self.y_min, "RenderParams.y_max", self.y_max, "m")
+        require_positive("RenderParams.arrow_time", self.arrow_time, "s")
+        for name in RenderParams.__dataclass_fields__:
+            value = getattr(self, name)
+            if isinstance(value, tuple) and not (
+                len(value) == 3 and all(isinstance(c, int) and 0 <= c <= 255 for c in value)
+            ):
+                raise ValueError(
+                    f"RenderParams.{name} must be an RGB triple in 0..255, got {value!r}"
+                )
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """Image height and width [px]."""
+        return (
+            max(1, round((self.y_max - self.y_min) * self.pixels_per_metre)),
+            max(1, round((self.x_max - self.x_min) * self.pixels_per_metre)),
+        )
+
+    def pedestrian_colour(self, zone: int) -> Colour:
+        """Colour of a pedestrian standing in ``zone``."""
+        if zone == Zone.ROAD:
+            return self.pedestrian_road
+        return self.pedestrian_near if zone == Zone.NEAR else self.pedestrian_safe
+
+
+class _Canvas:
+    """An image with world coordinates: x to the right, y up, in metres."""
+
+    def __init__(self, params: RenderParams) -> None:
+        self.params = params
+        self.image: Image = np.zeros((*params.size, 3), dtype=np.uint8)
+        rows, columns = params.size
+        # world coordinates of the pixel centres
+        self.xs = params.x_min + (np.arange(columns) + 0.5) / params.pixels_per_metre
+        self.ys = params.y_max - (np.arange(rows) + 0.5) / params.pixels_per_metre
+
+    def band(self, y_low: float, y_high: float, colour: Colour) -> None:
+        """Fill the rows with ``y_low <= y <= y_high`` [m]."""
+        self.image[(self.ys >= y_low) & (self.ys <= y_high)] = colour
+
+    def rectangle(self, x_low: float, x_high: float, y_low: float, y_high: float,
+                  colour: Colour) -> None:
+        """Fill an axis-aligned rectangle [m]."""
+        rows = (self.ys >= y_low) & (self.ys <= y_high)
+        columns = (self.xs >= x_low) & (self.xs <= x_high)
+        self.image[np.ix_(rows, columns)] = colour
+
+    def disc(self, x: float, y: float, radius: float, colour: Colour) -> None:
+        """Fill a disc of ``radius`` [m] (at least one pixel) around ``(x, y)`` [m]."""
+        radius = max(radius, 0.5 / self.params.pixels_per_metre)
+        rows = np.flatnonzero(np.abs(self.ys - y) <= radius)
+        columns = np.flatnonzero(np.abs(self.xs - x) <= radius)
+        if rows.size == 0 or columns.size == 0:
+            return
+        inside = (
+            (self.xs[columns][None, :] - x) ** 2 + (self.ys[rows][:, None] - y) ** 2
+            <= radius * radius
+        )
+        patch = self.image[rows[0] : rows[-1] + 1, columns[0] : columns[-1] + 1]
+        patch[inside] = colour
+
+    def segment(self, start: tuple[float, float], end: tuple[float, float],
+                colour: Colour) -> None:
+        """A one-pixel line from ``start`` to ``end`` [m]."""
+        length = math.hypot(end[0] - start[0], end[1] - start[1])
+        samples = max(2, math.ceil(2.0 * length * self.params.pixels_per_metre))
+        t = np.linspace(0.0, 1.0, samples)
+        p = self.params
+        columns = np.floor((start[0] + t * (end[0] - start[0]) - p.x_min) * p.pixels_per_metre)
+        rows = np.floor((p.y_max - (start[1] + t * (end[1] - start[1]))) * p.pixels_per_metre)
+        height, width = p.size
+        keep = (columns >= 0) & (columns < width) & (rows >= 0) & (rows < height)
+        self.image[rows[keep].astype(np.intp), columns[keep].astype(np.intp)] = colour
+
+
+def draw_scene(
+    scenario: Scenario,
+    world: WorldState,
+    plan: NDArray[np.float64],
+    emergency_brake: bool,
+    params: RenderParams,
+) -> Image:
+    """The top-down image of ``world``.
+
+    Args:
+        scenario: geometry of road, zones, vehicle and pedestrians.
+        world: what to draw.
+        plan: ``(L, 2)`` rows ``(x [m], v [m/s])`` of the vehicle's last tactical plan
+            (``L`` = its ``plan_length``, 0 rows when it sent none).
+        emergency_brake: whether the vehicle's last command was an emergency stop.
+        params: view and colours.
+
+    Returns:
+        ``(H, W, 3)`` ``uint8`` RGB image, ``(H, W)`` from ``params.size``.
+
+    """
+    canvas = _Canvas(params)
+    zones = scenario.zones
+    half, edge = zones.road_half_width, zones.near_zone_edge
+    canvas.image[:] = params.safe_zone
+    canvas.band(-edge, edge, params.near_zone)
+    canvas.band(-half, half, params.road)
+    for sign in (-1.0, 1.0):  # kerbs
+        canvas.segment((params.x_min, sign * half), (params.x_max, sign * half),
+                       params.lane_marking)
+    for x in np.arange(math.floor(params.x_min), params.x_max, 2.0):  # dashed centre line
+        canvas.segment((float(x), 0.0), (float(x) + 1.0, 0.0), params.lane_marking)
+    vehicle = scenario.vehicle
+    x = world.vehicle.x
+    rim = 2.0 / params.pixels_per_metre
+    canvas.rectangle(x - vehicle.half_length, x + vehicle.half_length,
+                     -vehicle.half_width, vehicle.half_width,
+                     params.emergency if emergency_brake else params.vehicle)
+    if emergency_brake:
+        canvas.rectangle(x - vehicle.half_length + rim, x + vehicle.half_length - rim,
+                         -vehicle.half_width + rim, vehicle.half_width - rim, params.vehicle)
+    for plan_x in plan[:, 0].tolist():
+        canvas.disc(plan_x, 0.0, 1.5 / params.pixels_per_metre, params.plan)
+    radius = scenario.pedestrian.radius
+    for (px, py), (vx, vy), zone in zip(
+        world.positions.tolist(), world.velocities.tolist(), world.zones.tolist(), strict=True
+    ):
+        canvas.segment((px, py), (px + vx * params.arrow_time, py + vy * params.arrow_time),
+                       params.arrow)
+        canvas.disc(px, py, radius, params.pedestrian_colour(zone))
+    return canvas.image
+
+
+class HumanWindow:
+    """A pygame window that shows rendered images at ``fps`` frames per second."""
+
+    def __init__(self, fps: float, caption: str) -> None:
+        require_positive("HumanWindow.fps", fps, "1/s")
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no banner on stdout
+        import pygame  # a display is needed only in this mode
+
+        self._pygame = pygame
+        self.fps = fps
+        self.caption = caption
+        self._screen: Any = None
+        self._clock: Any = None
+
+    def show(self, image: Image) -> None:
+        """Show ``image`` (``(H, W, 3)`` ``uint8``), at most ``fps`` times per second."""
+        pygame = self._pygame
+        if self._screen is None:
+            pygame.display.init()
+            pygame.display.set_caption(self.caption)
+            self._screen = pygame.display.set_mode((image.shape[1], image.shape[0]))
+            self._clock = pygame.time.Clock()
+        pygame.event.pump()  # keep the window responsive
+        pygame.surfarray.blit_array(self._screen, image.swapaxes(0, 1))
+        pygame.display.flip()
+        self._clock.tick(self.fps)
+
+    def close(self) -> None:
+        """Close the window (a no-op when none was opened)."""
+        if self._screen is not None:
+            self._pygame.display.quit()
+            self._screen = None

@@ -1,0 +1,311 @@
+"""Views of the env for learning libraries: flat ``Box`` spaces and a single-agent vehicle env.
+
+``FlatBoxEnv`` is a PettingZoo parallel env in which every agent observes one
+flat ``float64`` vector (``gymnasium.spaces.flatten``: discrete fields one-hot)
+and acts with one vector in ``[-1, 1]^d``:
+
+- a continuous field (the vehicle's ``acceleration``, a pedestrian's ``velocity``
+  and, with signals, its ``intention``) takes one component per number, scaled
+  to the field's bounds: ``c · |low|`` below 0 and ``c · high`` above when
+  ``low < 0 < high`` (0 stays "no command"), otherwise affinely ``[-1, 1] → [low, high]``;
+- a discrete field (with signals: ``emergency_brake``, ``ehmi``, ``decision``)
+  takes one score per choice; the choice is the highest score (the first on a
+  tie), so every vector decodes to a valid choice. ``gymnasium.spaces.unflatten``
+  of a continuous vector gives no valid choice: it reads the one-hot slots as is.
+
+Without signals only the operational command is in the vector; every signal is
+silent. The tactical plan is never in the flat view (its rows are unbounded); send
+plans through the env's dict actions.
+
+``VehicleEnv`` is a ``gymnasium.Env`` of the vehicle alone, with these flat
+spaces, against pedestrians driven by a registered policy (scripted, SFM, …).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+from pettingzoo.utils import BaseParallelWrapper
+
+from negotiation.actions import VEHICLE
+from negotiation.agents.protocol import Agent
+from negotiation.agents.registry import pedestrian_factory
+from negotiation.env import SharedSpaceEnv
+from negotiation.render import Image
+from negotiation.rewards import RewardSpec
+from negotiation.scenarios import Scenario
+
+OUT_OF_BOX = ("raise", "clip")
+
+OPERATIONAL_FIELDS = frozenset({"acceleration", "velocity"})
+PLAN_FIELDS = frozenset({"plan", "plan_length"})
+
+FlatVector = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class FlatViewParams:
+    """What the flat view holds and how it treats an action outside ``[-1, 1]``."""
+
+    signals: bool = False  # also the cooperation and strategic signals and the emergency flag
+    out_of_box: str = "raise"  # "raise": ValueError; "clip": clip into [-1, 1] first
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.signals, bool):
+            raise ValueError(f"FlatViewParams.signals must be True or False, got {self.signals!r}")
+        if self.out_of_box not in OUT_OF_BOX:
+            raise ValueError(
+                f"FlatViewParams.out_of_box must be one of {list(OUT_OF_BOX)}, "
+                f"got {self.out_of_box!r}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class _Slot:
+    """One field of the dict action inside the flat vector: ``vector[start:stop]``."""
+
+    field: str
+    start: int
+    stop: int
+    low: NDArray[np.float64] | None  # bounds of a continuous field, None for a discrete one
+    high: NDArray[np.float64] | None
+
+
+class ActionCodec:
+    """Turns one agent's flat action vector into its dict action."""
+
+    def __init__(self, agent: str, space: spaces.Dict, params: FlatViewParams) -> None:
+        self.agent = agent
+        self.params = params
+        slots = []
+        start = 0
+        for field, sub in space.spaces.items():
+            if field in PLAN_FIELDS or (not params.signals and field not in OPERATIONAL_FIELDS):
+                continue
+            if isinstance(sub, spaces.Box):
+                size = int(np.prod(sub.shape))
+                low = np.asarray(sub.low, dtype=np.float64).reshape(-1)
+                high = np.asarray(sub.high, dtype=np.float64).reshape(-1)
+                slots.append(_Slot(field, start, start + size, low, high))
+            elif isinstance(sub, spaces.Discrete):
+                size = int(sub.n)
+                slots.append(_Slot(field, start, start + size, None, None))
+            else:  # pragma: no cover - the action spaces hold Box and Discrete only
+                raise TypeError(f"no flat form for {field} of type {type(sub).__name__}")
+            start += size
+        self.slots = tuple(slots)
+        self.space = spaces.Box(-1.0, 1.0, shape=(start,), dtype=np.float64)
+
+    def decode(self, vector: Any) -> dict[str, Any]:
+        """The dict action of ``vector`` (``ValueError`` outside ``[-1, 1]`` unless clipping)."""
+        flat = np.asarray(vector, dtype=np.float64)
+        if flat.shape != self.space.shape:
+            raise ValueError(
+                f"flat action of {self.agent} must have shape {self.space.shape}, "
+                f"got {flat.shape}"
+            )
+        if not np.isfinite(flat).all():
+            raise ValueError(f"flat action of {self.agent} holds a non-finite value: {flat}")
+        if self.params.out_of_box == "clip":
+            flat = np.clip(flat, -1.0, 1.0)
+        elif np.abs(flat).max(initial=0.0) > 1.0:
+            bad = int(np.argmax(np.abs(flat)))
+            raise ValueError(
+                f"flat action of {self.agent} must lie in [-1, 1], got {float(flat[bad])!r} at index "
+                f"{bad} (FlatViewParams(out_of_box='clip') clips instead)"
+            )
+        action: dict[str, Any] = {}
+        for slot in self.slots:
+            part = flat[slot.start : slot.stop]
+            if slot.low is None or slot.high is None:
+                action[slot.field] = int(np.argmax(part))
+            else:
+                action[slot.field] = _scaled(part, slot.low, slot.high)
+        return action
+
+
+def _scaled(c: FlatVector, low: FlatVector, high: FlatVector) -> FlatVector:
+    """``c`` in ``[-1, 1]`` to ``[low, high]``; 0 stays 0 when the bounds straddle it."""
+    straddles = (low < 0.0) & (high > 0.0)
+    around_zero = np.where(c < 0.0, -c * low, c * high)
+    affine = low + 0.5 * (c + 1.0) * (high - low)
+    # the end points map exactly onto the bounds (no rounding past them)
+    return np.clip(np.where(straddles, around_zero, affine), low, high)
+
+
+class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
+    """``SharedSpaceEnv`` with a flat ``Box`` observation and action per agent (see module)."""
+
+    def __init__(self, env: SharedSpaceEnv, params: FlatViewParams | None = None) -> None:
+        """Wrap ``env``; ``params`` default to ``FlatViewParams()`` (no signals, raise)."""
+        super().__init__(env)
+        self.params = params or FlatViewParams()
+        self.metadata = env.metadata
+        self.possible_agents = env.possible_agents
+        self._obs_spaces: dict[str, spaces.Dict] = {}
+        self._flat_obs_spaces: dict[str, spaces.Box] = {}
+        self._codecs: dict[str, ActionCodec] = {}
+        for agent in env.possible_agents:
+            obs_space = env.observation_space(agent)
+            act_space = env.action_space(agent)
+            assert isinstance(obs_space, spaces.Dict) and isinstance(act_space, spaces.Dict)
+            self._obs_spaces[agent] = obs_space
+            flat = spaces.flatten_space(obs_space)
+            assert isinstance(flat, spaces.Box)
+            self._flat_obs_spaces[agent] = flat
+            self._codecs[agent] = ActionCodec(agent, act_space, self.params)
+
+    @property
+    def agents(self) -> list[str]:  # type: ignore[override]
+        """The live agents of the wrapped env."""
+        return self.env.agents
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        """The flat observation space of ``agent`` (the same object on every call)."""
+        return self._flat_obs_spaces[self._known(agent)]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        """The flat action space of ``agent``: ``[-1, 1]^d`` (the same object on every call)."""
+        return self._codecs[self._known(agent)].space
+
+    def decode(self, agent: str, vector: Any) -> dict[str, Any]:
+        """The dict action the flat ``vector`` of ``agent`` stands for."""
+        return self._codecs[self._known(agent)].decode(vector)
+
+    def flatten(self, agent: str, observation: Mapping[str, Any]) -> FlatVector:
+        """The flat form of a dict observation of ``agent``."""
+        flat: FlatVector = spaces.flatten(self._obs_spaces[agent], observation)
+        return flat
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, FlatVector], dict[str, dict[str, Any]]]:
+        """Reset the wrapped env and flatten its observations."""
+        observations, infos = self.env.reset(seed=seed, options=options)
+        return {a: self.flatten(a, o) for a, o in observations.items()}, infos
+
+    def step(
+        self, actions: Mapping[str, Any]
+    ) -> tuple[
+        dict[str, FlatVector],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Decode the flat actions, step the wrapped env, flatten its observations."""
+        unknown = sorted(str(a) for a in actions if a not in self._codecs)
+        if unknown:
+            raise ValueError(
+                f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
+            )
+        decoded = {agent: self._codecs[agent].decode(vector) for agent, vector in actions.items()}
+        observations, rewards, terminations, truncations, infos = self.env.step(decoded)
+        flat = {a: self.flatten(a, o) for a, o in observations.items()}
+        return flat, rewards, terminations, truncations, infos
+
+    def _known(self, agent: str) -> str:
+        if agent not in self._codecs:
+            raise ValueError(f"unknown agent {agent!r}; agents: {self.possible_agents}")
+        return agent
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleEnvParams:
+    """The single-agent vehicle env: who the pedestrians are and what the flat view holds."""
+
+    pedestrian: str = "social-force"  # registry name: social-force, constant-speed, scripted:PATH
+    flat: FlatViewParams = FlatViewParams()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.pedestrian, str) or not self.pedestrian:
+            raise ValueError(
+                "VehicleEnvParams.pedestrian must be a pedestrian policy name (e.g. "
+                f"'social-force', 'constant-speed', 'scripted:PATH'), got {self.pedestrian!r}"
+            )
+
+
+class VehicleEnv(gymnasium.Env[FlatVector, FlatVector]):
+    """The vehicle learns alone; the pedestrians are driven by a registered policy.
+
+    Observation and action are the vehicle's flat view (``FlatBoxEnv``); rewards follow
+    the env's ``rewards``. Episode ``seed`` seeds the env, pedestrian ``k`` gets
+    ``seed + 1 + k`` (as ``negotiation.rollout.run_episode``), so a seeded episode
+    meets the same pedestrians as ``negotiation run --seed``.
+    """
+
+    metadata = SharedSpaceEnv.metadata
+
+    def __init__(
+        self,
+        scenario: Scenario | str = "crossing",
+        *,
+        n_pedestrians: int | None = None,
+        params: VehicleEnvParams | None = None,
+        rewards: RewardSpec | str = "paper",
+        render_mode: str | None = None,
+    ) -> None:
+        """Build the shared-space env and one pedestrian agent per pedestrian seat."""
+        self.params = params or VehicleEnvParams()
+        shared = SharedSpaceEnv(
+            scenario, n_pedestrians=n_pedestrians, rewards=rewards, render_mode=render_mode
+        )
+        self.flat = FlatBoxEnv(shared, self.params.flat)
+        self.shared = shared
+        self.metadata = shared.metadata
+        self.render_mode = render_mode
+        factory = pedestrian_factory(self.params.pedestrian)
+        self.pedestrians: dict[str, Agent] = {
+            name: factory(name, shared.scenario) for name in shared.pedestrian_agents
+        }
+        self.observation_space = self.flat.observation_space(VEHICLE)
+        self.action_space = self.flat.action_space(VEHICLE)
+        self._observations: dict[str, Any] = {}
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[FlatVector, dict[str, Any]]:
+        """Start an episode; without ``seed`` the episode seed comes from ``np_random``."""
+        super().reset(seed=seed)
+        n = len(self.pedestrians)
+        base = seed if seed is not None else int(self.np_random.integers(2**31 - 1 - n))
+        self._observations, infos = self.shared.reset(seed=base, options=options)
+        for k, agent in enumerate(self.pedestrians.values()):
+            agent.reset(base + 1 + k)
+        return self.flat.flatten(VEHICLE, self._observations[VEHICLE]), infos[VEHICLE]
+
+    def step(
+        self, action: FlatVector
+    ) -> tuple[FlatVector, float, bool, bool, dict[str, Any]]:
+        """Apply the vehicle's flat action; the pedestrians act on their own observations."""
+        if not self.shared.agents:
+            raise RuntimeError("step() needs a running episode: call reset() first")
+        actions: dict[str, Any] = {VEHICLE: self.flat.decode(VEHICLE, action)}
+        for name, agent in self.pedestrians.items():
+            actions[name] = agent.act(self._observations[name])
+        self._observations, rewards, terminations, truncations, infos = self.shared.step(actions)
+        observation = self.flat.flatten(VEHICLE, self._observations[VEHICLE])
+        return (
+            observation, rewards[VEHICLE], terminations[VEHICLE], truncations[VEHICLE],
+            infos[VEHICLE],
+        )
+
+    def render(self) -> Image | None:  # type: ignore[override]
+        """The shared env's image (``"rgb_array"``) or window (``"human"``)."""
+        return self.shared.render()
+
+    def close(self) -> None:
+        """Close the shared env's window, if any."""
+        self.shared.close()
+
+
+VEHICLE_ENV_ID = "negotiation/Vehicle-v0"
+"""``gymnasium.make(VEHICLE_ENV_ID, ...)`` builds a ``VehicleEnv`` (keywords as its own)."""
+if VEHICLE_ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=VEHICLE_ENV_ID, entry_point="negotiation.wrappers:VehicleEnv")
