@@ -51,6 +51,8 @@ if TYPE_CHECKING:
 
 Observation = dict[str, Any]
 
+RENDER_MODES = ["human", "rgb_array"]
+
 
 @dataclass(frozen=True, slots=True)
 class StepRecord:
@@ -85,8 +87,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     Observations share read-only arrays between agents; copy before mutating.
     """
 
-    metadata = {"name": "shared_space_v0", "render_modes": ["human", "rgb_array"],
-                "render_fps": 10}
+    metadata = {"name": "shared_space_v0", "render_modes": RENDER_MODES, "render_fps": 10}
 
     def __init__(
         self,
@@ -111,10 +112,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             render_params: view and colours of the image (default ``RenderParams()``).
 
         """
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+        if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
+                f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}"
             )
         self.rewards = reward_spec(rewards)
         if isinstance(scenario, str):
@@ -297,7 +297,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     def render(self) -> Image | None:
         """The top-down image (``"rgb_array"``); ``"human"`` shows it and returns ``None``."""
         if self.render_mode is None:
-            logger.warn("render() was called without a render_mode: SharedSpaceEnv(render_mode=...)")
+            logger.warn("render() was called without a render_mode: pass one to the env")
             return None
         image = self._draw()
         if self._window is not None:

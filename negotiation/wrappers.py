@@ -117,8 +117,8 @@ class ActionCodec:
         elif np.abs(flat).max(initial=0.0) > 1.0:
             bad = int(np.argmax(np.abs(flat)))
             raise ValueError(
-                f"flat action of {self.agent} must lie in [-1, 1], got {float(flat[bad])!r} at index "
-                f"{bad} (FlatViewParams(out_of_box='clip') clips instead)"
+                f"flat action of {self.agent} must lie in [-1, 1], got {float(flat[bad])!r} at "
+                f"index {bad} (FlatViewParams(out_of_box='clip') clips instead)"
             )
         action: dict[str, Any] = {}
         for slot in self.slots:
@@ -162,7 +162,7 @@ class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
             self._codecs[agent] = ActionCodec(agent, act_space, self.params)
 
     @property
-    def agents(self) -> list[str]:  # type: ignore[override]
+    def agents(self) -> list[str]:
         """The live agents of the wrapped env."""
         return self.env.agents
 
@@ -180,7 +180,8 @@ class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
 
     def flatten(self, agent: str, observation: Mapping[str, Any]) -> FlatVector:
         """The flat form of a dict observation of ``agent``."""
-        flat: FlatVector = spaces.flatten(self._obs_spaces[agent], observation)
+        flat = spaces.flatten(self._obs_spaces[agent], observation)
+        assert isinstance(flat, np.ndarray)
         return flat
 
     def reset(
@@ -231,7 +232,7 @@ class VehicleEnvParams:
             )
 
 
-class VehicleEnv(gymnasium.Env[FlatVector, FlatVector]):
+class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
     """The vehicle learns alone; the pedestrians are driven by a registered policy.
 
     Observation and action are the vehicle's flat view (``FlatBoxEnv``); rewards follow
@@ -296,7 +297,7 @@ class VehicleEnv(gymnasium.Env[FlatVector, FlatVector]):
             infos[VEHICLE],
         )
 
-    def render(self) -> Image | None:  # type: ignore[override]
+    def render(self) -> Image | None:
         """The shared env's image (``"rgb_array"``) or window (``"human"``)."""
         return self.shared.render()
 

@@ -2,7 +2,14 @@ import dataclasses
 
 import numpy as np
 import pytest
-from pettingzoo.test import parallel_api_test, parallel_seed_test
+from pettingzoo.test import (
+    api_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    state_test,
+)
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from negotiation.env import SharedSpaceEnv
 from negotiation.levels import Level, PedestrianDecision, VehicleDecision
@@ -10,15 +17,85 @@ from negotiation.scenarios import InitialStateDistribution, Scenario, get_scenar
 from negotiation.zones import Zone
 from tests.conftest import cruise, walk
 
+PEDESTRIAN_COUNTS = [1, 3, 10]
 
-@pytest.mark.parametrize("n_pedestrians", [1, 3])
+
+@pytest.mark.parametrize("n_pedestrians", PEDESTRIAN_COUNTS)
 def test_pettingzoo_parallel_api(n_pedestrians: int) -> None:
     parallel_api_test(SharedSpaceEnv(n_pedestrians=n_pedestrians), num_cycles=300)
 
 
-@pytest.mark.parametrize("n_pedestrians", [1, 3])
+@pytest.mark.parametrize("n_pedestrians", PEDESTRIAN_COUNTS)
 def test_pettingzoo_parallel_seed(n_pedestrians: int) -> None:
     parallel_seed_test(lambda: SharedSpaceEnv(n_pedestrians=n_pedestrians), num_cycles=300)
+
+
+# advice that does not fit this env by design: Dict spaces that differ between the roles
+# (negotiation.wrappers.FlatBoxEnv gives Box views) and the role name "vehicle"
+@pytest.mark.filterwarnings("ignore:Action space for each agent probably should be:UserWarning")
+@pytest.mark.filterwarnings("ignore:We recommend agents to be named in the format:UserWarning")
+@pytest.mark.filterwarnings("ignore:Agents have different .* space sizes:UserWarning")
+@pytest.mark.parametrize("n_pedestrians", PEDESTRIAN_COUNTS)
+def test_pettingzoo_aec_api(n_pedestrians: int) -> None:
+    api_test(parallel_to_aec(SharedSpaceEnv(n_pedestrians=n_pedestrians)), num_cycles=300)
+
+
+# positions are unbounded in the model (Gaussian initial positions): the state space says so
+@pytest.mark.filterwarnings("ignore:Environment's m..imum state space value is:UserWarning")
+@pytest.mark.parametrize("n_pedestrians", PEDESTRIAN_COUNTS)
+def test_pettingzoo_state(n_pedestrians: int) -> None:
+    state_test(
+        parallel_to_aec(SharedSpaceEnv(n_pedestrians=n_pedestrians)),
+        SharedSpaceEnv(n_pedestrians=n_pedestrians),
+    )
+
+
+@pytest.mark.parametrize("n_pedestrians", PEDESTRIAN_COUNTS)
+def test_pettingzoo_render(n_pedestrians: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # "human" opens a window: headless here
+    render_test(lambda render_mode: parallel_to_aec(
+        SharedSpaceEnv(n_pedestrians=n_pedestrians, render_mode=render_mode)))
+
+
+def test_every_agent_has_its_own_spaces() -> None:
+    env = SharedSpaceEnv(n_pedestrians=3)
+    first, second = (env.action_space(f"pedestrian_{k}") for k in (0, 1))
+    assert first is not second and first == second
+    assert env.observation_space("pedestrian_0") is not env.observation_space("pedestrian_1")
+    first.seed(1)
+    second.seed(2)
+    # seeding one pedestrian's space leaves the other's generator alone
+    assert not np.array_equal(first.sample()["velocity"], second.sample()["velocity"])
+
+
+def test_state_holds_the_world_and_the_personas() -> None:
+    env = SharedSpaceEnv(n_pedestrians=2)
+    env.reset(seed=4)
+    env.step({"vehicle": cruise(1.0), "pedestrian_0": walk(vy=1.0), "pedestrian_1": walk()})
+    state = env.state()
+    assert state.shape == env.state_space.shape == (4 + 2 * 11,)
+    world, initial = env.world, env.initial_state
+    assert state[:4] == pytest.approx(
+        [0.1, world.vehicle.x, world.vehicle.speed, world.vehicle.acceleration])
+    rows = state[4:].reshape(2, 11)
+    assert rows[:, :2] == pytest.approx(world.positions)
+    assert rows[:, 4].tolist() == world.zones.tolist()
+    assert rows[:, 6] == pytest.approx(initial.intentions)
+    assert rows[:, 8:10] == pytest.approx(initial.goals)
+
+
+def test_unknown_render_mode_is_rejected() -> None:
+    with pytest.raises(ValueError, match=r"render_mode must be one of \['human', 'rgb_array'\] "
+                       "or None, got 'ansi'"):
+        SharedSpaceEnv(render_mode="ansi")
+
+
+def test_unknown_agent_in_the_actions_is_rejected() -> None:
+    env = SharedSpaceEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions name agents that are not live: "
+                       r"\['pedestrian_7'\]; live agents: \['vehicle', 'pedestrian_0'\]"):
+        env.step({"vehicle": cruise(), "pedestrian_0": walk(), "pedestrian_7": walk()})
 
 
 def test_defaults_give_the_crossing_scenario() -> None:

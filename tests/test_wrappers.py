@@ -72,7 +72,8 @@ def test_out_of_box_actions_raise_or_clip() -> None:
 
 
 def test_flat_view_params_are_validated() -> None:
-    with pytest.raises(ValueError, match=r"out_of_box must be one of \['raise', 'clip'\], got 'wrap'"):
+    with pytest.raises(ValueError,
+                       match=r"out_of_box must be one of \['raise', 'clip'\], got 'wrap'"):
         FlatViewParams(out_of_box="wrap")
     with pytest.raises(ValueError, match="VehicleEnvParams.pedestrian must be a pedestrian"):
         VehicleEnvParams(pedestrian="")
@@ -210,8 +211,10 @@ def test_policy_gradient_improves_the_vehicles_return() -> None:
     for _ in range(40):  # REINFORCE, 16 episodes a batch, mean baseline, normalised step
         batch = [play(env, policy, seed + i, rng) for i in range(16)]
         seed += 16
-        returns = np.array([total for total, _ in batch])
-        gradient = sum((r - returns.mean()) * s for r, (_, s) in zip(returns, batch)) / 16
+        advantages = np.array([total for total, _ in batch])
+        advantages -= advantages.mean()
+        scores = np.array([score for _, score in batch])
+        gradient = advantages @ scores / len(batch)
         policy.theta += 0.2 * gradient / (np.linalg.norm(gradient) + 1e-12)
     after = mean_return()
     assert before < -90.0  # the untrained (cruising) policy collides in almost every episode
