@@ -26,7 +26,7 @@ from negotiation.actions import (
 )
 from negotiation.bus import Delivery, deliver
 from negotiation.metrics import EpisodeMetrics, MetricsTracker
-from negotiation.render import HumanWindow, Image, RenderParams, draw_scene
+from negotiation.render import HumanWindow, Image, RenderParams, SceneRenderer
 from negotiation.rewards import (
     DensePedestrianReward,
     DenseVehicleReward,
@@ -141,6 +141,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self.state_space = state_space(scenario)
         self.render_mode = render_mode
         self.render_params = render_params or RenderParams()
+        self._renderer: SceneRenderer | None = None  # built on the first image
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / scenario.dt}
         self._window = (
             HumanWindow(1.0 / scenario.dt, "negotiation: shared space")
@@ -354,10 +355,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         return agent
 
     def _draw(self) -> Image:
-        return draw_scene(
-            self.scenario, self.world, self._shown_plan, self._shown_emergency,
-            self.render_params,
-        )
+        if self._renderer is None:
+            self._renderer = SceneRenderer(self.scenario, self.render_params)
+        return self._renderer.draw(self.world, self._shown_plan, self._shown_emergency)
 
     def _dense_rewards(
         self, before: WorldState, after: WorldState, touch: Contact

@@ -127,57 +127,64 @@ class _Canvas:
         self.image[rows[keep].astype(np.intp), columns[keep].astype(np.intp)] = colour
 
 
-def draw_scene(
-    scenario: Scenario,
-    world: WorldState,
-    plan: NDArray[np.float64],
-    emergency_brake: bool,
-    params: RenderParams,
-) -> Image:
-    """The top-down image of ``world``.
+class SceneRenderer:
+    """Draws top-down images of one scenario; the static road and zones are drawn once."""
 
-    Args:
-        scenario: geometry of road, zones, vehicle and pedestrians.
-        world: what to draw.
-        plan: ``(L, 2)`` rows ``(x [m], v [m/s])`` of the vehicle's last tactical plan
-            (``L`` = its ``plan_length``, 0 rows when it sent none).
-        emergency_brake: whether the vehicle's last command was an emergency stop.
-        params: view and colours.
+    def __init__(self, scenario: Scenario, params: RenderParams) -> None:
+        self.scenario = scenario
+        self.params = params
+        canvas = _Canvas(params)
+        zones = scenario.zones
+        half, edge = zones.road_half_width, zones.near_zone_edge
+        canvas.image[:] = params.safe_zone
+        canvas.band(-edge, edge, params.near_zone)
+        canvas.band(-half, half, params.road)
+        for sign in (-1.0, 1.0):  # kerbs
+            canvas.segment((params.x_min, sign * half), (params.x_max, sign * half),
+                           params.lane_marking)
+        for x in np.arange(math.floor(params.x_min), params.x_max, 2.0):  # dashed centre line
+            canvas.segment((float(x), 0.0), (float(x) + 1.0, 0.0), params.lane_marking)
+        self._background = canvas.image
+        self._canvas = canvas
 
-    Returns:
-        ``(H, W, 3)`` ``uint8`` RGB image, ``(H, W)`` from ``params.size``.
+    def draw(
+        self, world: WorldState, plan: NDArray[np.float64], emergency_brake: bool
+    ) -> Image:
+        """The top-down image of ``world``.
 
-    """
-    canvas = _Canvas(params)
-    zones = scenario.zones
-    half, edge = zones.road_half_width, zones.near_zone_edge
-    canvas.image[:] = params.safe_zone
-    canvas.band(-edge, edge, params.near_zone)
-    canvas.band(-half, half, params.road)
-    for sign in (-1.0, 1.0):  # kerbs
-        canvas.segment((params.x_min, sign * half), (params.x_max, sign * half),
-                       params.lane_marking)
-    for x in np.arange(math.floor(params.x_min), params.x_max, 2.0):  # dashed centre line
-        canvas.segment((float(x), 0.0), (float(x) + 1.0, 0.0), params.lane_marking)
-    vehicle = scenario.vehicle
-    x = world.vehicle.x
-    rim = 2.0 / params.pixels_per_metre
-    canvas.rectangle(x - vehicle.half_length, x + vehicle.half_length,
-                     -vehicle.half_width, vehicle.half_width,
-                     params.emergency if emergency_brake else params.vehicle)
-    if emergency_brake:
-        canvas.rectangle(x - vehicle.half_length + rim, x + vehicle.half_length - rim,
-                         -vehicle.half_width + rim, vehicle.half_width - rim, params.vehicle)
-    for plan_x in plan[:, 0].tolist():
-        canvas.disc(plan_x, 0.0, 1.5 / params.pixels_per_metre, params.plan)
-    radius = scenario.pedestrian.radius
-    for (px, py), (vx, vy), zone in zip(
-        world.positions.tolist(), world.velocities.tolist(), world.zones.tolist(), strict=True
-    ):
-        canvas.segment((px, py), (px + vx * params.arrow_time, py + vy * params.arrow_time),
-                       params.arrow)
-        canvas.disc(px, py, radius, params.pedestrian_colour(zone))
-    return canvas.image
+        Args:
+            world: what to draw.
+            plan: ``(L, 2)`` rows ``(x [m], v [m/s])`` of the vehicle's last tactical plan
+                (``L`` = its ``plan_length``, 0 rows when it sent none).
+            emergency_brake: whether the vehicle's last command was an emergency stop.
+
+        Returns:
+            a new ``(H, W, 3)`` ``uint8`` RGB image, ``(H, W)`` from ``params.size``.
+
+        """
+        params = self.params
+        canvas = self._canvas
+        canvas.image = self._background.copy()
+        vehicle = self.scenario.vehicle
+        x = world.vehicle.x
+        rim = 2.0 / params.pixels_per_metre
+        canvas.rectangle(x - vehicle.half_length, x + vehicle.half_length,
+                         -vehicle.half_width, vehicle.half_width,
+                         params.emergency if emergency_brake else params.vehicle)
+        if emergency_brake:
+            canvas.rectangle(x - vehicle.half_length + rim, x + vehicle.half_length - rim,
+                             -vehicle.half_width + rim, vehicle.half_width - rim, params.vehicle)
+        for plan_x in plan[:, 0].tolist():
+            canvas.disc(plan_x, 0.0, 1.5 / params.pixels_per_metre, params.plan)
+        radius = self.scenario.pedestrian.radius
+        for (px, py), (vx, vy), zone in zip(
+            world.positions.tolist(), world.velocities.tolist(), world.zones.tolist(),
+            strict=True,
+        ):
+            tip = (px + vx * params.arrow_time, py + vy * params.arrow_time)
+            canvas.segment((px, py), tip, params.arrow)
+            canvas.disc(px, py, radius, params.pedestrian_colour(zone))
+        return canvas.image
 
 
 class HumanWindow:

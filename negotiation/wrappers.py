@@ -1,7 +1,7 @@
 """Views of the env for learning libraries: flat ``Box`` spaces and a single-agent vehicle env.
 
 ``FlatBoxEnv`` is a PettingZoo parallel env in which every agent observes one
-flat ``float64`` vector (``gymnasium.spaces.flatten``: discrete fields one-hot)
+flat ``float64`` vector (as ``gymnasium.spaces.flatten``: discrete fields one-hot)
 and acts with one vector in ``[-1, 1]^d``:
 
 - a continuous field (the vehicle's ``acceleration``, a pedestrian's ``velocity``
@@ -139,6 +139,52 @@ def _scaled(c: FlatVector, low: FlatVector, high: FlatVector) -> FlatVector:
     return np.clip(np.where(straddles, around_zero, affine), low, high)
 
 
+class ObservationFlattener:
+    """``gymnasium.spaces.flatten`` of one Dict observation space, with the layout precomputed.
+
+    Gives the same vector as gymnasium (a test holds them equal) at a fraction of its
+    cost: one preallocated vector filled field by field, one-hot slots set by index.
+    """
+
+    def __init__(self, space: spaces.Dict) -> None:
+        self.space = space
+        layout: list[tuple[str, str, int, int, NDArray[np.intp] | None]] = []
+        start = 0
+        for field, sub in space.spaces.items():
+            if isinstance(sub, spaces.Box | spaces.MultiBinary):
+                size = int(np.prod(sub.shape))
+                layout.append((field, "dense", start, size, None))
+            elif isinstance(sub, spaces.Discrete):
+                size = int(sub.n)
+                layout.append((field, "one-hot", start, size, None))
+            elif isinstance(sub, spaces.MultiDiscrete):
+                nvec = np.asarray(sub.nvec).reshape(-1)
+                offsets = (start + np.concatenate(([0], np.cumsum(nvec)[:-1]))).astype(np.intp)
+                size = int(nvec.sum())
+                layout.append((field, "multi-one-hot", start, size, offsets))
+            else:  # pragma: no cover - the observation spaces hold these four only
+                raise TypeError(f"no flat form for {field} of type {type(sub).__name__}")
+            start += size
+        self.size = start
+        self._layout = tuple(layout)
+        self.slices = {field: slice(start, start + size) for field, _, start, size, _ in layout}
+        """Where each field of the observation sits in the flat vector."""
+
+    def __call__(self, observation: Mapping[str, Any]) -> FlatVector:
+        """The flat vector of ``observation``."""
+        flat = np.zeros(self.size)
+        for field, kind, start, size, offsets in self._layout:
+            value = observation[field]
+            if kind == "dense":
+                flat[start : start + size] = np.ravel(value)
+            elif kind == "one-hot":
+                flat[start + int(value)] = 1.0
+            else:
+                assert offsets is not None
+                flat[offsets + np.ravel(value)] = 1.0
+        return flat
+
+
 class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
     """``SharedSpaceEnv`` with a flat ``Box`` observation and action per agent (see module)."""
 
@@ -148,14 +194,14 @@ class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
         self.params = params or FlatViewParams()
         self.metadata = env.metadata
         self.possible_agents = env.possible_agents
-        self._obs_spaces: dict[str, spaces.Dict] = {}
+        self._flatteners: dict[str, ObservationFlattener] = {}
         self._flat_obs_spaces: dict[str, spaces.Box] = {}
         self._codecs: dict[str, ActionCodec] = {}
         for agent in env.possible_agents:
             obs_space = env.observation_space(agent)
             act_space = env.action_space(agent)
             assert isinstance(obs_space, spaces.Dict) and isinstance(act_space, spaces.Dict)
-            self._obs_spaces[agent] = obs_space
+            self._flatteners[agent] = ObservationFlattener(obs_space)
             flat = spaces.flatten_space(obs_space)
             assert isinstance(flat, spaces.Box)
             self._flat_obs_spaces[agent] = flat
@@ -178,11 +224,13 @@ class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
         """The dict action the flat ``vector`` of ``agent`` stands for."""
         return self._codecs[self._known(agent)].decode(vector)
 
+    def observation_slices(self, agent: str) -> dict[str, slice]:
+        """Where each field of ``agent``'s observation sits in its flat vector."""
+        return self._flatteners[self._known(agent)].slices
+
     def flatten(self, agent: str, observation: Mapping[str, Any]) -> FlatVector:
         """The flat form of a dict observation of ``agent``."""
-        flat = spaces.flatten(self._obs_spaces[agent], observation)
-        assert isinstance(flat, np.ndarray)
-        return flat
+        return self._flatteners[agent](observation)
 
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None

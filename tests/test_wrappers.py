@@ -164,14 +164,15 @@ class LinearGaussianPolicy:
     """Acceleration ~ N(theta . features, sigma^2), in the flat view's [-1, 1] units."""
 
     def __init__(self, env: VehicleEnv, sigma: float = 0.3) -> None:
-        self.space = env.shared.observation_space("vehicle")
+        slices = env.flat.observation_slices("vehicle")
+        self.vehicle = slices["vehicle"]
+        self.pedestrian = slice(slices["pedestrians"].start, slices["pedestrians"].start + 4)
         self.sigma = sigma
         self.theta = np.zeros(5)
 
     def features(self, flat: np.ndarray) -> np.ndarray:
-        observation = unflatten(self.space, flat)
-        x, speed, _ = observation["vehicle"]
-        px, py, _, vy = observation["pedestrians"][0]
+        x, speed, _ = flat[self.vehicle]
+        px, py, _, vy = flat[self.pedestrian]
         approaching = float(-py * vy > 0.0 and abs(py) < 3.0)
         return np.array([1.0, speed / 10.0, np.tanh((px - x) / 10.0), approaching,
                          approaching * np.tanh((px - x) / 5.0)])
@@ -219,3 +220,40 @@ def test_policy_gradient_improves_the_vehicles_return() -> None:
     after = mean_return()
     assert before < -90.0  # the untrained (cruising) policy collides in almost every episode
     assert after > before + 30.0, (before, after)
+
+
+@pytest.mark.parametrize("n_pedestrians", [1, 4])
+def test_flat_observations_equal_gymnasiums_flatten(n_pedestrians: int) -> None:
+    shared = SharedSpaceEnv(n_pedestrians=n_pedestrians)
+    env = FlatBoxEnv(shared)
+    observations, _ = shared.reset(seed=3)
+    for _ in range(10):
+        for agent, observation in observations.items():
+            expected = gymnasium.spaces.flatten(shared.observation_space(agent), observation)
+            flat = env.flatten(agent, observation)
+            assert np.array_equal(flat, expected), agent
+            where = env.observation_slices(agent)
+            assert np.array_equal(flat[where["time"]], observation["time"])
+        observations, *_ = shared.step(
+            {a: shared.action_space(a).sample() for a in shared.agents})
+    for agent in shared.possible_agents:  # sampled observations cover every one-hot slot
+        space = shared.observation_space(agent)
+        space.seed(0)
+        for _ in range(20):
+            sample = space.sample()
+            assert np.array_equal(env.flatten(agent, sample),
+                                  gymnasium.spaces.flatten(space, sample)), agent
+
+
+def test_vehicle_env_pickles_mid_episode() -> None:
+    import pickle
+
+    env = VehicleEnv()
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(np.array([0.2]))
+    copy = pickle.loads(pickle.dumps(env))
+    for _ in range(5):
+        first = env.step(np.array([-0.3]))
+        second = copy.step(np.array([-0.3]))
+        assert np.array_equal(first[0], second[0]) and first[1:4] == second[1:4]
