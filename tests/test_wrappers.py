@@ -229,7 +229,8 @@ def test_flat_observations_equal_gymnasiums_flatten(n_pedestrians: int) -> None:
     observations, _ = shared.reset(seed=3)
     for _ in range(10):
         for agent, observation in observations.items():
-            expected = gymnasium.spaces.flatten(shared.observation_space(agent), observation)
+            expected = np.asarray(
+                gymnasium.spaces.flatten(shared.observation_space(agent), observation))
             flat = env.flatten(agent, observation)
             assert np.array_equal(flat, expected), agent
             where = env.observation_slices(agent)
@@ -241,8 +242,8 @@ def test_flat_observations_equal_gymnasiums_flatten(n_pedestrians: int) -> None:
         space.seed(0)
         for _ in range(20):
             sample = space.sample()
-            assert np.array_equal(env.flatten(agent, sample),
-                                  gymnasium.spaces.flatten(space, sample)), agent
+            expected = np.asarray(gymnasium.spaces.flatten(space, sample))
+            assert np.array_equal(env.flatten(agent, sample), expected), agent
 
 
 def test_vehicle_env_pickles_mid_episode() -> None:
