@@ -37,7 +37,7 @@ from negotiation.fig4 import Fig4Trace, plot_fig4
 from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
 from negotiation.recording import Recorder
 from negotiation.scenarios import get_scenario
-from negotiation.validation import require_positive
+from negotiation.validation import require_positive, require_rgb_fields
 from negotiation.zones import Zone
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no banner on stdout
@@ -109,14 +109,7 @@ class PlayParams:
                 f"PlayParams.trail_steps must be an integer >= 0, got {self.trail_steps!r}"
             )
         require_positive("PlayParams.arrow_time", self.arrow_time, "s")
-        for name in PlayParams.__dataclass_fields__:
-            value = getattr(self, name)
-            if isinstance(value, tuple) and not (
-                len(value) == 3 and all(isinstance(c, int) and 0 <= c <= 255 for c in value)
-            ):
-                raise ValueError(
-                    f"PlayParams.{name} must be an RGB triple in 0..255, got {value!r}"
-                )
+        require_rgb_fields(self)
 
     def pedestrian_colour(self, zone: Zone) -> Colour:
         """Colour of the pedestrian standing in ``zone``."""

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from negotiation.scenarios.base import Scenario
-from negotiation.validation import require_ordered, require_positive
+from negotiation.validation import require_ordered, require_positive, require_rgb_fields
 from negotiation.world import WorldState
 from negotiation.zones import Zone
 
@@ -53,14 +53,7 @@ class RenderParams:
         require_ordered("RenderParams.x_min", self.x_min, "RenderParams.x_max", self.x_max, "m")
         require_ordered("RenderParams.y_min", self.y_min, "RenderParams.y_max", self.y_max, "m")
         require_positive("RenderParams.arrow_time", self.arrow_time, "s")
-        for name in RenderParams.__dataclass_fields__:
-            value = getattr(self, name)
-            if isinstance(value, tuple) and not (
-                len(value) == 3 and all(isinstance(c, int) and 0 <= c <= 255 for c in value)
-            ):
-                raise ValueError(
-                    f"RenderParams.{name} must be an RGB triple in 0..255, got {value!r}"
-                )
+        require_rgb_fields(self)
 
     @property
     def size(self) -> tuple[int, int]:

@@ -54,3 +54,14 @@ def require_ordered(low_name: str, low: float, high_name: str, high: float, unit
             f"{low_name} must be below {high_name} [{unit}], got {low_name}={low!r} >= "
             f"{high_name}={high!r}"
         )
+
+
+def require_rgb_fields(params: object) -> None:
+    """Require every tuple-valued field of the dataclass ``params`` to be an RGB triple."""
+    owner = type(params).__name__
+    for name in getattr(params, "__dataclass_fields__", {}):
+        value = getattr(params, name)
+        if isinstance(value, tuple) and not (
+            len(value) == 3 and all(isinstance(c, int) and 0 <= c <= 255 for c in value)
+        ):
+            raise ValueError(f"{owner}.{name} must be an RGB triple in 0..255, got {value!r}")

@@ -69,3 +69,9 @@ def test_render_without_mode_returns_none() -> None:
 def test_bad_render_params_are_rejected(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         RenderParams(**kwargs)
+
+
+def test_metadata_lists_the_render_modes_and_the_frame_rate() -> None:
+    env = SharedSpaceEnv()
+    assert env.metadata["render_modes"] == ["human", "rgb_array"]
+    assert env.metadata["render_fps"] == pytest.approx(10.0)  # one frame per step of 0.1 s

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 from collections.abc import Callable
 
@@ -10,6 +11,7 @@ from negotiation.validation import (
     require_non_negative,
     require_ordered,
     require_positive,
+    require_rgb_fields,
 )
 
 
@@ -52,3 +54,17 @@ def test_interval_ends_are_open_or_closed_as_asked() -> None:
         require_interval("a", 0.0, 0.0, 1.0, low_open=True)
     with pytest.raises(ValueError):
         require_interval("a", 1.0, 0.0, 1.0, high_open=True)
+
+
+def test_rgb_fields_are_checked() -> None:
+    @dataclasses.dataclass(frozen=True)
+    class Colours:
+        fill: tuple = (0, 0, 0)
+        name: str = "x"
+
+    require_rgb_fields(Colours())
+    with pytest.raises(ValueError, match=r"Colours.fill must be an RGB triple in 0..255, "
+                       r"got \(0, 0, 256\)"):
+        require_rgb_fields(Colours(fill=(0, 0, 256)))
+    with pytest.raises(ValueError, match="Colours.fill must be an RGB triple"):
+        require_rgb_fields(Colours(fill=(0.5, 0, 0)))
