@@ -17,7 +17,8 @@ Without signals only the operational command is in the vector; every signal is
 silent. The tactical plan is never in the flat view (its rows are unbounded); send
 plans through the env's dict actions.
 
-``VehicleEnv`` is a ``gymnasium.Env`` of the vehicle alone, with these flat
+``ClipActions`` keeps the dict actions and clips their bounded numbers instead of
+rejecting them. ``VehicleEnv`` is a ``gymnasium.Env`` of the vehicle alone, with these flat
 spaces, against pedestrians driven by a registered policy (scripted, SFM, …).
 """
 
@@ -263,6 +264,69 @@ class FlatBoxEnv(BaseParallelWrapper[str, FlatVector, FlatVector]):
         if agent not in self._codecs:
             raise ValueError(f"unknown agent {agent!r}; agents: {self.possible_agents}")
         return agent
+
+
+class ClipActions(BaseParallelWrapper[str, Any, Any]):
+    """``SharedSpaceEnv`` with dict actions whose bounded numbers are clipped, not rejected.
+
+    Every bounded ``Box`` field of an action (the vehicle's ``acceleration``, a
+    pedestrian's ``velocity`` and ``intention``) is clipped into its bounds before
+    the env checks it; NaN, unknown fields, bad choices and bad shapes are still
+    rejected by the env with its message.
+    """
+
+    def __init__(self, env: SharedSpaceEnv) -> None:
+        """Wrap ``env``."""
+        super().__init__(env)
+        self.metadata = env.metadata
+        self.possible_agents = env.possible_agents
+        self._bounds: dict[str, dict[str, tuple[FlatVector, FlatVector]]] = {}
+        for agent in env.possible_agents:
+            space = env.action_space(agent)
+            assert isinstance(space, spaces.Dict)
+            self._bounds[agent] = {
+                field: (np.asarray(sub.low, dtype=np.float64), np.asarray(sub.high, np.float64))
+                for field, sub in space.spaces.items()
+                if isinstance(sub, spaces.Box) and sub.is_bounded()
+            }
+
+    @property
+    def agents(self) -> list[str]:
+        """The live agents of the wrapped env."""
+        return self.env.agents
+
+    def step(
+        self, actions: Mapping[str, Mapping[str, Any]]
+    ) -> tuple[
+        dict[str, Any],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Clip the bounded fields of every action, then step the wrapped env."""
+        clipped: dict[str, Any] = {}
+        for agent, action in actions.items():
+            bounds = self._bounds.get(agent)
+            if bounds is None or not isinstance(action, Mapping):
+                clipped[agent] = action  # the env names what is wrong with it
+                continue
+            clipped[agent] = {
+                field: _clipped(value, *bounds[field]) if field in bounds else value
+                for field, value in action.items()
+            }
+        return self.env.step(clipped)
+
+
+def _clipped(value: Any, low: FlatVector, high: FlatVector) -> Any:
+    """``value`` clipped into ``[low, high]`` (values that are no numbers pass unchanged)."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return value
+    if array.size != low.size:
+        return value  # a bad shape: the env's check names it
+    return np.clip(array.reshape(low.shape), low, high)  # NaN stays NaN: the env rejects it
 
 
 @dataclass(frozen=True, slots=True)

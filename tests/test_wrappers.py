@@ -1,18 +1,24 @@
+import pickle
+
 import gymnasium
 import numpy as np
 import pytest
 import supersuit as ss
 from gymnasium.spaces import unflatten
 from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test
 
+from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.wrappers import (
     VEHICLE_ENV_ID,
+    ClipActions,
     FlatBoxEnv,
     FlatViewParams,
     VehicleEnv,
     VehicleEnvParams,
 )
+from tests.conftest import cruise, walk
 
 
 def test_flat_actions_decode_to_valid_dict_actions() -> None:
@@ -114,8 +120,6 @@ def test_vehicle_env_passes_gymnasium_check_env(
 
 
 def test_vehicle_env_matches_the_shared_env_with_the_same_agents() -> None:
-    from negotiation.agents.registry import pedestrian_factory
-
     env = VehicleEnv(params=VehicleEnvParams(pedestrian="social-force"))
     observation, _ = env.reset(seed=5)
     shared = SharedSpaceEnv()
@@ -247,8 +251,6 @@ def test_flat_observations_equal_gymnasiums_flatten(n_pedestrians: int) -> None:
 
 
 def test_vehicle_env_pickles_mid_episode() -> None:
-    import pickle
-
     env = VehicleEnv()
     env.reset(seed=1)
     for _ in range(5):
@@ -258,3 +260,20 @@ def test_vehicle_env_pickles_mid_episode() -> None:
         first = env.step(np.array([-0.3]))
         second = copy.step(np.array([-0.3]))
         assert np.array_equal(first[0], second[0]) and first[1:4] == second[1:4]
+
+
+def test_clip_actions_clips_dict_actions_into_their_bounds() -> None:
+    env = ClipActions(SharedSpaceEnv("crossing-deterministic"))
+    env.reset(seed=0)
+    env.step({"vehicle": cruise(50.0), "pedestrian_0": walk(vy=9.0, intention=1.7)})
+    world = env.unwrapped.world
+    assert world.vehicle.acceleration == pytest.approx(2.0)  # the 2 m/s^2 maximum
+    assert world.velocities[0].tolist() == pytest.approx([0.0, 2.5])
+    with pytest.raises(ValueError, match="vehicle.acceleration must lie in .*got nan"):
+        env.step({"vehicle": cruise(float("nan")), "pedestrian_0": walk()})
+    with pytest.raises(ValueError, match=r"unknown fields \['horn'\]"):
+        env.step({"vehicle": {"acceleration": [0.0], "horn": 1}, "pedestrian_0": walk()})
+
+
+def test_clip_actions_passes_the_parallel_api_test() -> None:
+    parallel_api_test(ClipActions(SharedSpaceEnv(n_pedestrians=2)), num_cycles=100)
