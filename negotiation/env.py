@@ -117,6 +117,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}"
             )
         self.rewards = reward_spec(rewards)
+        self._dense = self.rewards.dense  # read once, not per step
         if isinstance(scenario, str):
             scenario = get_scenario(scenario)
         if n_pedestrians is not None:
@@ -274,7 +275,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         plan.flags.writeable = False
         observations = self._observe(world, delivery, plan, vehicle.emergency_brake)
         rewards = (
-            self._dense_rewards(sent_world, world, touch) if self.rewards.dense
+            self._dense_rewards(sent_world, world, touch) if self._dense
             else dict.fromkeys(agents, 0.0)
         )
         infos: dict[str, dict[str, Any]] = {agent: {} for agent in agents}
