@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.protocol import pedestrian_action, vehicle_action
+from negotiation.agents.protocol import Agent, pedestrian_action, vehicle_action
 from negotiation.agents.social_force import (
     SfmState,
     SocialForceParams,
@@ -190,3 +191,98 @@ def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> l
             fallbacks=fallbacks, collisions=collisions,
         ))
     return rows
+
+
+@dataclass(frozen=True, slots=True)
+class RecordingCost:
+    """Paired episodes of one controller, timed with and without a Rerun recording."""
+
+    controller: str
+    scenario: str
+    episodes: int
+    steps: int  # over all episodes of one kind
+    unrecorded_ms: float  # mean wall time per episode
+    recorded_ms: float  # mean, from opening the .rrd file to closing it
+    open_ms: float  # mean time to open the file (stream, file sink, default blueprint)
+    ratio: float  # total recorded / total unrecorded time
+    ratio_without_open: float  # the same without opening the file
+    target_ratio: float | None
+
+
+def bench_recording(
+    episodes: int = 20,
+    controllers: tuple[str, ...] = ("rule-based", "explicit-mpc"),
+    scenario: str = "paper-sfm",
+    targets: dict[str, float] | None = None,
+) -> list[RecordingCost]:
+    """Time each seed's episode once unrecorded and once recorded to an ``.rrd`` file.
+
+    The recorded time runs from ``Recorder.to_file`` to ``close`` (the file complete on
+    disk). The two runs of a seed alternate which goes first; one warm-up pair per
+    controller is not timed (compilation, caches). Files go to a temporary folder that is
+    removed afterwards.
+    """
+    import tempfile
+
+    from negotiation.rollout import build_agents
+
+    targets = {"explicit-mpc": 1.2} if targets is None else targets
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench-recording-") as folder:
+        for controller in controllers:
+            env = SharedSpaceEnv(get_scenario(scenario))
+            agents = build_agents(env, controller)
+
+            folder_path = Path(folder)
+            _unrecorded(env, agents, 10_000)
+            _recorded(env, agents, 10_000, folder_path / f"{controller}-warm-up.rrd")
+            plain = np.empty(episodes)
+            logged = np.empty(episodes)
+            opening = np.empty(episodes)
+            steps = 0
+            for i in range(episodes):
+                path = folder_path / f"{controller}-{i}.rrd"
+                if i % 2 == 0:
+                    plain[i] = _unrecorded(env, agents, i)
+                    logged[i], opening[i] = _recorded(env, agents, i, path)
+                else:
+                    logged[i], opening[i] = _recorded(env, agents, i, path)
+                    plain[i] = _unrecorded(env, agents, i)
+                steps += env.world.step
+            rows.append(RecordingCost(
+                controller=controller, scenario=scenario, episodes=episodes, steps=steps,
+                unrecorded_ms=float(plain.mean() * 1e3), recorded_ms=float(logged.mean() * 1e3),
+                open_ms=float(opening.mean() * 1e3), ratio=float(logged.sum() / plain.sum()),
+                ratio_without_open=float((logged - opening).sum() / plain.sum()),
+                target_ratio=targets.get(controller),
+            ))
+    return rows
+
+
+def _unrecorded(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> float:
+    """Wall time of one episode without a recorder [s]."""
+    from negotiation.rollout import run_episode
+
+    env.recorder = None
+    start = time.perf_counter()
+    run_episode(env, agents, seed)
+    return time.perf_counter() - start
+
+
+def _recorded(
+    env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int, path: Path
+) -> tuple[float, float]:
+    """Wall time of one episode recorded to ``path``, and of opening the file in it [s]."""
+    from negotiation.recording import Recorder
+    from negotiation.rollout import run_episode
+
+    clock = time.perf_counter
+    start = clock()
+    recorder = Recorder.to_file(path)
+    opened = clock()
+    env.recorder = recorder
+    run_episode(env, agents, seed)
+    recorder.close()
+    elapsed = clock() - start
+    env.recorder = None
+    return elapsed, opened - start

@@ -66,6 +66,8 @@ def _bench(args: argparse.Namespace) -> int:
         return 0
     if args.target == "mpc":
         return _bench_mpc(args)
+    if args.target == "recording":
+        return _bench_recording(args)
     timings = bench.bench_pedestrians(calls=args.steps // 10)
     if args.json:
         print(json.dumps([asdict(row) for row in timings], indent=2))
@@ -88,6 +90,28 @@ def _play(args: argparse.Namespace) -> int:
         print("nothing played: no step was taken, so nothing was saved")
     for run in saved:
         print(run.describe())
+    return 0
+
+
+def _bench_recording(args: argparse.Namespace) -> int:
+    from negotiation.bench import bench_recording
+
+    rows = bench_recording(episodes=args.seeds)
+    if args.json:
+        print(json.dumps([asdict(row) for row in rows], indent=2))
+        return 0
+    print(f"{rows[0].scenario} episodes with and without a Rerun recording (.rrd file), "
+          f"{args.seeds} paired seeds each")
+    for row in rows:
+        print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms, recorded "
+              f"{row.recorded_ms:7.2f} ms per episode ({row.steps // row.episodes} steps; "
+              f"opening the file {row.open_ms:.2f} ms of it)")
+        for what, ratio in (("recorded / unrecorded", row.ratio),
+                            ("without opening the file", row.ratio_without_open)):
+            verdict = ("" if row.target_ratio is None else
+                       f" -> target <= {row.target_ratio}: "
+                       f"{'met' if ratio <= row.target_ratio else 'MISSED'}")
+            print(f"      {what:<25} {ratio:.3f}{verdict}")
     return 0
 
 
@@ -233,8 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="print benchmark figures",
                                 description="Print benchmark figures.")
-    bench.add_argument("target", choices=["env", "pedestrians", "mpc"],
-                       help="what to benchmark: env step, social force model, MPC solves")
+    bench.add_argument("target", choices=["env", "pedestrians", "mpc", "recording"],
+                       help="what to benchmark: env step, social force model, MPC solves, "
+                       "recording cost")
     bench.add_argument("--steps", type=int, default=20_000, help="steps per configuration")
     bench.add_argument("--seeds", type=int, default=20, help="mpc: closed-loop episodes per "
                        "configuration (default: 20)")

@@ -1,30 +1,49 @@
-"""Stream a run to Rerun, level by level. The only module that imports ``rerun``.
+"""Record a run to Rerun, level by level.
 
-Entity paths:
+With ``recording_*`` and ``viewer``, the only modules importing ``rerun``.
 
-- ``world/road``, ``world/near_zone``, ``world/safe_zone`` (static), ``world/vehicle``
-  (footprint), ``world/pedestrians`` (bodies with their zone as label);
-- ``levels/<level>/<sender>``: one text line per step and level with every
-  signal the sender sent and, per receiver, whether it was delivered or dropped;
-  tactical plans are also drawn as line strips at ``levels/tactical/<sender>/plan``;
-- ``series/…``: scalars on the simulation-time timeline ``sim``: vehicle speed and
-  acceleration, pedestrian speeds, TTC, clearance and intention per pedestrian.
+Entity paths (all on the simulation-time timeline ``sim``):
 
-A recorder takes an explicit ``rerun.RecordingStream``; with no recorder the env
-does no recording work at all.
+- ``world/zones`` (static): road, near and safe zones as filled strips, labelled inside
+  with the levels each zone lets through; ``world/vehicles`` (footprints),
+  ``world/pedestrians`` (bodies, labelled with name and zone), ``world/plans`` (the
+  vehicle's tactical plan along its path and each pedestrian's path), one colour per agent;
+- ``levels/<level>``: each sender's message on that level, starting with the time and the
+  sender — ``" 1.2 s  vehicle: YIELD (I yield) → pedestrian_0 delivered"`` — logged when
+  that sender's message changes (warning level when dropped);
+- ``series/<quantity>``: one scalar series per owner, named with owner and unit.
+
+What is logged is listed in ``negotiation.recording_tables``; how it looks in
+``negotiation.recording_layout``. Rows are buffered and sent as columns every
+``RecorderParams.flush_steps`` steps and on ``close``: files and memory get a whole episode
+in one batch, a live viewer (``spawn``) every step. With no recorder the env does no
+recording work at all.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
-from negotiation.actions import VEHICLE, pedestrian_name
-from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
+from negotiation.actions import pedestrian_name
+from negotiation.levels.signals import Level
+from negotiation.recording_columns import ColumnBuffer
+from negotiation.recording_layout import (
+    LABEL_COLOUR,
+    NEAR_COLOUR,
+    ROAD_COLOUR,
+    SAFE_COLOUR,
+    TIMELINE,
+    SceneLayout,
+    default_blueprint,
+    pedestrian_colour,
+    vehicle_colour,
+)
+from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners, vehicle_names
 from negotiation.zones import Zone
 
 if TYPE_CHECKING:
@@ -33,188 +52,217 @@ if TYPE_CHECKING:
     from negotiation.world import WorldState
 
 APPLICATION_ID = "negotiation"
-TIMELINE = "sim"
-SCENE_HALF_LENGTH = 30.0  # [m] how far along x the static zones are drawn
-
-ROAD_COLOUR = (90, 90, 90, 255)
-NEAR_COLOUR = (230, 170, 40, 90)
-SAFE_COLOUR = (60, 170, 90, 60)
-VEHICLE_COLOUR = (40, 110, 220, 255)
-PEDESTRIAN_COLOURS = {Zone.ROAD: (220, 50, 50, 255), Zone.NEAR: (230, 150, 30, 255),
-                      Zone.SAFE: (50, 160, 80, 255)}
+PLAN_RADIUS = 0.08  # [m] half width of a drawn plan line
+PLAN_ALPHA = 140  # opacity of a drawn plan (of 255): the bodies stay visible on top
+VEHICLE_OUTLINE_RADIUS = 0.08  # [m] half width of the footprint's outline
 
 
-def default_blueprint() -> rrb.Blueprint:
-    """Top-down world, one panel per level, time series."""
-    levels = [
-        rrb.TextLogView(origin=f"levels/{level.label}", name=level.label) for level in Level
-    ]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial2DView(
-                    origin="/", contents=["world/**", "levels/tactical/**"], name="top-down"
-                ),
-                rrb.TimeSeriesView(origin="series", name="time series"),
-                row_shares=[3, 2],
-            ),
-            rrb.Vertical(*levels),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=True,
-    )
+@dataclass(frozen=True, slots=True)
+class RecorderParams:
+    """How a recorder batches its rows and frames the scene.
+
+    Attributes:
+        flush_steps: steps buffered before the rows are sent as columns [steps]; 1 streams
+            every step (a live viewer), more batch the sending (files, memory). The rest is
+            sent on ``close``.
+        layout: the top-down view's framing.
+    """
+
+    flush_steps: int = 1000
+    layout: SceneLayout = field(default_factory=SceneLayout)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.flush_steps, int) and self.flush_steps >= 1):
+            raise ValueError(
+                f"RecorderParams.flush_steps must be an integer >= 1 [steps], got "
+                f"{self.flush_steps!r}"
+            )
+
+
+LIVE = RecorderParams(flush_steps=1)
+"""Parameters for a live viewer: every step is sent at once."""
+
+
+def _status(open_: bool, zone: int) -> str:
+    return "delivered" if open_ else f"DROPPED ({Zone(zone).name.lower()} zone)"
 
 
 class Recorder:
-    """Logs the scenario once and every step to a Rerun recording stream."""
+    """Logs the scenario once per episode and every step to a Rerun recording stream."""
 
-    def __init__(self, stream: rr.RecordingStream) -> None:
+    def __init__(self, stream: rr.RecordingStream, params: RecorderParams | None = None) -> None:
         self.stream = stream
+        self.params = params or RecorderParams()
+        self._buffer = ColumnBuffer(stream, TIMELINE)
+        self._last_text: dict[str, str] = {}
+        self._steps = 0
 
     @classmethod
-    def to_file(cls, path: str | Path) -> Recorder:
+    def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
         """Record into an ``.rrd`` file (its folder is created)."""
+        params = params or RecorderParams()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         stream = rr.RecordingStream(APPLICATION_ID)
-        stream.save(path, default_blueprint=default_blueprint())
-        return cls(stream)
+        stream.save(path, default_blueprint=default_blueprint(params.layout))
+        return cls(stream, params)
 
     @classmethod
-    def spawn(cls) -> Recorder:
-        """Record into a newly spawned Rerun viewer."""
+    def spawn(cls, params: RecorderParams = LIVE) -> Recorder:
+        """Record into a newly spawned Rerun viewer, step by step."""
         stream = rr.RecordingStream(APPLICATION_ID)
-        stream.spawn(default_blueprint=default_blueprint())
-        return cls(stream)
+        stream.spawn(default_blueprint=default_blueprint(params.layout))
+        return cls(stream, params)
 
     @classmethod
-    def in_memory(cls) -> tuple[Recorder, rr.MemoryRecording]:
-        """Record into memory (tests); the second value holds the data."""
+    def in_memory(cls, params: RecorderParams | None = None) -> tuple[Recorder, rr.MemoryRecording]:
+        """Record into memory (tests); the second value holds the data after ``flush``."""
+        params = params or RecorderParams()
         stream = rr.RecordingStream(APPLICATION_ID)
         memory = stream.memory_recording()
-        return cls(stream), memory
+        return cls(stream, params), memory
+
+    def flush(self) -> None:
+        """Send every buffered row and flush the stream to its sink."""
+        self._buffer.flush()
+        self.stream.flush()
 
     def close(self) -> None:
-        """Flush everything to the sink."""
+        """Send everything to the sink and disconnect."""
+        self._buffer.flush()
         self.stream.flush()
         self.stream.disconnect()
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
-        """Static geometry: road, near and safe zones."""
-        log = self.stream.log
-        zones = scenario.zones
-        half = zones.road_half_width
-        edge = zones.near_zone_edge
-        far = edge + 3.0
-        length = 2 * SCENE_HALF_LENGTH
-        log("world/road", rr.Boxes2D(mins=[[-SCENE_HALF_LENGTH, -half]], sizes=[[length, 2 * half]],
-                                     colors=[ROAD_COLOUR], labels=["road"]), static=True)
-        log("world/near_zone", rr.Boxes2D(
-            mins=[[-SCENE_HALF_LENGTH, half], [-SCENE_HALF_LENGTH, -edge]],
-            sizes=[[length, edge - half]] * 2, colors=[NEAR_COLOUR] * 2,
-            labels=["near zone"] * 2), static=True)
-        log("world/safe_zone", rr.Boxes2D(
-            mins=[[-SCENE_HALF_LENGTH, edge], [-SCENE_HALF_LENGTH, -far]],
-            sizes=[[length, far - edge]] * 2, colors=[SAFE_COLOUR] * 2,
-            labels=["safe zone"] * 2), static=True)
-        self.stream.set_time(TIMELINE, duration=world.time)
-        self._log_bodies(scenario, world)
+        """Static geometry and styles (zones, bodies' sizes, series names), then the start."""
+        self._buffer.flush()  # rows of an earlier episode go with that episode's styles
+        self._buffer.clear_styles()
+        self._log_zones(scenario)
+        style = self._buffer.style
+        n = scenario.n_pedestrians
+        vehicles = vehicle_names()
+        v = scenario.vehicle
+        style("world/vehicles", rr.Boxes2D, len(vehicles),
+              half_sizes=[[v.half_length, v.half_width]] * len(vehicles),
+              colors=[vehicle_colour(k) for k in range(len(vehicles))], labels=vehicles,
+              radii=[VEHICLE_OUTLINE_RADIUS] * len(vehicles))
+        style("world/vehicles", rr.Boxes2D, 1, show_labels=[True], draw_order=[30.0])
+        style("world/pedestrians", rr.Points2D, n, radii=[scenario.pedestrian.radius] * n,
+              colors=[pedestrian_colour(k) for k in range(n)])
+        style("world/pedestrians", rr.Points2D, 1, show_labels=[True], draw_order=[40.0])
+        style("world/plans", rr.LineStrips2D, 1, draw_order=[20.0])
+        for series in SERIES:
+            names = series.owners.names(n)
+            colours = ([series.colour] * len(names) if series.colour is not None
+                       else series.owners.colours(n))
+            style(f"series/{series.quantity}", rr.SeriesLines, len(names),
+                  names=[f"{name} {series.quantity} [{series.unit}]" for name in names],
+                  colors=colours)
+        self._last_text.clear()
+        self._log_bodies(scenario, world, None)
+        self._end_step()
 
     def log_step(self, record: StepRecord) -> None:
-        """One step: bodies, every level's signals with their delivery, scalars."""
-        world = record.world
-        scenario = record.scenario
-        self.stream.set_time(TIMELINE, duration=world.time)
-        self._log_bodies(scenario, world)
-        self._log_signals(record)
+        """One step: bodies, plans, every level's messages that changed, the series."""
+        self._log_bodies(record.scenario, record.world, record)
+        self._log_messages(record)
         self._log_series(record)
+        self._end_step()
 
     # -- internals --------------------------------------------------------------------
 
-    def _log_bodies(self, scenario: Scenario, world: WorldState) -> None:
-        log = self.stream.log
-        v = scenario.vehicle
-        log("world/vehicle", rr.Boxes2D(centers=[[world.vehicle.x, 0.0]],
-                                        half_sizes=[[v.half_length, v.half_width]],
-                                        colors=[VEHICLE_COLOUR], labels=[VEHICLE]))
-        zones = [Zone(int(z)) for z in world.zones]
-        log("world/pedestrians", rr.Points2D(
-            world.positions, radii=scenario.pedestrian.radius,
-            colors=[PEDESTRIAN_COLOURS[z] for z in zones],
-            labels=[f"{pedestrian_name(k)} ({z.name.lower()})" for k, z in enumerate(zones)]))
+    def _end_step(self) -> None:
+        self._steps += 1
+        if self._steps % self.params.flush_steps == 0:
+            self._buffer.flush()
 
-    def _log_signals(self, record: StepRecord) -> None:
-        log = self.stream.log
-        sent_v = record.vehicle
-        sent_p = record.pedestrians
-        open_ = record.delivery.channel_open
+    def _log_zones(self, scenario: Scenario) -> None:
+        zones = scenario.zones
+        layout = self.params.layout
+        half = zones.road_half_width
+        edge = zones.near_zone_edge
+        far = edge + layout.safe_zone_depth
+        # (centre y, half height, colour, zone) of each strip, top to bottom
+        strips = [(0.0, half, ROAD_COLOUR, Zone.ROAD)]
+        for side in (-1.0, 1.0):
+            strips.append((side * (half + edge) / 2, (edge - half) / 2, NEAR_COLOUR, Zone.NEAR))
+            strips.append((side * (edge + far) / 2, (far - edge) / 2, SAFE_COLOUR, Zone.SAFE))
+        x0, x1 = layout.frame_x_min - 50.0, layout.frame_x_max + 50.0
+        gating = scenario.gating
+        labels = []
+        for _, _, _, zone in strips:
+            open_ = [level.label for level in Level if gating.is_open(level, zone)]
+            labels.append(f"{zone.name.lower()} zone: {', '.join(open_)} open")
+        self.stream.log("world/zones", rr.LineStrips2D(
+            [[[x0, y], [x1, y]] for y, _, _, _ in strips], radii=[h for _, h, _, _ in strips],
+            colors=[c for _, _, c, _ in strips], draw_order=0.0), rr.Points2D(
+            [[layout.label_x, y] for y, _, _, _ in strips], radii=0.01, labels=labels,
+            colors=[LABEL_COLOUR] * len(strips), show_labels=True, draw_order=50.0), static=True)
+
+    def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
+        add = self._buffer.add
+        time = world.time
+        add("world/vehicles", rr.Boxes2D, time, 1, centers=[[world.vehicle.x, 0.0]])
+        n = world.positions.shape[0]
+        labels = [f"{pedestrian_name(k)} ({Zone(int(z)).name.lower()} zone)"
+                  for k, z in enumerate(world.zones)]
+        add("world/pedestrians", rr.Points2D, time, n, positions=world.positions, labels=labels)
+        strips: list[np.ndarray] = []
+        colours: list[tuple[int, int, int, int]] = []
+        if record is not None:
+            sent_v = record.vehicle
+            if sent_v.plan_length:
+                xs = sent_v.plan[: sent_v.plan_length, 0]
+                strips.append(np.column_stack([np.r_[world.vehicle.x, xs],
+                                               np.zeros(xs.shape[0] + 1)]))
+                colours.append(vehicle_colour(0)[:3] + (PLAN_ALPHA,))
+            sent_p = record.pedestrians
+            for k in range(n):
+                length = int(sent_p.plan_length[k])
+                if length:
+                    strips.append(np.vstack([world.positions[k], sent_p.plan[k, :length]]))
+                    colours.append(pedestrian_colour(k)[:3] + (PLAN_ALPHA,))
+        add("world/plans", rr.LineStrips2D, time, len(strips), strips=strips, colors=colours,
+            radii=[PLAN_RADIUS] * len(strips))
+
+    def _log_messages(self, record: StepRecord) -> None:
+        n = record.world.positions.shape[0]
+        time = record.world.time
+        for message in MESSAGES:
+            for k, sender in enumerate(message.senders.names(n)):
+                content = message.content(record, k)
+                if content is None:
+                    continue
+                status, delivered = self._delivery(message, record, k)
+                text = f"{sender}: {content}{status}"
+                key = f"{message.level.label}/{sender}"
+                if self._last_text.get(key) == text:
+                    continue
+                self._last_text[key] = text
+                self._buffer.add(f"levels/{message.level.label}", rr.TextLog, time, 1,
+                                 text=[f"{time:5.1f} s  {text}"],
+                                 level=["INFO" if delivered else "WARN"])
+
+    @staticmethod
+    def _delivery(message: Message, record: StepRecord, k: int) -> tuple[str, bool]:
+        """`` → receivers delivered / DROPPED (zone)``, and whether all got it."""
+        if not message.gated:
+            return "", True
+        open_ = record.delivery.channel_open[:, message.level]
         zones = record.zones_at_send
-        n = open_.shape[0]
-
-        def status(level: Level, k: int) -> str:
-            if open_[k, level]:
-                return "delivered"
-            return f"dropped: {Zone(int(zones[k])).name.lower()} zone"
-
-        def receivers(level: Level) -> str:
-            return "; ".join(f"{pedestrian_name(k)} {status(level, k)}" for k in range(n))
-
-        def text(level: Level, sender: str, message: str, delivered: bool) -> None:
-            log(f"levels/{level.label}/{sender}",
-                rr.TextLog(message, level="INFO" if delivered else "WARN"))
-
-        def all_open(level: Level) -> bool:
-            return bool(open_[:, level].all())
-
-        # vehicle -> every pedestrian
-        text(Level.COOPERATION, VEHICLE,
-             f"eHMI {Ehmi(sent_v.ehmi).name} -> {receivers(Level.COOPERATION)}",
-             all_open(Level.COOPERATION))
-        text(Level.STRATEGIC, VEHICLE,
-             f"{VehicleDecision(sent_v.decision).name} -> {receivers(Level.STRATEGIC)}",
-             all_open(Level.STRATEGIC))
-        if sent_v.plan_length:
-            text(Level.TACTICAL, VEHICLE,
-                 f"plan of {sent_v.plan_length} steps, ends at x = "
-                 f"{sent_v.plan[sent_v.plan_length - 1, 0]:.2f} m -> {receivers(Level.TACTICAL)}",
-                 all_open(Level.TACTICAL))
-            xs = sent_v.plan[: sent_v.plan_length, 0]
-            log(f"levels/tactical/{VEHICLE}/plan",
-                rr.LineStrips2D([np.column_stack([xs, np.zeros_like(xs)])],
-                                colors=[VEHICLE_COLOUR]))
-        brake = " EMERGENCY BRAKE" if sent_v.emergency_brake else ""
-        text(Level.OPERATIONAL, VEHICLE,
-             f"acceleration {sent_v.acceleration:+.2f} m/s^2{brake}", True)
-
-        # each pedestrian -> the vehicle
-        for k in range(n):
-            name = pedestrian_name(k)
-            text(Level.COOPERATION, name,
-                 f"intention {sent_p.intention[k]:.2f} -> vehicle {status(Level.COOPERATION, k)}",
-                 bool(open_[k, Level.COOPERATION]))
-            text(Level.STRATEGIC, name,
-                 f"{PedestrianDecision(int(sent_p.decision[k])).name} -> vehicle "
-                 f"{status(Level.STRATEGIC, k)}", bool(open_[k, Level.STRATEGIC]))
-            length = int(sent_p.plan_length[k])
-            if length:
-                text(Level.TACTICAL, name,
-                     f"path of {length} steps -> vehicle {status(Level.TACTICAL, k)}",
-                     bool(open_[k, Level.TACTICAL]))
-                log(f"levels/tactical/{name}/plan",
-                    rr.LineStrips2D([sent_p.plan[k, :length]],
-                                    colors=[PEDESTRIAN_COLOURS[Zone(int(zones[k]))]]))
-            vx, vy = sent_p.velocity[k]
-            text(Level.OPERATIONAL, name, f"velocity ({vx:+.2f}, {vy:+.2f}) m/s", True)
+        if message.senders is Owners.PEDESTRIANS:
+            return f" → vehicle {_status(bool(open_[k]), int(zones[k]))}", bool(open_[k])
+        names = [pedestrian_name(j) for j in range(open_.shape[0])]
+        statuses = [_status(bool(o), int(z)) for o, z in zip(open_, zones, strict=True)]
+        if len(set(statuses)) == 1:
+            return f" → {', '.join(names)} {statuses[0]}", bool(open_.all())
+        each = "; ".join(f"{name} {status}" for name, status in zip(names, statuses, strict=True))
+        return f" → {each}", False
 
     def _log_series(self, record: StepRecord) -> None:
-        log = self.stream.log
-        world = record.world
-        log("series/vehicle/speed", rr.Scalars(world.vehicle.speed))
-        log("series/vehicle/acceleration", rr.Scalars(world.vehicle.acceleration))
-        speeds = np.hypot(world.velocities[:, 0], world.velocities[:, 1])
-        for k in range(speeds.shape[0]):
-            name = pedestrian_name(k)
-            log(f"series/pedestrians/{name}/speed", rr.Scalars(float(speeds[k])))
-            log(f"series/ttc/{name}", rr.Scalars(float(record.ttc[k])))
-            log(f"series/clearance/{name}", rr.Scalars(float(record.clearance[k])))
-            log(f"series/intention/{name}", rr.Scalars(float(record.pedestrians.intention[k])))
+        time = record.world.time
+        add = self._buffer.add
+        for series in SERIES:
+            values = np.asarray(series.values(record), dtype=np.float64)
+            add(f"series/{series.quantity}", rr.Scalars, time, values.shape[0], scalars=values)
+

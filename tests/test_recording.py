@@ -9,7 +9,9 @@ import pytest
 from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
-from negotiation.recording import Recorder
+from negotiation.recording import LIVE, Recorder, RecorderParams
+from negotiation.recording_layout import SERIES_VIEWS, SceneLayout
+from negotiation.recording_tables import MESSAGES, SERIES, Owners
 from negotiation.rollout import run_episode
 
 
@@ -19,13 +21,15 @@ def rerun_cli() -> str:
     return found
 
 
-def record(path: Path, n_pedestrians: int = 2) -> None:
+def record(path: Path, n_pedestrians: int = 2) -> int:
+    """Record one crossing episode into ``path``; returns its number of steps."""
     recorder = Recorder.to_file(path)
     env = SharedSpaceEnv("crossing", n_pedestrians=n_pedestrians, recorder=recorder)
     agents = {VEHICLE: CruiseVehicle(env.scenario)}
     agents |= {name: ConstantSpeedPedestrian(env.scenario) for name in env.pedestrian_agents}
     run_episode(env, agents, seed=4)
     recorder.close()
+    return env.world.step
 
 
 def rrd_print(path: Path, *flags: str) -> str:
@@ -36,9 +40,13 @@ def rrd_print(path: Path, *flags: str) -> str:
     return printed.stdout
 
 
-def entity_paths(path: Path) -> set[str]:
-    """Entity paths of the data chunks, from ``rerun rrd print``'s summary lines."""
-    return set(re.findall(r" - (/\S+) - data columns", rrd_print(path)))
+def entity_rows(path: Path) -> dict[str, int]:
+    """Rows per entity path of the data chunks, from ``rerun rrd print``'s summary lines."""
+    rows: dict[str, int] = {}
+    for count, entity in re.findall(r"with (\d+) rows .*? - (/\S+) - data columns",
+                                    rrd_print(path)):
+        rows[entity] = rows.get(entity, 0) + int(count)
+    return rows
 
 
 def test_recording_verifies_and_holds_every_level(tmp_path: Path) -> None:
@@ -48,21 +56,52 @@ def test_recording_verifies_and_holds_every_level(tmp_path: Path) -> None:
         [rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, check=False
     )
     assert verified.returncode == 0, verified.stderr
-    paths = entity_paths(path)
+    paths = set(entity_rows(path))
     for level in ("cooperation", "strategic", "tactical", "operational"):
-        for sender in ("vehicle", "pedestrian_0", "pedestrian_1"):
-            assert f"/levels/{level}/{sender}" in paths, (level, sender, sorted(paths))
-    for expected in ("/world/road", "/world/near_zone", "/world/vehicle", "/world/pedestrians",
-                     "/series/vehicle/speed", "/series/ttc/pedestrian_0"):
-        assert expected in paths
+        assert f"/levels/{level}" in paths, (level, sorted(paths))
+    for expected in ("/world/zones", "/world/vehicles", "/world/pedestrians", "/world/plans",
+                     *(f"/series/{quantity}" for quantity, _ in SERIES_VIEWS)):
+        assert expected in paths, (expected, sorted(paths))
 
 
-def test_dropped_and_delivered_signals_are_recorded(tmp_path: Path) -> None:
+def test_the_file_holds_the_default_blueprint(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    record(path, n_pedestrians=1)
+    contents = rrd_print(path, "-vvv")
+    for name in ("cooperation level", "strategic level", "tactical level", "operational level",
+                 *(f"{quantity} [{unit}]" for quantity, unit in SERIES_VIEWS)):
+        assert name in contents, name
+
+
+def test_messages_name_sender_receiver_and_delivery(tmp_path: Path) -> None:
     path = tmp_path / "run.rrd"
     record(path, n_pedestrians=1)  # seed 4: the pedestrian starts in the safe zone
     contents = rrd_print(path, "-vvv")
-    assert "GO -> pedestrian_0 dropped: safe zone" in contents
-    assert "GO -> pedestrian_0 delivered" in contents
+    assert "vehicle: GO (I go) → pedestrian_0 DROPPED (safe zone)" in contents
+    assert "vehicle: GO (I go) → pedestrian_0 delivered" in contents
+    assert "pedestrian_0: intention 0.00 → vehicle delivered" not in contents  # walks: > 0
+    assert re.search(r"pedestrian_0: intention \d\.\d\d → vehicle delivered", contents)
+    assert "vehicle: eHMI OFF → pedestrian_0 delivered" in contents
+
+
+def test_two_pedestrians_each_get_a_status(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    record(path, n_pedestrians=2)
+    contents = rrd_print(path, "-vvv")
+    assert re.search(r"→ pedestrian_0, pedestrian_1 (delivered|DROPPED)|"
+                     r"→ pedestrian_0 (delivered|DROPPED[^;]*); pedestrian_1", contents)
+    for owner in ("vehicle", "pedestrian_0", "pedestrian_1"):
+        assert f"{owner} speed [m/s]" in contents
+
+
+def test_a_message_is_logged_when_it_changes(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    steps = record(path, n_pedestrians=1)
+    rows = entity_rows(path)
+    # the eHMI and the constant intention never change: one line per sender
+    assert rows["/levels/cooperation"] == 2
+    assert rows["/levels/strategic"] < steps  # changes only with the zone
+    assert rows["/series/speed"] == steps  # the series: every step
 
 
 def test_memory_recording_needs_no_file() -> None:
@@ -71,8 +110,43 @@ def test_memory_recording_needs_no_file() -> None:
     agents = {VEHICLE: CruiseVehicle(env.scenario),
               "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
     run_episode(env, agents, seed=0)
-    recorder.stream.flush()
+    recorder.flush()
     assert len(memory.drain_as_bytes()) > 1000
+
+
+@pytest.mark.parametrize("params, streams", [(LIVE, True), (RecorderParams(), False)])
+def test_live_recorders_send_every_step(params: RecorderParams, streams: bool) -> None:
+    recorder, memory = Recorder.in_memory(params)
+    env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
+    agents = {VEHICLE: CruiseVehicle(env.scenario),
+              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
+    observations, _ = env.reset(seed=0)
+    recorder.stream.flush()
+    memory.drain_as_bytes()  # the static scene
+    sizes = []
+    for _ in range(3):
+        env.step({name: agents[name].act(observations[name]) for name in env.agents})
+        recorder.stream.flush()
+        sizes.append(len(memory.drain_as_bytes()))
+    sent_series = [size > 3000 for size in sizes]  # a step's columns, not just a header
+    assert sent_series == [streams] * 3, sizes
+    recorder.close()
+
+
+def test_every_series_has_a_view_and_every_level_messages_from_both_sides() -> None:
+    assert [(s.quantity, s.unit) for s in SERIES] == list(SERIES_VIEWS)
+    for level in {m.level for m in MESSAGES}:
+        senders = {m.senders for m in MESSAGES if m.level is level}
+        assert senders == {Owners.VEHICLES, Owners.PEDESTRIANS}, level
+
+
+def test_bad_parameters_are_rejected() -> None:
+    with pytest.raises(ValueError, match=r"RecorderParams.flush_steps must be an integer >= 1"):
+        RecorderParams(flush_steps=0)
+    with pytest.raises(ValueError, match=r"SceneLayout.frame_x_min must be below"):
+        SceneLayout(frame_x_min=5.0, frame_x_max=-5.0)
+    with pytest.raises(ValueError, match=r"SceneLayout.frame_half_height must be a finite"):
+        SceneLayout(frame_half_height=0.0)
 
 
 @pytest.mark.parametrize("n_pedestrians", [1])

@@ -1,0 +1,160 @@
+"""What a recording holds besides the scene: one table of time series, one of level messages.
+
+A new series or a new message is one entry here. A series entry names its quantity (the
+entity ``series/<quantity>`` and a view of its own), its unit, whose values it holds (the
+vehicles, the pedestrians, or both) and, unless each owner's own colour is wanted, a colour.
+A message entry names its level, its senders and what a sender sent; the recorder adds the
+sender's name, to whom the message was delivered or where it was dropped, and logs it only
+when it changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from enum import Enum
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from negotiation.actions import VEHICLE, pedestrian_name
+from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
+from negotiation.recording_layout import Rgba, pedestrian_colour, vehicle_colour
+
+if TYPE_CHECKING:
+    from negotiation.env import StepRecord
+
+
+class Owners(Enum):
+    """Whose values a series holds, or who sends a message."""
+
+    VEHICLES = "vehicles"
+    PEDESTRIANS = "pedestrians"
+    AGENTS = "agents"  # the vehicles, then the pedestrians
+
+    def names(self, n_pedestrians: int) -> list[str]:
+        """Agent names in the order of the values."""
+        vehicles = vehicle_names()
+        pedestrians = [pedestrian_name(k) for k in range(n_pedestrians)]
+        if self is Owners.VEHICLES:
+            return vehicles
+        if self is Owners.PEDESTRIANS:
+            return pedestrians
+        return vehicles + pedestrians
+
+    def colours(self, n_pedestrians: int) -> list[Rgba]:
+        """Each owner's own colour, in the order of :meth:`names`."""
+        vehicles = [vehicle_colour(k) for k in range(len(vehicle_names()))]
+        pedestrians = [pedestrian_colour(k) for k in range(n_pedestrians)]
+        if self is Owners.VEHICLES:
+            return vehicles
+        if self is Owners.PEDESTRIANS:
+            return pedestrians
+        return vehicles + pedestrians
+
+
+def vehicle_names() -> list[str]:
+    """The vehicles' agent names (one vehicle today)."""
+    return [VEHICLE]
+
+
+@dataclass(frozen=True, slots=True)
+class Series:
+    """One recorded quantity over time.
+
+    Attributes:
+        quantity: entity ``series/<quantity>`` and the name of its view.
+        unit: the unit, shown in the view's and every series' name.
+        owners: whose values ``values`` returns, in :meth:`Owners.names` order.
+        values: a step's values, one per owner.
+        colour: one colour for all its series; ``None``: each owner's own colour.
+    """
+
+    quantity: str
+    unit: str
+    owners: Owners
+    values: Callable[[StepRecord], Sequence[float] | np.ndarray]
+    colour: Rgba | None = None
+
+
+def _speeds(record: StepRecord) -> list[float]:
+    velocities = record.world.velocities
+    return [record.world.vehicle.speed, *np.hypot(velocities[:, 0], velocities[:, 1]).tolist()]
+
+
+SERIES: tuple[Series, ...] = (
+    Series("speed", "m/s", Owners.AGENTS, _speeds),
+    Series("acceleration", "m/s²", Owners.VEHICLES,
+           lambda record: [record.world.vehicle.acceleration]),
+    Series("ttc", "s", Owners.PEDESTRIANS, lambda record: record.ttc),
+    Series("clearance", "m", Owners.PEDESTRIANS, lambda record: record.clearance),
+    Series("intention", "1", Owners.PEDESTRIANS, lambda record: record.pedestrians.intention),
+)
+"""The recorded time series; ``recording_layout.SERIES_VIEWS`` lists their views."""
+
+
+@dataclass(frozen=True, slots=True)
+class Message:
+    """What one kind of sender sends on one level, as a line of text.
+
+    Attributes:
+        level: the level (its text panel, and whether the zones let it through).
+        senders: ``VEHICLES`` (to every pedestrian) or ``PEDESTRIANS`` (each to the vehicle).
+        content: what sender ``k`` sent this step (without its name); ``None``: nothing.
+        gated: whether the line says to whom it was delivered and where it was dropped;
+            ``False`` for notes that are not signals (nothing to deliver).
+    """
+
+    level: Level
+    senders: Owners
+    content: Callable[[StepRecord, int], str | None]
+    gated: bool = True
+
+
+_VEHICLE_DECISIONS = {VehicleDecision.NONE: "no decision", VehicleDecision.YIELD: "YIELD (I yield)",
+                      VehicleDecision.GO: "GO (I go)"}
+_PEDESTRIAN_DECISIONS = {PedestrianDecision.NONE: "no decision",
+                         PedestrianDecision.CROSS: "CROSS (I cross)",
+                         PedestrianDecision.WAIT: "WAIT (I wait)"}
+
+
+def _vehicle_plan(record: StepRecord, k: int) -> str:
+    length = record.vehicle.plan_length
+    if not length:
+        return "no plan"
+    return f"speed plan, {length} steps ({length * record.scenario.dt:.1f} s)"
+
+
+def _pedestrian_plan(record: StepRecord, k: int) -> str:
+    length = int(record.pedestrians.plan_length[k])
+    if not length:
+        return "no path"
+    return f"path, {length} points ({length * record.scenario.dt:.1f} s)"
+
+
+def _vehicle_motion(record: StepRecord, k: int) -> str:
+    brake = ", EMERGENCY BRAKE" if record.vehicle.emergency_brake else ""
+    return f"acceleration {record.vehicle.acceleration:+.1f} m/s²{brake}"
+
+
+def _pedestrian_motion(record: StepRecord, k: int) -> str:
+    vx, vy = record.pedestrians.velocity[k]
+    return f"velocity ({vx:+.1f}, {vy:+.1f}) m/s"
+
+
+MESSAGES: tuple[Message, ...] = (
+    Message(Level.COOPERATION, Owners.VEHICLES,
+            lambda record, k: f"eHMI {Ehmi(record.vehicle.ehmi).name}"),
+    Message(Level.COOPERATION, Owners.PEDESTRIANS,
+            lambda record, k: f"intention {record.pedestrians.intention[k]:.2f}"),
+    Message(Level.STRATEGIC, Owners.VEHICLES,
+            lambda record, k: _VEHICLE_DECISIONS[VehicleDecision(record.vehicle.decision)]),
+    Message(Level.STRATEGIC, Owners.PEDESTRIANS,
+            lambda record, k: _PEDESTRIAN_DECISIONS[
+                PedestrianDecision(int(record.pedestrians.decision[k]))]),
+    Message(Level.TACTICAL, Owners.VEHICLES, _vehicle_plan),
+    Message(Level.TACTICAL, Owners.PEDESTRIANS, _pedestrian_plan),
+    Message(Level.OPERATIONAL, Owners.VEHICLES, _vehicle_motion),
+    Message(Level.OPERATIONAL, Owners.PEDESTRIANS, _pedestrian_motion),
+)
+"""The recorded level messages, one line per sender, logged when the line changes."""
