@@ -132,14 +132,19 @@ def _pedestrian_plan(record: StepRecord, k: int) -> str:
     return f"path, {length} points ({length * record.scenario.dt:.1f} s)"
 
 
+def _signed(value: float) -> str:
+    """``+0.3``, ``-1.2``; never ``-0.0``."""
+    return f"{round(float(value), 1) + 0.0:+.1f}"
+
+
 def _vehicle_motion(record: StepRecord, k: int) -> str:
     brake = ", EMERGENCY BRAKE" if record.vehicle.emergency_brake else ""
-    return f"acceleration {record.vehicle.acceleration:+.1f} m/s²{brake}"
+    return f"acceleration {_signed(record.vehicle.acceleration)} m/s²{brake}"
 
 
 def _pedestrian_motion(record: StepRecord, k: int) -> str:
     vx, vy = record.pedestrians.velocity[k]
-    return f"velocity ({vx:+.1f}, {vy:+.1f}) m/s"
+    return f"velocity ({_signed(vx)}, {_signed(vy)}) m/s"
 
 
 MESSAGES: tuple[Message, ...] = (
