@@ -96,15 +96,25 @@ class Recorder:
         self._buffer = ColumnBuffer(stream, TIMELINE)
         self._last_text: dict[str, str] = {}
         self._steps = 0
+        self._labels: dict[bytes, list[str]] = {}  # pedestrians' labels per zones
+        self._names: dict[int, dict[Owners, list[str]]] = {}  # per number of pedestrians
+        self._delivery_key = b""
+        self._statuses: dict[tuple[int, int], tuple[str, bool]] = {}
 
     @classmethod
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
-        """Record into an ``.rrd`` file (its folder is created)."""
+        """Record into an ``.rrd`` file (its folder is created), with the default blueprint.
+
+        The blueprint goes through the file's own stream (``send_blueprint``): ``save``'s
+        ``default_blueprint`` encodes it into memory first and costs about four times as much.
+        """
         params = params or RecorderParams()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         stream = rr.RecordingStream(APPLICATION_ID)
-        stream.save(path, default_blueprint=default_blueprint(params.layout))
+        stream.save(path)
+        stream.send_blueprint(default_blueprint(params.layout), make_active=False,
+                              make_default=True)
         return cls(stream, params)
 
     @classmethod
@@ -204,23 +214,29 @@ class Recorder:
         time = world.time
         add("world/vehicles", rr.Boxes2D, time, 1, centers=[[world.vehicle.x, 0.0]])
         n = world.positions.shape[0]
-        labels = [f"{pedestrian_name(k)} ({Zone(int(z)).name.lower()} zone)"
-                  for k, z in enumerate(world.zones)]
+        zones_key = world.zones.tobytes()
+        labels = self._labels.get(zones_key)
+        if labels is None:
+            labels = self._labels[zones_key] = [
+                f"{pedestrian_name(k)} ({Zone(int(z)).name.lower()} zone)"
+                for k, z in enumerate(world.zones)]
         add("world/pedestrians", rr.Points2D, time, n, positions=world.positions, labels=labels)
         strips: list[np.ndarray] = []
         colours: list[tuple[int, int, int, int]] = []
         if record is not None:
             sent_v = record.vehicle
             if sent_v.plan_length:
-                xs = sent_v.plan[: sent_v.plan_length, 0]
-                strips.append(np.column_stack([np.r_[world.vehicle.x, xs],
-                                               np.zeros(xs.shape[0] + 1)]))
+                strip = np.zeros((sent_v.plan_length + 1, 2))
+                strip[0, 0] = world.vehicle.x
+                strip[1:, 0] = sent_v.plan[: sent_v.plan_length, 0]
+                strips.append(strip)
                 colours.append(vehicle_colour(0)[:3] + (PLAN_ALPHA,))
             sent_p = record.pedestrians
             for k in range(n):
                 length = int(sent_p.plan_length[k])
                 if length:
-                    strips.append(np.vstack([world.positions[k], sent_p.plan[k, :length]]))
+                    strips.append(np.concatenate([world.positions[k : k + 1],
+                                                  sent_p.plan[k, :length]]))
                     colours.append(pedestrian_colour(k)[:3] + (PLAN_ALPHA,))
         add("world/plans", rr.LineStrips2D, time, len(strips), strips=strips, colors=colours,
             radii=[PLAN_RADIUS] * len(strips))
@@ -228,12 +244,23 @@ class Recorder:
     def _log_messages(self, record: StepRecord) -> None:
         n = record.world.positions.shape[0]
         time = record.world.time
-        for message in MESSAGES:
-            for k, sender in enumerate(message.senders.names(n)):
+        # what was delivered changes only with the zones: reuse the status lines until then
+        key = record.delivery.channel_open.tobytes() + record.zones_at_send.tobytes()
+        if key != self._delivery_key:
+            self._delivery_key = key
+            self._statuses.clear()
+        names = self._names.get(n)
+        if names is None:
+            names = self._names[n] = {owners: owners.names(n) for owners in Owners}
+        for index, message in enumerate(MESSAGES):
+            for k, sender in enumerate(names[message.senders]):
                 content = message.content(record, k)
                 if content is None:
                     continue
-                status, delivered = self._delivery(message, record, k)
+                known = self._statuses.get((index, k))
+                if known is None:
+                    known = self._statuses[(index, k)] = self._delivery(message, record, k)
+                status, delivered = known
                 text = f"{sender}: {content}{status}"
                 key = f"{message.level.label}/{sender}"
                 if self._last_text.get(key) == text:
