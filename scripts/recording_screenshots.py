@@ -26,6 +26,7 @@ MOMENTS = {"safe-zone": 0.4, "near-zone": 1.8, "passed": 2.7}  # [s] on the sim 
 
 
 def main() -> None:
+    """Record the run and save its three screenshots into docs/."""
     with tempfile.TemporaryDirectory() as folder:
         recording = Path(folder) / "run.rrd"
         recorder = Recorder.to_file(recording)
