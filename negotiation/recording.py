@@ -245,9 +245,9 @@ class Recorder:
         n = record.world.positions.shape[0]
         time = record.world.time
         # what was delivered changes only with the zones: reuse the status lines until then
-        key = record.delivery.channel_open.tobytes() + record.zones_at_send.tobytes()
-        if key != self._delivery_key:
-            self._delivery_key = key
+        delivery_key = record.delivery.channel_open.tobytes() + record.zones_at_send.tobytes()
+        if delivery_key != self._delivery_key:
+            self._delivery_key = delivery_key
             self._statuses.clear()
         names = self._names.get(n)
         if names is None:
