@@ -28,7 +28,7 @@ class _Column:
 class _Style:
     archetype: Any
     count: int  # instances per row
-    fields: dict[str, list[Any]]  # ``count`` instances of each field
+    fields: dict[str, Any]  # ``count`` instances of each field (an array, or strings)
 
 
 def _joined(rows: list[Any]) -> Any:
@@ -36,6 +36,23 @@ def _joined(rows: list[Any]) -> Any:
     if isinstance(rows[0], np.ndarray):
         return np.concatenate(rows)
     return list(itertools.chain.from_iterable(rows))
+
+
+def _as_array(name: str, values: list[Any]) -> Any:
+    """Numbers as one numpy array (converted once, not on every flush); strings as given.
+
+    Colours become ``uint8`` rows (r, g, b, a), the layout Rerun reads as channels.
+    """
+    if values and isinstance(values[0], str):
+        return values
+    return np.asarray(values, dtype=np.uint8 if name == "colors" else None)
+
+
+def _repeated(value: Any, rows: int) -> Any:
+    """``value``'s instances once per row."""
+    if isinstance(value, np.ndarray):
+        return np.tile(value, (rows,) + (1,) * (value.ndim - 1))
+    return value * rows
 
 
 class ColumnBuffer:
@@ -55,7 +72,8 @@ class ColumnBuffer:
         static data in calls of their own. ``count`` instances per row; each field's value
         is a list of ``count`` items.
         """
-        self._styles.setdefault(path, []).append(_Style(archetype, count, fields))
+        arrays = {name: _as_array(name, value) for name, value in fields.items()}
+        self._styles.setdefault(path, []).append(_Style(archetype, count, arrays))
 
     def clear_styles(self) -> None:
         """Forget every style (a new episode sets its own)."""
@@ -85,7 +103,7 @@ class ColumnBuffer:
             columns = list(column.archetype.columns(**data).partition(column.counts))
             n_rows = len(column.times)
             for style in self._styles.get(path, ()):
-                repeated = {name: value * n_rows for name, value in style.fields.items()}
+                repeated = {name: _repeated(value, n_rows) for name, value in style.fields.items()}
                 columns += style.archetype.columns(**repeated).partition([style.count] * n_rows)
             self.stream.send_columns(
                 path, indexes=[rr.TimeColumn(self.timeline, duration=np.asarray(column.times))],
