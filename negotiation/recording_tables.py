@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -23,6 +23,8 @@ from negotiation.recording_layout import Rgba, pedestrian_colour, vehicle_colour
 
 if TYPE_CHECKING:
     from negotiation.env import StepRecord
+
+T = TypeVar("T")  # what ``Owners`` selects: names or colours
 
 
 class Owners(Enum):
@@ -34,18 +36,14 @@ class Owners(Enum):
 
     def names(self, n_pedestrians: int) -> list[str]:
         """Agent names in the order of the values."""
-        vehicles = vehicle_names()
-        pedestrians = [pedestrian_name(k) for k in range(n_pedestrians)]
-        if self is Owners.VEHICLES:
-            return vehicles
-        if self is Owners.PEDESTRIANS:
-            return pedestrians
-        return vehicles + pedestrians
+        return self._select(vehicle_names(), [pedestrian_name(k) for k in range(n_pedestrians)])
 
     def colours(self, n_pedestrians: int) -> list[Rgba]:
         """Each owner's own colour, in the order of :meth:`names`."""
-        vehicles = [vehicle_colour(k) for k in range(len(vehicle_names()))]
-        pedestrians = [pedestrian_colour(k) for k in range(n_pedestrians)]
+        return self._select([vehicle_colour(k) for k in range(len(vehicle_names()))],
+                            [pedestrian_colour(k) for k in range(n_pedestrians)])
+
+    def _select(self, vehicles: list[T], pedestrians: list[T]) -> list[T]:
         if self is Owners.VEHICLES:
             return vehicles
         if self is Owners.PEDESTRIANS:

@@ -77,12 +77,17 @@ def virtual_display() -> Iterator[str]:
         yield f":{number}"
     finally:
         os.environ.pop("DISPLAY", None)
-        process.terminate()
-        try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        _stop(process)
+
+
+def _stop(process: subprocess.Popen[bytes]) -> None:
+    """Terminate ``process``; kill it if it has not ended within 10 s."""
+    process.terminate()
+    try:
+        process.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 def _free_port() -> int:
@@ -128,12 +133,7 @@ def screenshots(
             client.save_screenshot(str(path.resolve()))
         logs = client.get_logs()
     finally:
-        viewer.terminate()
-        try:
-            viewer.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            viewer.kill()
-            viewer.wait()
+        _stop(viewer)
     errors = [f"{entry.target}: {entry.message}" for entry in logs if entry.level == "ERROR"]
     if errors:
         raise RuntimeError(f"the viewer logged errors: {errors}")
