@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+RAY_STAMP := $(VENV)/.ray-stamp
 
-.PHONY: demo test lint bench install clean
+.PHONY: demo test lint bench install install-ray clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -m venv $(VENV) 2>/dev/null || { \
@@ -16,6 +17,13 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# The optional Ray extra (`negotiation evaluate --ray`): the tests run through a real cluster.
+$(RAY_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'
+	touch $(RAY_STAMP)
+
+install-ray: $(RAY_STAMP)
 
 # The paper's two evaluations (Tables I and II) with the shipped (tuned) parameters:
 # 100 held-out runs x 3 controllers x 2 scenarios, a report with plots, and one Rerun
@@ -33,7 +41,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy negotiation agents levels scenarios tests
 
-test: lint
+test: lint $(RAY_STAMP)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

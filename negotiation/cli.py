@@ -143,6 +143,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from negotiation.evaluation import EvaluationConfig, evaluate
+    from negotiation.executors import ray_executor
     from negotiation.report import markdown_table, table_caption, write_report
     from negotiation.scenarios import get_scenario
 
@@ -151,7 +152,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     scenario = get_scenario(args.scenario)
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
     try:
-        result = evaluate(scenario, controllers, config)
+        with ray_executor(args.ray, config.workers) as executor:
+            result = evaluate(scenario, controllers, config, executor=executor)
     except KeyboardInterrupt:
         print("negotiation: interrupted; nothing written", file=sys.stderr)
         return 130
@@ -204,6 +206,14 @@ def _tune(args: argparse.Namespace) -> int:
     print("command:")
     print(f"    {command}")
     return 0
+
+
+def _add_ray_option(parser: argparse.ArgumentParser) -> None:
+    """``--ray ADDRESS``: run the episodes as Ray tasks (``negotiation.executors``)."""
+    parser.add_argument("--ray", default=None, metavar="ADDRESS",
+                        help="run the episodes as tasks on the Ray cluster at ADDRESS (e.g. "
+                             "auto, HOST:6379, ray://HOST:10001; 'local' starts one in this "
+                             "process; needs negotiation[ray]); default: local process pool")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -285,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--record", action="store_true",
                             help="also write <out>/<controller>.rrd: a Rerun recording of each "
                                  "controller's representative run (the one with the median J)")
+    _add_ray_option(evaluation)
     evaluation.set_defaults(handler=_evaluate)
 
     tuning = commands.add_parser(

@@ -29,7 +29,6 @@ Statistics:
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import sys
 import time
@@ -48,12 +47,9 @@ from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import Action, Agent
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
+from negotiation.executors import process_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
-
-START_METHOD = "forkserver"
-"""How worker processes start (see the module docstring)."""
-
 
 def episode_seed(base_seed: int, run: int) -> int:
     """Seed of run ``run`` of base seed ``base_seed`` (the same for every controller)."""
@@ -434,12 +430,7 @@ def _play_chunk(chunk: _Chunk) -> list[RunResult]:
 @contextmanager
 def worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
     """A pool of ``jobs`` worker processes started from a forkserver; reuse it across calls."""
-    if not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
-    context = multiprocessing.get_context(START_METHOD)
-    if START_METHOD == "forkserver":
-        context.set_forkserver_preload([__name__])
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with process_pool(jobs, preload=[__name__]) as pool:
         yield pool
 
 
