@@ -1,9 +1,9 @@
 """Pedestrian agents driven by the social force model, and the mixed model.
 
-Each seat steps the vectorised SFM over all pedestrians it observes (the
-others act as obstacles through their positions and velocities) and keeps only
-its own row; its crossing state (approach, wait, cross, finish) persists
-between steps. Intention and crossing intent come from the pedestrian's persona
+The SFM is stepped once per env step over all pedestrians for every SFM seat
+of the env (``sfm_crowd``; the other pedestrians act through their positions
+and velocities), and each seat keeps its own row; its crossing state
+(approach, wait, cross, finish) persists between steps. Intention and crossing intent come from the pedestrian's persona
 (drawn by the scenario from the env's generator); the accepted time gap is
 drawn in ``reset(seed)``.
 """
@@ -17,16 +17,13 @@ from typing import Any
 import numpy as np
 
 from negotiation.agents.protocol import Action, pedestrian_action
+from negotiation.agents.sfm_crowd import Crowd, SeatInputs, crowd_for
 from negotiation.agents.simple import ConstantSpeedPedestrian
 from negotiation.agents.social_force import (
     CrossingState,
-    SfmState,
     SocialForceParams,
-    VehicleSnapshot,
     initial_state,
-    predict_positions,
     sample_pedestrians,
-    sfm_step,
 )
 from negotiation.levels.signals import PedestrianDecision, VehicleDecision
 from negotiation.scenarios.base import Scenario
@@ -71,6 +68,7 @@ class SocialForcePedestrian:
         self._rng = np.random.default_rng()
         self._crossing_state: int | None = None
         self._gap_threshold = 0.0
+        self._crowd: Crowd | None = None
 
     def reset(self, seed: int | None = None) -> None:
         """Forget the crossing state; draw a new accepted gap from ``seed``."""
@@ -78,64 +76,55 @@ class SocialForcePedestrian:
         _, gaps = sample_pedestrians(self._rng, 1, self.params)
         self._gap_threshold = float(gaps[0])
         self._crossing_state = None
+        self._crowd = None  # joined again at the first act: the env may be another one
 
     @property
     def crossing_state(self) -> CrossingState | None:
         """The current crossing state (``None`` before the first step)."""
         return None if self._crossing_state is None else CrossingState(self._crossing_state)
 
-    def _state(self, observation: Mapping[str, Any], persona: Persona) -> SfmState:
-        pedestrians = observation["pedestrians"]
-        n = pedestrians.shape[0]
-        k = self.index
-        goals = pedestrians[:, 0:2].copy()  # the others' goals do not touch this row
-        goals[k] = persona.goal
-        speeds = np.full(n, max(persona.desired_speed, self.params.desired_speed_min))
-        intent = np.zeros(n, dtype=bool)
-        intent[k] = persona.crossing_intent
-        gaps = np.full(n, self._gap_threshold)
+    def _inputs(self, observation: Mapping[str, Any], persona: Persona) -> SeatInputs:
+        """This seat's row of the crowd step: persona, gap, crossing state, YIELD."""
+        goal_x, goal_y = persona.goal
         if self._crossing_state is None:
+            k = self.index
+            own = observation["pedestrians"][k : k + 1]
             inferred = initial_state(
-                pedestrians[:, 0:2], goals, intent, speeds, gaps, self.params,
-                velocities=pedestrians[:, 2:4],
+                own[:, 0:2], [persona.goal], [persona.crossing_intent],
+                [max(persona.desired_speed, self.params.desired_speed_min)],
+                [self._gap_threshold], self.params, velocities=own[:, 2:4],
             )
-            self._crossing_state = int(inferred.crossing_states[k])
-        states = np.full(n, int(CrossingState.FINISH), dtype=np.int64)
-        states[k] = self._crossing_state
-        return SfmState(
-            positions=pedestrians[:, 0:2],
-            velocities=pedestrians[:, 2:4],
-            crossing_states=states,
-            goals=goals,
-            desired_speeds=speeds,
-            gap_thresholds=gaps,
-            intent=intent,
+            self._crossing_state = int(inferred.crossing_states[0])
+        yielding = (
+            self.params.reacts_to_yield and observation["decision"] == VehicleDecision.YIELD
+        )
+        return SeatInputs(
+            goal_x, goal_y, max(persona.desired_speed, self.params.desired_speed_min),
+            persona.crossing_intent, self._gap_threshold, self._crossing_state, yielding,
         )
 
     def act(self, observation: Mapping[str, Any]) -> Action:
-        """One SFM step for this pedestrian; signals intention, CROSS/WAIT and its path."""
+        """One SFM step for this pedestrian; signals intention, CROSS/WAIT and its path.
+
+        The step itself is the crowd's (``sfm_crowd``): computed once per env step for
+        every SFM seat of the env, of which this seat reads its row.
+        """
         persona = Persona.of(observation)
-        state = self._state(observation, persona)
-        x, speed, _ = observation["vehicle"].tolist()
-        v = self.scenario.vehicle
-        vehicle = VehicleSnapshot(x=x, v=speed, length=v.length, width=v.width)
-        yielding = observation["decision"] == VehicleDecision.YIELD
-        dt = self.scenario.dt
-        after = sfm_step(state, vehicle, self.params, dt, yield_signal=yielding)
-        k = self.index
-        self._crossing_state = int(after.crossing_states[k])
-        velocity = after.velocities[k]
+        inputs = self._inputs(observation, persona)
+        crowd = self._crowd
+        if crowd is None:
+            crowd = self._crowd = crowd_for(observation, self.params, self.scenario)
+        row = crowd.row(self.index, inputs, observation)
+        self._crossing_state = row.crossing_state
         limit = self.scenario.pedestrian.max_speed
-        velocity = np.clip(velocity, -limit, limit)
-        horizon = self.scenario.plan_horizon
-        alone = SfmState(*(np.asarray(a)[k : k + 1] for a in dataclasses.astuple(after)))
-        path = predict_positions(alone, vehicle, self.params, dt, horizon, yielding)[1:, 0]
+        velocity = np.clip(row.velocity, -limit, limit)
         decision = DECISION_OF_STATE.get(
             CrossingState(self._crossing_state),
             PedestrianDecision.CROSS if persona.crossing_intent else PedestrianDecision.WAIT,
         )
         return pedestrian_action(
-            velocity, intention=persona.intention, decision=decision, plan=path, horizon=horizon
+            velocity, intention=persona.intention, decision=decision, plan=row.path,
+            horizon=self.scenario.plan_horizon,
         )
 
 
