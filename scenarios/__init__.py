@@ -11,12 +11,14 @@ from negotiation.scenarios.crossing import (
     paper_mixed,
     paper_sfm,
 )
+from negotiation.scenarios.crowd import crowd
 
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "crossing": crossing,
     "crossing-deterministic": crossing_deterministic,
     "paper-sfm": paper_sfm,
     "paper-mixed": paper_mixed,
+    "crowd": crowd,
 }
 """Scenario name -> factory."""
 

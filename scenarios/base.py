@@ -43,6 +43,12 @@ class InitialStateDistribution:
     intention_without_intent: tuple[float, float] = (0.0, 0.5)  # [-] paper: U(0, 0.5)
     pedestrian_spacing: float = 1.5  # [m] along x between neighbours when N > 1
     constant_speed_probability: float = 0.0  # [-] mixed model: share of constant-speed walkers
+    # [-] share of pedestrians starting on the far side (y > 0) and crossing towards -y,
+    # interleaved by seat (0.5: seats 1, 3, 5, ... start there): two opposing flows
+    opposite_side_share: float = 0.0
+    # [m] per side, the j-th pedestrian starts j times this much farther from the road:
+    # a flow queues up behind its first walker instead of standing in one row
+    flow_depth_spacing: float = 0.0
 
     def __post_init__(self) -> None:
         name = "InitialStateDistribution"
@@ -61,6 +67,8 @@ class InitialStateDistribution:
         require_in_range(
             f"{name}.constant_speed_probability", self.constant_speed_probability, 0.0, 1.0, "-"
         )
+        require_in_range(f"{name}.opposite_side_share", self.opposite_side_share, 0.0, 1.0, "-")
+        require_non_negative(f"{name}.flow_depth_spacing", self.flow_depth_spacing, "m")
         for attr in ("intention_with_intent", "intention_without_intent"):
             low, high = getattr(self, attr)
             require_in_range(f"{name}.{attr}[0]", low, 0.0, 1.0, "-")
@@ -162,15 +170,33 @@ class Scenario:
         low = np.where(intent, d.intention_with_intent[0], d.intention_without_intent[0])
         high = np.where(intent, d.intention_with_intent[1], d.intention_without_intent[1])
         intention = low + (high - low) * rng.random(n)
-        positions = np.column_stack([x, -distance])
         constant_speed = rng.random(n) < d.constant_speed_probability  # drawn last: see README
+        heading = np.ones(n)  # +1: starts at y < 0 and crosses towards +y
+        if d.opposite_side_share > 0.0 or d.flow_depth_spacing > 0.0:
+            heading, distance = flows(n, distance, d)
         return InitialState(
             vehicle=VehicleState(x=d.vehicle_x, speed=vehicle_speed),
-            positions=positions,
-            velocities=np.column_stack([np.zeros(n), speed]),
+            positions=np.column_stack([x, -heading * distance]),
+            velocities=np.column_stack([np.zeros(n), heading * speed]),
             desired_speeds=speed,
             crossing_intent=intent,
             intentions=intention,
-            goals=np.column_stack([x, distance]),
+            goals=np.column_stack([x, heading * distance]),
             constant_speed=constant_speed,
         )
+
+
+def flows(
+    n: int, distance: NDArray[np.float64], d: InitialStateDistribution
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per seat the crossing direction (+1 / -1) and the distance from the road [m].
+
+    Seat ``k`` starts on the far side when ``floor((k + 1) s) > floor(k s)`` for the share
+    ``s = opposite_side_share`` (evenly interleaved); the ``j``-th seat of a side starts
+    ``j * flow_depth_spacing`` farther away than its drawn distance.
+    """
+    k = np.arange(n)
+    share = d.opposite_side_share
+    far = np.floor((k + 1) * share) > np.floor(k * share)
+    rank = np.where(far, np.cumsum(far) - 1, np.cumsum(~far) - 1)
+    return np.where(far, -1.0, 1.0), distance + rank * d.flow_depth_spacing

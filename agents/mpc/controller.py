@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.relevance import Relevance, RelevanceParams, crossing_heading
 from negotiation.agents.mpc.problem import (
     MpcProblem,
     MpcSolution,
@@ -134,6 +135,7 @@ class MpcVehicle:
         prediction: SocialForceParams | None = None,
         fault_injection: str | None = None,
         solver: str = "fast",
+        relevance: RelevanceParams | None = None,
     ) -> None:
         """Build the MPC once for the scenario's number of pedestrians.
 
@@ -149,6 +151,8 @@ class MpcVehicle:
             fault_injection: ``"status"`` or ``"nan"`` makes every solve fail (tests).
             solver: ``"fast"`` (SQP, built once, warm-started) or ``"reference"`` (the same
                 problem as a plain ``casadi.Opti`` + Ipopt, for the benchmark).
+            relevance: how many pedestrians the problem holds (``agents/mpc/relevance.py``:
+                each step only those that can reach the vehicle within the horizon).
         """
         if kind not in KINDS:
             raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
@@ -160,11 +164,14 @@ class MpcVehicle:
         self.prediction = synced_params(prediction or SocialForceParams(), scenario)
         if solver not in SOLVERS:
             raise ValueError(f"MPC solver must be one of {SOLVERS}, got {solver!r}")
+        self.relevance = Relevance(
+            scenario.n_pedestrians, self.params, scenario.pedestrian.max_speed, relevance
+        )
+        slots = self.relevance.slots
         self.problem: MpcProblem | ReferenceOptiProblem = (
-            MpcProblem(self.params, kind, scenario.n_pedestrians, mixed=mixed,
-                       fault_injection=fault_injection)
+            MpcProblem(self.params, kind, slots, mixed=mixed, fault_injection=fault_injection)
             if solver == "fast"
-            else ReferenceOptiProblem(self.params, kind, scenario.n_pedestrians, mixed=mixed)
+            else ReferenceOptiProblem(self.params, kind, slots, mixed=mixed)
         )
         self.solve_times: list[float] = []
         self.fallbacks = 0
@@ -179,7 +186,8 @@ class MpcVehicle:
         """The ``<kind>-mpc`` controller with the scenario's overrides.
 
         Args:
-            scenario: the scenario; its overrides give ``mixed``, controller choices and,
+            scenario: the scenario; its overrides give ``mixed``, ``max_pedestrians``
+                (``RelevanceParams``), controller choices and,
                 if ``tuned``, the tuned ``MpcParams`` (weights).
             kind: ``"explicit"`` or ``"implicit"``.
             solver: ``"fast"`` or ``"reference"``.
@@ -187,16 +195,19 @@ class MpcVehicle:
         """
         overrides = scenario.overrides_for(f"{kind}-mpc")
         mixed = bool(overrides.pop("mixed", False))
+        slots = overrides.pop("max_pedestrians", None)
+        relevance = None if slots is None else RelevanceParams(max_pedestrians=int(slots))
         if not tuned:
             overrides = {k: v for k, v in overrides.items() if k in CONTROLLER_FIELDS}
         return cls(
             scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides),
-            controller=controller_params_for(overrides), solver=solver,
+            controller=controller_params_for(overrides), solver=solver, relevance=relevance,
         )
 
     def reset(self, seed: int | None = None) -> None:
         """Forget plans, warm starts and counters."""
         self.problem.reset()
+        self.relevance.overflows = 0
         self.fallbacks = 0
         self.overrides = 0
         self.last_solution = None
@@ -238,7 +249,7 @@ class MpcVehicle:
         p = self.prediction
         n = pedestrians.shape[0]
         far_side = p.road_half_width + self.scenario.zones.near_zone_depth
-        goals = np.column_stack([pedestrians[:, 0], np.full(n, far_side)])
+        goals = np.column_stack([pedestrians[:, 0], crossing_heading(pedestrians) * far_side])
         state = initial_state(
             pedestrians[:, 0:2], goals, intention > self.controller.crossing_intention,
             np.full(n, p.desired_speed_mean), np.full(n, p.gap_mean), p,
@@ -259,10 +270,12 @@ class MpcVehicle:
             self.sfm_prediction(x, speed, pedestrians, intention)
             if self.kind == "implicit" else None
         )
-        return PedestrianInputs(
+        every = PedestrianInputs(
             x=pedestrians[:, 0], y=pedestrians[:, 1], vy=pedestrians[:, 3],
             vx=pedestrians[:, 2], w3_scale=scale, d_min=d_min, predicted=predicted,
+            heading=crossing_heading(pedestrians),
         )
+        return self.relevance.pick(every, x, speed)  # only those reaching the vehicle
 
     # -- decision ---------------------------------------------------------------------
 
