@@ -129,7 +129,10 @@ class Crowd:
             index: used._replace(crossing_state=self._rows[index].crossing_state)
             for index, used in self._used.items()
         }
-        self._compute()
+        self._used = {}
+        self._rows = {}
+        if self._inputs:  # a new crowd has no members yet: its first seat computes the step
+            self._compute()
 
     def _compute(self) -> None:
         """One SFM step over everyone with the members' rows; every member's path."""

@@ -77,7 +77,8 @@ class RayExecutor(Executor):
         self._owns_connection = not ray.is_initialized()
         if self._owns_connection:
             if address == LOCAL_RAY:
-                ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+                ray.init(address="local", num_cpus=num_cpus, include_dashboard=False,
+                         log_to_driver=False)
             else:
                 ray.init(address=address, log_to_driver=False)
         self._task = ray.remote(num_cpus=1)(_call)
