@@ -3,9 +3,9 @@
 The SFM is stepped once per env step over all pedestrians for every SFM seat
 of the env (``sfm_crowd``; the other pedestrians act through their positions
 and velocities), and each seat keeps its own row; its crossing state
-(approach, wait, cross, finish) persists between steps. Intention and crossing intent come from the pedestrian's persona
-(drawn by the scenario from the env's generator); the accepted time gap is
-drawn in ``reset(seed)``.
+(approach, wait, cross, finish) persists between steps. Intention and
+crossing intent come from the pedestrian's persona (drawn by the scenario from
+the env's generator); the accepted time gap is drawn in ``reset(seed)``.
 """
 
 from __future__ import annotations

@@ -66,6 +66,8 @@ def _bench(args: argparse.Namespace) -> int:
         return 0
     if args.target == "mpc":
         return _bench_mpc(args)
+    if args.target in ("scale", "ray"):
+        return _bench_scaling(args)
     timings = bench.bench_pedestrians(calls=args.steps // 10)
     if args.json:
         print(json.dumps([asdict(row) for row in timings], indent=2))
@@ -130,6 +132,58 @@ def _bench_mpc(args: argparse.Namespace) -> int:
             line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 3x), "
                      f"mean J differs by {item['j_difference_percent']:.2f}% (target 2%)")
         print(line)
+    return 0
+
+
+def _add_scaling_options(bench: argparse.ArgumentParser) -> None:
+    """Options of ``bench scale`` and ``bench ray``."""
+    bench.add_argument("--plot", metavar="PATH", default="results/bench/scale.png",
+                       help="scale: the log-log plot (default: results/bench/scale.png)")
+    bench.add_argument("--runs", type=int, default=600,
+                       help="ray: episodes of the evaluation timed on both (default: 600)")
+    _add_ray_option(bench)
+
+
+def _bench_scaling(args: argparse.Namespace) -> int:
+    from negotiation import scaling
+
+    if args.target == "ray":
+        if args.ray is None:
+            raise ValueError("bench ray needs --ray ADDRESS (a running cluster, or 'local')")
+        cmp = scaling.bench_ray(args.ray, runs=args.runs)
+        if args.json:
+            print(json.dumps(asdict(cmp) | {"ratio": cmp.ratio}, indent=2))
+            return 0
+        print(f"evaluate {cmp.scenario} {','.join(cmp.controllers)}, {cmp.episodes} episodes")
+        print(f"  local pool (2 processes): {cmp.local_s:7.2f} s")
+        print(f"  Ray ({cmp.ray_cpus} CPUs at {args.ray}): {cmp.ray_s:7.2f} s")
+        print(f"  ratio Ray / local {cmp.ratio:.3f} -> "
+              f"{'meets' if cmp.ratio <= 1.15 else 'MISSES'} target 1.15; per-run results "
+              f"{'identical' if cmp.identical else 'DIFFER'}")
+        return 0 if cmp.identical else 1
+    rows = scaling.bench_scale(steps=max(args.steps // 1000, 20))
+    fits = scaling.exponents(rows)
+    episodes = scaling.crowd_episodes()
+    if args.json:
+        print(json.dumps({"steps": [asdict(row) for row in rows], "exponents": fits,
+                          "crowd_episodes": [asdict(row) for row in episodes]}, indent=2))
+    else:
+        print("full step (every agent's act + env.step), crowd scenario, wall time [ms]")
+        print("  controller     N    median     mean      p99      max  steps")
+        for row in rows:
+            print(f"  {row.controller:<12} {row.n_pedestrians:>3} {row.median_ms:9.2f} "
+                  f"{row.mean_ms:8.2f} {row.p99_ms:8.2f} {row.max_ms:8.2f} {row.steps:>6}")
+        for controller, k in fits.items():
+            target = " (target <= 1.5: " + ("met)" if k <= 1.5 else "MISSED)") if (
+                controller == "explicit-mpc") else ""
+            print(f"  growth exponent of the median, {controller}: {k:.2f}{target}")
+        print("50-pedestrian crowd episodes, explicit-mpc, every step timed [ms]")
+        for ep in episodes:
+            print(f"  seed {ep.seed}: {ep.steps} steps, median {ep.median_ms:.1f}, p99 "
+                  f"{ep.p99_ms:.1f}, max {ep.max_ms:.1f}; collided {ep.collided}, passed "
+                  f"{ep.passed}, truncated {ep.truncated}; slot overflows {ep.overflow_steps}")
+    path = scaling.plot_scale(rows, args.plot)
+    print(f"plot: {path}", file=sys.stderr)
     return 0
 
 
@@ -243,8 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="print benchmark figures",
                                 description="Print benchmark figures.")
-    bench.add_argument("target", choices=["env", "pedestrians", "mpc"],
-                       help="what to benchmark: env step, social force model, MPC solves")
+    bench.add_argument("target", choices=["env", "pedestrians", "mpc", "scale", "ray"],
+                       help="what to benchmark: env step, social force model, MPC solves, "
+                            "step time against the crowd size, Ray against the local pool")
     bench.add_argument("--steps", type=int, default=20_000, help="steps per configuration")
     bench.add_argument("--seeds", type=int, default=20, help="mpc: closed-loop episodes per "
                        "configuration (default: 20)")
@@ -253,6 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--tuned", action="store_true",
                        help="mpc: the scenarios' tuned weights instead of the defaults")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
+    _add_scaling_options(bench)
     bench.set_defaults(handler=_bench)
 
     play = commands.add_parser(

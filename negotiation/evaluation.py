@@ -51,6 +51,7 @@ from negotiation.executors import process_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
 
+
 def episode_seed(base_seed: int, run: int) -> int:
     """Seed of run ``run`` of base seed ``base_seed`` (the same for every controller)."""
     sequence = np.random.SeedSequence(base_seed, spawn_key=(run,))

@@ -13,8 +13,8 @@ def crowd() -> Scenario:
 
     Every second seat starts on the far side (``opposite_side_share`` 0.5); each flow
     queues up behind its first walker, 2.5 m per pedestrian (one walker about every 2 s),
-    across a crossing about 2 m wide (x spread 1 m std); all intend to cross. The time limit is 60 s: the vehicle
-    may have to wait for both flows.
+    across a crossing about 2 m wide (x spread 1 m std); all intend to cross. The time
+    limit is 60 s: the vehicle may have to wait for both flows.
     """
     return Scenario(
         name="crowd",

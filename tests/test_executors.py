@@ -53,7 +53,7 @@ def test_an_evaluation_on_the_ray_cluster_equals_the_local_one(
 
 
 def test_evaluate_cli_runs_through_the_ray_cluster(
-    ray_address: str, local_result: EvaluationResult, tmp_path: object, capsys: pytest.CaptureFixture[str]
+    ray_address: str, local_result: EvaluationResult, tmp_path: object
 ) -> None:
     out = f"{tmp_path}/ray"
     code = main(["evaluate", "--scenario", "paper-sfm", "--controllers", "rule-based",

@@ -23,7 +23,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from negotiation.agents.mpc.params import MpcParams
-from negotiation.agents.mpc.relevance import Relevance, RelevanceParams, crossing_heading
 from negotiation.agents.mpc.problem import (
     MpcProblem,
     MpcSolution,
@@ -31,6 +30,7 @@ from negotiation.agents.mpc.problem import (
     ReferenceOptiProblem,
     shifted,
 )
+from negotiation.agents.mpc.relevance import Relevance, RelevanceParams, crossing_heading
 from negotiation.agents.protocol import Action
 from negotiation.agents.safety import SafetyParams, check_command
 from negotiation.agents.sfm_pedestrian import synced_params

@@ -186,7 +186,7 @@ class Relevance:
             still = np.tile((far_x, far_y), (p.horizon_steps + 1, 1))
             picked[name] = self._padded(np.asarray(raw, dtype=np.float64), chosen, still)
         return PedestrianInputs(
-            x=picked["x"], y=picked["y"], vy=picked["vy"], v_ref=picked["v_ref"],  # type: ignore[arg-type]
+            x=picked["x"], y=picked["y"], vy=picked["vy"], v_ref=picked["v_ref"],
             w3_scale=picked["w3_scale"], d_min=picked["d_min"], heading=picked["heading"],
             vx=picked["vx"], predicted=picked["predicted"], cv_predicted=picked["cv_predicted"],
         )
