@@ -155,9 +155,11 @@ def _bench_scaling(args: argparse.Namespace) -> int:
             print(json.dumps(asdict(cmp) | {"ratio": cmp.ratio}, indent=2))
             return 0
         print(f"evaluate {cmp.scenario} {','.join(cmp.controllers)}, {cmp.episodes} episodes")
-        print(f"  local pool (2 processes): {cmp.local_s:7.2f} s")
-        print(f"  Ray ({cmp.ray_cpus} CPUs at {args.ray}): {cmp.ray_s:7.2f} s")
-        print(f"  ratio Ray / local {cmp.ratio:.3f} -> "
+        print("  order: local, Ray, Ray, local")
+        print(f"  local pool (2 processes): {', '.join(f'{t:.2f}' for t in cmp.local_s)} s")
+        print(f"  Ray ({cmp.ray_cpus} CPUs at {args.ray}): "
+              f"{', '.join(f'{t:.2f}' for t in cmp.ray_s)} s")
+        print(f"  ratio of the totals Ray / local {cmp.ratio:.3f} -> "
               f"{'meets' if cmp.ratio <= 1.15 else 'MISSES'} target 1.15; per-run results "
               f"{'identical' if cmp.identical else 'DIFFER'}")
         return 0 if cmp.identical else 1

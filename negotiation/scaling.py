@@ -188,44 +188,58 @@ def crowd_episodes(
 
 @dataclass(frozen=True, slots=True)
 class RayComparison:
-    """One evaluation timed on the local pool and on a Ray cluster, in the same run."""
+    """One evaluation timed on the local pool and on a Ray cluster, in the same run.
+
+    The two alternate in the order local, Ray, Ray, local (``rounds`` times each), so a
+    drift of the machine's speed during the run weighs on both alike.
+    """
 
     scenario: str
     controllers: tuple[str, ...]
     episodes: int
-    local_s: float
-    ray_s: float
+    local_s: tuple[float, ...]  # wall time of each local evaluation [s]
+    ray_s: tuple[float, ...]  # wall time of each Ray evaluation [s]
     ray_cpus: int
-    identical: bool
+    identical: bool  # every evaluation gave the same per-run results
 
     @property
     def ratio(self) -> float:
-        """Ray's wall time over the local pool's [-]."""
-        return self.ray_s / self.local_s if self.local_s > 0 else math.inf
+        """Ray's total wall time over the local pool's [-]."""
+        local = sum(self.local_s)
+        return sum(self.ray_s) / local if local > 0 else math.inf
 
 
 def bench_ray(
     address: str, runs: int = 600, jobs: int = 2, scenario: str = "paper-sfm",
-    controllers: Sequence[str] = ("explicit-mpc",), seed: int = 0,
+    controllers: Sequence[str] = ("explicit-mpc",), seed: int = 0, rounds: int = 2,
 ) -> RayComparison:
-    """Evaluate ``runs`` runs per controller on ``jobs`` local processes, then on Ray.
+    """Evaluate ``runs`` runs per controller on ``jobs`` local processes and on Ray.
 
-    The Ray time counts from connecting to the cluster at ``address`` (already running)
-    to the last result; the local time from starting the pool to the last result.
+    A Ray evaluation's time counts from connecting to the cluster at ``address`` (already
+    running) to the last result; a local one's from starting the pool to the last result.
     """
     from negotiation.evaluation import EvaluationConfig, evaluate
     from negotiation.executors import RayExecutor
 
+    if not isinstance(rounds, int) or rounds < 1:
+        raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")
     chosen = get_scenario(scenario)
     config = EvaluationConfig(runs=runs, seed=seed, jobs=jobs, progress=False)
-    started = time.perf_counter()
-    local = evaluate(chosen, controllers, config)
-    local_s = time.perf_counter() - started
-    started = time.perf_counter()
-    with RayExecutor(address) as executor:
-        cpus = executor.cpus
-        remote = evaluate(chosen, controllers, config, executor=executor)
-    ray_s = time.perf_counter() - started
-    same = [a.outcome() for a in local.runs] == [b.outcome() for b in remote.runs]
-    return RayComparison(scenario, tuple(controllers), len(local.runs), local_s, ray_s, cpus,
-                         same)
+    times: dict[str, list[float]] = {"local": [], "ray": []}
+    outcomes = []
+    cpus = 0
+    for backend in ("local", "ray", "ray", "local") * ((rounds + 1) // 2):
+        if len(times[backend]) == rounds:
+            continue
+        started = time.perf_counter()
+        if backend == "local":
+            result = evaluate(chosen, controllers, config)
+        else:
+            with RayExecutor(address) as executor:
+                cpus = executor.cpus
+                result = evaluate(chosen, controllers, config, executor=executor)
+        times[backend].append(time.perf_counter() - started)
+        outcomes.append([run.outcome() for run in result.runs])
+    same = all(other == outcomes[0] for other in outcomes[1:])
+    return RayComparison(scenario, tuple(controllers), len(outcomes[0]), tuple(times["local"]),
+                         tuple(times["ray"]), cpus, same)

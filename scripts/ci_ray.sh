@@ -8,12 +8,14 @@
 #
 # .ci/run uses:  eval "$(bash scripts/ci_ray.sh start)"
 # which exports NEGOTIATION_TEST_RAY_ADDRESS=127.0.0.1:PORT and stops the cluster at exit.
-# Each node runs `ray start --block` in its own session; its process group id is kept in
-# $STATE_DIR, and `stop` signals exactly those groups (never other Ray processes).
+# Each node runs `ray start --block` as a process group of its own, both in one new session;
+# the group ids are kept in $STATE_DIR, and `stop` signals exactly those groups (never
+# other Ray processes).
 #
 # Environment: NEGOTIATION_RAY_PORT (default 6390), NEGOTIATION_RAY_STATE
 # (default /tmp/negotiation-ray), NEGOTIATION_RAY_PYTHON_ENV (default .venv).
 set -euo pipefail
+SELF="$(cd "$(dirname "$0")" && pwd)/$(basename "$0")"
 cd "$(dirname "$0")/.."
 
 PORT="${NEGOTIATION_RAY_PORT:-6390}"
@@ -39,12 +41,12 @@ stop_nodes() {
   done
 }
 
-start_node() {  # name, then the arguments of `ray start`
+start_node() {  # name, then the arguments of `ray start`; called with job control on
   local node="$1"
   shift
-  setsid "$RAY" start --block --disable-usage-stats --num-cpus=1 "$@" \
+  "$RAY" start --block --disable-usage-stats --num-cpus=1 "$@" \
     >"$STATE_DIR/$node.log" 2>&1 </dev/null &
-  echo $! >"$STATE_DIR/$node.pgid"  # setsid runs ray in a new session: its pid is the pgid
+  echo $! >"$STATE_DIR/$node.pgid"  # a background job of its own: its pid is the pgid
 }
 
 wait_for_nodes() {
@@ -73,14 +75,21 @@ case "${1:-start}" in
     make install-ray >&2  # .venv with the ray extra (what `make test` installs too)
     mkdir -p "$STATE_DIR"
     stop_nodes  # a cluster this script left running (same state dir) is replaced
+    # Both nodes in one new session: the kernel's autogroup scheduler then gives the whole
+    # cluster one share of the CPUs, like one command with its process pool (two sessions
+    # would get two shares on a busy machine and flatter Ray in `bench ray`).
+    setsid --wait bash "$SELF" nodes </dev/null
+    log "Ray cluster with a head and a worker node at $ADDRESS"
+    echo "export NEGOTIATION_TEST_RAY_ADDRESS=$ADDRESS"
+    echo "trap 'bash scripts/ci_ray.sh stop' EXIT"
+    ;;
+  nodes)  # internal: run by `start` as the leader of the cluster's session
+    set -m  # job control: each node a process group of its own
     start_node head --head --node-ip-address=127.0.0.1 --port="$PORT" \
       --include-dashboard=false
     wait_for_nodes 1
     start_node worker --address="$ADDRESS" --node-ip-address=127.0.0.1
     wait_for_nodes 2
-    log "Ray cluster with a head and a worker node at $ADDRESS"
-    echo "export NEGOTIATION_TEST_RAY_ADDRESS=$ADDRESS"
-    echo "trap 'bash scripts/ci_ray.sh stop' EXIT"
     ;;
   stop)
     stop_nodes
