@@ -52,7 +52,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.target == "env":
         targets_us = {1: 50.0, 20: 200.0}
-        rows = [bench.bench_env(n, steps=args.steps) for n in (1, 20)]
+        rows = [bench.bench_env(n, steps=args.steps or 20_000) for n in (1, 20)]
         if args.json:
             print(json.dumps([asdict(row) | {"target_us": targets_us[row.n_pedestrians]}
                               for row in rows], indent=2))
@@ -68,7 +68,7 @@ def _bench(args: argparse.Namespace) -> int:
         return _bench_mpc(args)
     if args.target in ("scale", "ray"):
         return _bench_scaling(args)
-    timings = bench.bench_pedestrians(calls=args.steps // 10)
+    timings = bench.bench_pedestrians(calls=(args.steps or 20_000) // 10)
     if args.json:
         print(json.dumps([asdict(row) for row in timings], indent=2))
         return 0
@@ -163,7 +163,7 @@ def _bench_scaling(args: argparse.Namespace) -> int:
               f"{'meets' if cmp.ratio <= 1.15 else 'MISSES'} target 1.15; per-run results "
               f"{'identical' if cmp.identical else 'DIFFER'}")
         return 0 if cmp.identical else 1
-    rows = scaling.bench_scale(steps=max(args.steps // 1000, 20))
+    rows = scaling.bench_scale(steps=args.steps or 60)
     fits = scaling.exponents(rows)
     episodes = scaling.crowd_episodes()
     if args.json:
@@ -302,7 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("target", choices=["env", "pedestrians", "mpc", "scale", "ray"],
                        help="what to benchmark: env step, social force model, MPC solves, "
                             "step time against the crowd size, Ray against the local pool")
-    bench.add_argument("--steps", type=int, default=20_000, help="steps per configuration")
+    bench.add_argument("--steps", type=int, default=None,
+                       help="steps per configuration (default: 20000; scale: 60)")
     bench.add_argument("--seeds", type=int, default=20, help="mpc: closed-loop episodes per "
                        "configuration (default: 20)")
     bench.add_argument("--no-reference", action="store_true",
