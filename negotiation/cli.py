@@ -65,7 +65,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.target == "env":
         targets_us = {1: 50.0, 20: 200.0}
-        rows = [bench.bench_env(n, steps=args.steps) for n in (1, 20)]
+        rows = [bench.bench_env(n, steps=args.steps or 20_000) for n in (1, 20)]
         if args.json:
             print(json.dumps([asdict(row) | {"target_us": targets_us[row.n_pedestrians]}
                               for row in rows], indent=2))
@@ -81,7 +81,9 @@ def _bench(args: argparse.Namespace) -> int:
         return _bench_mpc(args)
     if args.target == "recording":
         return _bench_recording(args)
-    timings = bench.bench_pedestrians(calls=args.steps // 10)
+    if args.target in ("scale", "ray"):
+        return _bench_scaling(args)
+    timings = bench.bench_pedestrians(calls=(args.steps or 20_000) // 10)
     if args.json:
         print(json.dumps([asdict(row) for row in timings], indent=2))
         return 0
@@ -170,6 +172,60 @@ def _bench_mpc(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_scaling_options(bench: argparse.ArgumentParser) -> None:
+    """Options of ``bench scale`` and ``bench ray``."""
+    bench.add_argument("--plot", metavar="PATH", default="results/bench/scale.png",
+                       help="scale: the log-log plot (default: results/bench/scale.png)")
+    bench.add_argument("--runs", type=int, default=600,
+                       help="ray: episodes of the evaluation timed on both (default: 600)")
+    _add_ray_option(bench)
+
+
+def _bench_scaling(args: argparse.Namespace) -> int:
+    from negotiation import scaling
+
+    if args.target == "ray":
+        if args.ray is None:
+            raise ValueError("bench ray needs --ray ADDRESS (a running cluster, or 'local')")
+        cmp = scaling.bench_ray(args.ray, runs=args.runs)
+        if args.json:
+            print(json.dumps(asdict(cmp) | {"ratio": cmp.ratio}, indent=2))
+            return 0
+        print(f"evaluate {cmp.scenario} {','.join(cmp.controllers)}, {cmp.episodes} episodes")
+        print("  order: local, Ray, Ray, local")
+        print(f"  local pool (2 processes): {', '.join(f'{t:.2f}' for t in cmp.local_s)} s")
+        print(f"  Ray ({cmp.ray_cpus} CPUs at {args.ray}): "
+              f"{', '.join(f'{t:.2f}' for t in cmp.ray_s)} s")
+        print(f"  ratio of the totals Ray / local {cmp.ratio:.3f} -> "
+              f"{'meets' if cmp.ratio <= 1.15 else 'MISSES'} target 1.15; per-run results "
+              f"{'identical' if cmp.identical else 'DIFFER'}")
+        return 0 if cmp.identical else 1
+    rows = scaling.bench_scale(steps=args.steps or 60)
+    fits = scaling.exponents(rows)
+    episodes = scaling.crowd_episodes()
+    if args.json:
+        print(json.dumps({"steps": [asdict(row) for row in rows], "exponents": fits,
+                          "crowd_episodes": [asdict(row) for row in episodes]}, indent=2))
+    else:
+        print("full step (every agent's act + env.step), crowd scenario, wall time [ms]")
+        print("  controller     N    median     mean      p99      max  steps")
+        for row in rows:
+            print(f"  {row.controller:<12} {row.n_pedestrians:>3} {row.median_ms:9.2f} "
+                  f"{row.mean_ms:8.2f} {row.p99_ms:8.2f} {row.max_ms:8.2f} {row.steps:>6}")
+        for controller, k in fits.items():
+            target = " (target <= 1.5: " + ("met)" if k <= 1.5 else "MISSED)") if (
+                controller == "explicit-mpc") else ""
+            print(f"  growth exponent of the median, {controller}: {k:.2f}{target}")
+        print("50-pedestrian crowd episodes, explicit-mpc, every step timed [ms]")
+        for ep in episodes:
+            print(f"  seed {ep.seed}: {ep.steps} steps, median {ep.median_ms:.1f}, p99 "
+                  f"{ep.p99_ms:.1f}, max {ep.max_ms:.1f}; collided {ep.collided}, passed "
+                  f"{ep.passed}, truncated {ep.truncated}; slot overflows {ep.overflow_steps}")
+    path = scaling.plot_scale(rows, args.plot)
+    print(f"plot: {path}", file=sys.stderr)
+    return 0
+
+
 def _verdict(value_us: float, target_us: float | None) -> str:
     if target_us is None:
         return "no target"
@@ -180,6 +236,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from negotiation.evaluation import EvaluationConfig, evaluate
+    from negotiation.executors import ray_executor
     from negotiation.report import markdown_table, table_caption, write_report
     from negotiation.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
@@ -192,7 +249,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     folder = StagedFolder.open(out, force=args.force)  # before any episode is played
     recordings: dict[str, Path] = {}
     try:
-        result = evaluate(scenario, controllers, config)
+        with ray_executor(args.ray, config.workers) as executor:
+            result = evaluate(scenario, controllers, config, executor=executor)
         files = write_report(result, folder.staging)
         if args.record:
             from negotiation.evaluation import record_representative_runs
@@ -254,6 +312,14 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_ray_option(parser: argparse.ArgumentParser) -> None:
+    """``--ray ADDRESS``: run the episodes as Ray tasks (``negotiation.executors``)."""
+    parser.add_argument("--ray", default=None, metavar="ADDRESS",
+                        help="run the episodes as tasks on the Ray cluster at ADDRESS (e.g. "
+                             "auto, HOST:6379, ray://HOST:10001; 'local' starts one in this "
+                             "process; needs negotiation[ray]); default: local process pool")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every command."""
     parser = OneLineParser(
@@ -282,11 +348,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = commands.add_parser("bench", help="print benchmark figures",
                                 description="Print benchmark figures.")
-    bench.add_argument("target", choices=["env", "pedestrians", "mpc", "recording"],
+    bench.add_argument("target", choices=["env", "pedestrians", "mpc", "recording", "scale",
+                                          "ray"],
                        help="what to benchmark: env step, social force model, MPC solves, "
-                       "recording cost")
-    bench.add_argument("--steps", type=integer_at_least(10), default=20_000,
-                       help="steps per configuration, >= 10 (pedestrians: STEPS // 10 calls)")
+                            "recording cost, step time against the crowd size, Ray against the "
+                            "local pool")
+    bench.add_argument("--steps", type=integer_at_least(10), default=None,
+                       help="steps per configuration, >= 10 (default: 20000; pedestrians: "
+                            "STEPS // 10 calls; scale: 60)")
     bench.add_argument("--seeds", type=integer_at_least(1), default=20, help="mpc: closed-loop "
                        "episodes per configuration (default: 20)")
     bench.add_argument("--no-reference", action="store_true",
@@ -294,6 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--tuned", action="store_true",
                        help="mpc: the scenarios' tuned weights instead of the defaults")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
+    _add_scaling_options(bench)
     bench.set_defaults(handler=_bench)
 
     play = commands.add_parser(
@@ -341,6 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--record", action="store_true",
                             help="also write <out>/<controller>.rrd: a Rerun recording of each "
                                  "controller's representative run (the one with the median J)")
+    _add_ray_option(evaluation)
     evaluation.set_defaults(handler=_evaluate)
 
     tuning = commands.add_parser(
