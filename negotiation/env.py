@@ -273,6 +273,16 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             truncated=truncated,
         )
 
+    def _sensed(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The pedestrian states as the vehicle's sensors see them (scenario noise)."""
+        noise = self.scenario.observation_noise
+        if not noise.active:
+            return states
+        std = np.array([noise.position_std] * 2 + [noise.velocity_std] * 2)
+        seen = states + std * self._rng.standard_normal(states.shape)
+        seen.flags.writeable = False
+        return seen
+
     def _observe(
         self,
         world: WorldState,
@@ -297,7 +307,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             observations[VEHICLE] = {
                 "time": time,
                 "vehicle": vehicle_state,
-                "pedestrians": states,
+                "pedestrians": self._sensed(states),
                 "zones": zones,
                 "channel_open": channel_open,
                 "intention": delivery.intention,

@@ -68,6 +68,27 @@ class InitialStateDistribution:
 
 
 @dataclass(frozen=True, slots=True)
+class ObservationNoise:
+    """Sensor noise on the pedestrian states the vehicle observes (default: none).
+
+    Zero-mean Gaussian, independent per pedestrian, axis and step, drawn from the
+    env's seeded generator: seeded runs stay exactly reproducible.
+    """
+
+    position_std: float = 0.0  # [m] on each observed position component
+    velocity_std: float = 0.0  # [m/s] on each observed velocity component
+
+    def __post_init__(self) -> None:
+        require_in_range("ObservationNoise.position_std", self.position_std, 0.0, 5.0, "m")
+        require_in_range("ObservationNoise.velocity_std", self.velocity_std, 0.0, 5.0, "m/s")
+
+    @property
+    def active(self) -> bool:
+        """Whether any noise is added."""
+        return self.position_std > 0.0 or self.velocity_std > 0.0
+
+
+@dataclass(frozen=True, slots=True)
 class InitialState:
     """One sampled initial state.
 
@@ -109,6 +130,7 @@ class Scenario:
     gating: GatingRule = field(default_factory=GatingRule)
     scoring: ScoreParams = field(default_factory=ScoreParams)
     pedestrian_model: str = "constant-speed"  # registry name of the simulated pedestrians
+    observation_noise: ObservationNoise = field(default_factory=ObservationNoise)
     controller_overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     """Per vehicle-controller name, parameter values (e.g. tuned weights) replacing defaults."""
 

@@ -39,10 +39,14 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "yield_margin": (0.0, 10.0, True, True),
     "ref_max_iter": (1, 10000, True, True),
     "alt_retry_steps": (0, 1000, True, True),
+    "a_comfort": (-15.0, 0.0, True, False),
+    "contingency_shared_steps": (1, 200, True, True),
+    "contingency_min_weight": (0.0, 0.5, True, True),
 }
 
 _INT_FIELDS = frozenset(
-    {"horizon_steps", "max_sqp_iter", "soft_max_sqp_iter", "ref_max_iter", "alt_retry_steps"}
+    {"horizon_steps", "max_sqp_iter", "soft_max_sqp_iter", "ref_max_iter", "alt_retry_steps",
+     "contingency_shared_steps"}
 )
 
 
@@ -127,6 +131,18 @@ class MpcParams:
     # plan's class (no distinct alternative), skip it for this many steps
     alt_retry_steps: int = 2
     ref_max_iter: int = 3000  # Ipopt iteration cap of the Opti reference
+    # --- comfort bound and contingency branch ---------------------------
+    # [m/s^2]: lower input bound of every solve; relaxed to a_min only when no clean plan
+    # (within d_min) exists under it. |a_max| enters J one to one, and a 3 m/s^2 stop from
+    # 6 m/s takes 6 m: enough for every pedestrian seen in time (bounded below by a_min).
+    a_comfort: float = -3.0
+    # [steps]: inputs the contingency branch shares with the nominal plan (mixed problems:
+    # only these are committed before the branch must be able to keep d_min on its own;
+    # capped at horizon_steps)
+    contingency_shared_steps: int = 1
+    # [-]: least cost weight of the contingency branch, so its inputs stay well conditioned
+    # when the non-reactive hypothesis is unlikely (the branch's weight is its belief)
+    contingency_min_weight: float = 0.1
 
     def __post_init__(self) -> None:
         """Check every field's type and range; raise ValueError on a bad one."""
@@ -147,6 +163,11 @@ class MpcParams:
             )
         require_ordered("MpcParams.v_min", self.v_min, "v_max", self.v_max, "m/s")
         require_in_range("MpcParams.v_ref", self.v_ref, self.v_min, self.v_max, "m/s")
+
+    @property
+    def comfort_bound(self) -> float:
+        """Lower input bound of a first solve, ``max(a_comfort, a_min)`` [m/s^2]."""
+        return max(self.a_comfort, self.a_min)
 
     @property
     def horizon_s(self) -> float:

@@ -100,7 +100,9 @@ __all__ = [
 _ACCEPTED_STATUS = frozenset(
     {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small"}
 )
-_PED_BASE = 6  # per-pedestrian scalars in the parameter vector
+# per-pedestrian scalars in the parameter vector:
+# x, y (heading coords), vy (heading coords), v_ref, w3 scale, d_min, d_min of the contingency
+_PED_BASE = 7
 
 
 # ---------------------------------------------------------------------------
@@ -188,6 +190,14 @@ class PedestrianInputs:
             for ``implicit`` (row 0 is the current position, rows 1..N enter).
         cv_predicted: (K, N+1, 2) constant-velocity positions for ``mixed``;
             default ``(x + vx t, y + vy t)``.
+        d_min_contingency: minimum centre distance [m] of the contingency branch
+            against the constant-velocity prediction (``mixed``; default ``d_min``;
+            0 switches the branch's constraint off for a pedestrian whose
+            non-reactive hypothesis is no longer plausible).
+        contingency_weight: cost weight in [0, 1] of the contingency branch
+            (``mixed``; the belief in the non-reactive hypothesis; default 0.5),
+            kept within ``params.contingency_min_weight`` of 0 and 1; the nominal
+            branch gets the rest.
     """
 
     x: ArrayLike
@@ -200,6 +210,8 @@ class PedestrianInputs:
     vx: ArrayLike | None = None
     predicted: ArrayLike | None = None
     cv_predicted: ArrayLike | None = None
+    d_min_contingency: ArrayLike | None = None
+    contingency_weight: float | None = None
 
     @classmethod
     def single(cls, x: float, y: float, vy: float = 0.0, **kwargs: Any) -> PedestrianInputs:
@@ -210,6 +222,8 @@ class PedestrianInputs:
                 wrapped[key] = None
             elif key in ("predicted", "cv_predicted"):
                 wrapped[key] = np.asarray(value, dtype=float)[None]
+            elif key == "contingency_weight":
+                wrapped[key] = value
             else:
                 wrapped[key] = [value]
         return cls(x=[x], y=[y], vy=[vy], **wrapped)
@@ -409,11 +423,18 @@ class _ProblemBase:
         n = params.horizon_steps
         self._n = n
         self._stride = _PED_BASE + (2 * n if kind == "implicit" else 0) + (2 * n if mixed else 0)
-        self._np = 2 + n_pedestrians * self._stride
+        # mixed: a contingency branch against the constant-velocity prediction shares the
+        # first ``shared`` inputs with the nominal plan; its own inputs follow u in w
+        self._shared = min(params.contingency_shared_steps, n)
+        self._nc = n - self._shared if mixed else 0
+        self._nu = n + self._nc  # inputs in the decision vector
+        # parameters: x0, v0, pedestrian blocks, then (mixed) the two branch weights
+        self._np = 2 + n_pedestrians * self._stride + (2 if mixed else 0)
         # rows of the distance block: one per prediction per pedestrian per step
         self._n_pred = 1 + (1 if mixed else 0)
         self._m_dist = n_pedestrians * self._n_pred  # distance rows per step
-        self._ng = n + n * self._m_dist
+        # g = [v(1..N); N blocks of distance rows; contingency speeds v_c(shared+1..N)]
+        self._ng = n + n * self._m_dist + self._nc
         self._n_slack = {"none": 0, "linf": n_pedestrians, "step": n if n_pedestrians else 0}
         t = np.arange(n + 1) * params.dt
         self._t = t
@@ -428,6 +449,7 @@ class _ProblemBase:
         # a plan whose largest slack exceeds this violates d_min [m^2]
         self._slack_tol = 10.0 * params.tol_primal
         self._last_pack: dict[str, Any] = {}
+        self._input_floor = params.comfort_bound  # [m/s^2] lower input bound of this solve
         self._traj_fn = self._build_traj()
         self._traj_buf = _Buffered(self._traj_fn)
 
@@ -448,7 +470,8 @@ class _ProblemBase:
         p[0], p[1] = x0, v0
         if k_n == 0:
             self._last_pack = {"x": np.zeros(0), "y": np.zeros(0), "heading": np.zeros(0),
-                               "d_min": np.zeros(0), "pred": None, "cv": None}
+                               "d_min": np.zeros(0), "pred": None, "cv": None,
+                               "d_min_c": np.zeros(0)}
             return p
         if peds is None:
             raise ValueError(f"pedestrians is None but the problem has {k_n} pedestrians")
@@ -487,6 +510,8 @@ class _ProblemBase:
         if np.any(np.abs(heads) != 1.0):
             raise ValueError(f"pedestrians.heading={heads.tolist()} must be +1 or -1")
         vxs = vec("vx", 0.0, -10.0, 10.0)
+        dmins_c = vec("d_min_contingency", None, 0.0, 20.0) if (
+            peds.d_min_contingency is not None) else dmins
         pred = self._traj_array(peds.predicted, "predicted", self.kind == "implicit")
         cv = None
         if self.mixed:
@@ -495,9 +520,18 @@ class _ProblemBase:
                 cv = np.empty((k_n, n + 1, 2))
                 cv[:, :, 0] = xs[:, None] + vxs[:, None] * self._t[None]
                 cv[:, :, 1] = ys[:, None] + vys[:, None] * self._t[None]
-        block = p[2:].reshape(k_n, self._stride)  # a view: one row per pedestrian
+        if self.mixed:
+            weight = 0.5 if peds.contingency_weight is None else _finite_scalar(
+                "pedestrians.contingency_weight", peds.contingency_weight)
+            if not 0.0 <= weight <= 1.0:
+                raise ValueError(
+                    f"pedestrians.contingency_weight={weight} is outside the allowed range [0, 1]"
+                )
+            weight = min(max(weight, prm.contingency_min_weight), 1.0 - prm.contingency_min_weight)
+            p[-2], p[-1] = 1.0 - weight, weight
+        block = p[2 : 2 + k_n * self._stride].reshape(k_n, self._stride)  # a view
         block[:, :_PED_BASE] = np.column_stack(
-            [xs, heads * ys, heads * vys, vrefs, w3s, dmins]
+            [xs, heads * ys, heads * vys, vrefs, w3s, dmins, dmins_c]
         )
         o = _PED_BASE
         if self.kind == "implicit":
@@ -507,7 +541,7 @@ class _ProblemBase:
         if cv is not None:
             block[:, o : o + 2 * n] = cv[:, 1:, :].reshape(k_n, -1)
         self._last_pack = {"x": xs, "y": ys, "heading": heads, "d_min": dmins,
-                           "pred": pred, "cv": cv, "v_ref": vrefs}
+                           "pred": pred, "cv": cv, "v_ref": vrefs, "d_min_c": dmins_c}
         return p
 
     def _traj_array(self, raw: Any, name: str, required: bool) -> FloatArray | None:
@@ -531,26 +565,31 @@ class _ProblemBase:
         """Build the single-shooting model: states, distances, cost pieces.
 
         Args:
-            u: (N,) symbolic inputs [m/s^2].
-            p: packed parameter vector (SX).
+            u: (nu,) symbolic inputs [m/s^2]: the nominal plan u(0..N-1), then (mixed)
+                the contingency branch's own inputs u_c(shared..N-1).
+            p: packed parameter vector (SX or MX).
 
         Returns:
-            dict with ``x``, ``v`` (lists, steps 0..N), ``y``, ``vy`` (per
-            pedestrian lists, explicit), ``d2`` (per step i = 1..N a list of
-            (k, expression)), ``r_lin`` (linear residuals), ``r_dist``.
+            dict with ``x``, ``v`` (lists, steps 0..N), ``xc``, ``vc`` (the contingency
+            branch, equal to ``x``, ``v`` if not mixed), ``y``, ``vy`` (per pedestrian
+            lists, explicit), ``d2`` (per step i = 1..N a list of (k, expression,
+            d_min slot)), ``r_lin`` (linear residuals), ``r_dist``.
         """
         prm = self.params
         n, dt = self._n, prm.dt
         c, eps = prm.ped_character, prm.ttc_speed_eps
         k_n = self.n_pedestrians
         x, v = p[0], p[1]
-        xs, vs = [x], [v]
+        xc, vc = p[0], p[1]
+        xs, vs, xcs, vcs = [x], [v], [xc], [vc]
         base = [2 + k * self._stride for k in range(k_n)]
         ys = [[p[b + 1]] for b in base]
         vys = [[p[b + 2]] for b in base]
-        d2: list[list[tuple[int, Any]]] = []
+        d2: list[list[tuple[int, Any, int]]] = []
         r_lin, r_dist = [], []
         sw1, sw2 = math.sqrt(prm.w_acc), math.sqrt(prm.w_speed)
+        # belief-weighted branch costs (mixed): (1 - P) J_nominal + P J_contingency
+        wn, wc = (ca.sqrt(p[self._np - 2]), ca.sqrt(p[self._np - 1])) if self.mixed else (1, 0)
         for i in range(n):
             if self.kind == "explicit":
                 for k, b in enumerate(base):
@@ -561,32 +600,41 @@ class _ProblemBase:
             x, v = _vehicle_step(x, v, u[i], dt)  # eq. (3): vehicle double integrator
             xs.append(x)
             vs.append(v)
-            r_lin.append(sw1 * u[i])  # eq. (5a): w1 u(i)^2, i = 0..N-1
-            r_lin.append(sw2 * (v - prm.v_ref))  # eq. (5b): w2 (v(i) - v_ref)^2, i = 1..N
-            row: list[tuple[int, Any]] = []
+            r_lin.append(wn * sw1 * u[i])  # eq. (5a): w1 u(i)^2, i = 0..N-1
+            r_lin.append(wn * sw2 * (v - prm.v_ref))  # eq. (5b): w2 (v(i) - v_ref)^2, i = 1..N
+            if self.mixed:
+                uc = u[i] if i < self._shared else u[n + i - self._shared]
+                xc, vc = _vehicle_step(xc, vc, uc, dt)  # the contingency branch
+                xcs.append(xc)
+                vcs.append(vc)
+                r_lin.append(wc * sw1 * uc)
+                r_lin.append(wc * sw2 * (vc - prm.v_ref))
+            row: list[tuple[int, Any, int]] = []
             for k, b in enumerate(base):
                 o = b + _PED_BASE
                 if self.kind == "explicit":
                     # eq. (6): dx = x_veh - x_ped, dy = y_veh - y_ped = -y_ped
-                    row.append((k, (x - p[b]) ** 2 + ys[k][-1] ** 2))
+                    row.append((k, (x - p[b]) ** 2 + ys[k][-1] ** 2, 5))
                 else:
                     # eq. (9)-(10): distances to the given prediction
                     px, py = p[o + 2 * i], p[o + 2 * i + 1]
-                    row.append((k, (x - px) ** 2 + py**2))
+                    row.append((k, (x - px) ** 2 + py**2, 5))
                     o += 2 * n
                 if self.mixed:
+                    # the contingency branch against the constant-velocity prediction
                     qx, qy = p[o + 2 * i], p[o + 2 * i + 1]
-                    row.append((k, (x - qx) ** 2 + qy**2))  # constant-velocity prediction
-            for k, e in row:
+                    row.append((k, (xc - qx) ** 2 + qy**2, 6))
+            for k, e, slot in row:
                 b = base[k]
+                weight = wn if slot == 5 else wc
                 # eq. (5c) with eq. (7): w3 * I_ped * (1/(dx^2+dy^2))^2
-                r_dist.append(ca.sqrt(prm.w_dist * p[b + 4]) / (e + prm.dist_sq_floor))
+                r_dist.append(weight * ca.sqrt(prm.w_dist * p[b + 4]) / (e + prm.dist_sq_floor))
             d2.append(row)
-        return {"x": xs, "v": vs, "y": ys, "vy": vys, "d2": d2, "r_lin": r_lin,
-                "r_dist": r_dist, "base": base}
+        return {"x": xs, "v": vs, "xc": xcs, "vc": vcs, "y": ys, "vy": vys, "d2": d2,
+                "r_lin": r_lin, "r_dist": r_dist, "base": base}
 
     def _traj(self, u: FloatArray, p: FloatArray) -> tuple[FloatArray, ...]:
-        """Evaluate the trajectory: x, v (N+1,), y, vy (K, N+1) heading coords."""
+        """Evaluate the trajectory: x, v (N+1,), y, vy (K, N+1) heading coords, xc, vc."""
         b = self._traj_buf
         b.args[0][:] = u
         b.args[1][:] = p
@@ -595,11 +643,11 @@ class _ProblemBase:
         # CasADi stores column-major: a (K, N+1) output is N+1 columns of K
         y = b.res[2].reshape(n1, k_n).T.copy()
         vy = b.res[3].reshape(n1, k_n).T.copy()
-        return b.res[0].copy(), b.res[1].copy(), y, vy
+        return b.res[0].copy(), b.res[1].copy(), y, vy, b.res[4].copy(), b.res[5].copy()
 
     def _build_traj(self) -> ca.Function:
         """Function (u, p) -> x (N+1), v (N+1), y and vy (K, N+1), heading coords."""
-        u = ca.SX.sym("u", self._n)
+        u = ca.SX.sym("u", self._nu)
         p = ca.SX.sym("p", self._np)
         m = self._model(u, p)
         outs = [ca.vertcat(*m["x"]), ca.vertcat(*m["v"])]
@@ -609,6 +657,7 @@ class _ProblemBase:
         else:
             outs.append(ca.SX.zeros(self.n_pedestrians, self._n + 1))
             outs.append(ca.SX.zeros(self.n_pedestrians, self._n + 1))
+        outs += [ca.vertcat(*m["xc"]), ca.vertcat(*m["vc"])]
         return ca.Function("mpc_traj", [u, p], [ca.densify(o) for o in outs])
 
     def _constraints_and_cost(
@@ -622,17 +671,18 @@ class _ProblemBase:
         """
         prm = self.params
         g_v = m["v"][1:]  # eq. (6d): v_min <= v(i) <= v_max
+        g_c = m["vc"][self._shared + 1 :] if self.mixed else []  # the same, contingency
         g_d = []
         for i, row in enumerate(m["d2"]):
-            for k, e in row:
-                dmin = p[m["base"][k] + 5]
+            for k, e, slot in row:
+                dmin = p[m["base"][k] + slot]
                 gi = e - dmin * dmin  # eq. (6c): dx^2 + dy^2 >= d_min^2 (eq. 8 scales d_min)
                 if s is not None and mode == "linf":
                     gi = gi + s[k]  # soft eq. (6c): dx^2 + dy^2 + s_k >= d_min^2
                 elif s is not None and mode == "step":
                     gi = gi + s[i]  # dx^2 + dy^2 + s_i >= d_min^2
                 g_d.append(gi)
-        g = ca.vertcat(*g_v, *g_d)
+        g = ca.vertcat(*g_v, *g_d, *g_c)
         f = ca.sumsqr(ca.vertcat(*m["r_lin"]))
         if m["r_dist"]:
             f = f + ca.sumsqr(ca.vertcat(*m["r_dist"]))
@@ -643,12 +693,13 @@ class _ProblemBase:
     def _bounds(self, mode: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """lbx, ubx (eq. 6e: a_min <= u <= a_max; s >= 0), lbg, ubg."""
         prm = self.params
-        n = self._n
+        n, nu, nc = self._n, self._nu, self._nc
         ns = self._n_slack[mode]
-        lbx = np.concatenate([np.full(n, prm.a_min), np.zeros(ns)])
-        ubx = np.concatenate([np.full(n, prm.a_max), np.full(ns, np.inf)])
-        lbg = np.concatenate([np.full(n, prm.v_min), np.zeros(n * self._m_dist)])
-        ubg = np.concatenate([np.full(n, prm.v_max), np.full(n * self._m_dist, np.inf)])
+        lbx = np.concatenate([np.full(nu, prm.a_min), np.zeros(ns)])
+        ubx = np.concatenate([np.full(nu, prm.a_max), np.full(ns, np.inf)])
+        nd = n * self._m_dist
+        lbg = np.concatenate([np.full(n, prm.v_min), np.zeros(nd), np.full(nc, prm.v_min)])
+        ubg = np.concatenate([np.full(n, prm.v_max), np.full(nd, np.inf), np.full(nc, prm.v_max)])
         return lbx, ubx, lbg, ubg
 
     # ------------------------------------------------------------- guesses
@@ -663,10 +714,11 @@ class _ProblemBase:
         dt = prm.dt
         u = np.zeros(self._n)
         x, v = x0, v0
-        a_stop = prm.a_min
+        floor = self._input_floor
+        a_stop = floor
         if policy == "yield":
             gap = x_stop - x0
-            a_stop = prm.a_min if gap <= 0.05 else max(prm.a_min, -v0 * v0 / (2.0 * gap))
+            a_stop = floor if gap <= 0.05 else max(floor, -v0 * v0 / (2.0 * gap))
         for i in range(self._n):
             if policy == "go":
                 a = (prm.v_ref - v) / 1.0
@@ -674,7 +726,7 @@ class _ProblemBase:
                 a = prm.a_max
             else:
                 a = a_stop if v > 0.0 else 0.0
-            a = min(max(a, prm.a_min), prm.a_max)
+            a = min(max(a, floor), prm.a_max)
             a = min(max(a, (prm.v_min - v) / dt), (prm.v_max - v) / dt)
             u[i] = a
             x, v = _vehicle_step(x, v, a, dt)
@@ -715,7 +767,7 @@ class _ProblemBase:
 
     def _passes(self, u: FloatArray, x0: float, v0: float, ctx: _Context) -> bool:
         """Homotopy class of a plan: does the vehicle pass the nearest conflict?"""
-        x_end = x0 + v0 * self.params.horizon_s + float(self._wx @ u)
+        x_end = x0 + v0 * self.params.horizon_s + float(self._wx @ u[: self._n])
         return x_end > ctx.x_conflict
 
     def _guesses(self, x0: float, v0: float, ctx: _Context) -> list[_Guess]:
@@ -744,7 +796,29 @@ class _ProblemBase:
     def _heuristic(self, policy: str, x0: float, v0: float, ctx: _Context) -> _Guess:
         """Named heuristic initial guess (``go``, ``rush`` or ``yield``)."""
         x_stop = ctx.x_conflict - ctx.d_min - self.params.yield_margin if ctx.open else math.inf
-        return _Guess(policy, self._simulate_inputs(x0, v0, policy, x_stop))
+        return _Guess(policy, self._with_contingency(
+            self._simulate_inputs(x0, v0, policy, x_stop), v0))
+
+    def _with_contingency(self, u: FloatArray, v0: float) -> FloatArray:
+        """Append the contingency branch's guess: after the shared inputs, stop at the floor."""
+        if not self.mixed:
+            return u
+        dt = self.params.dt
+        v = v0 + dt * float(np.sum(u[: self._shared]))
+        uc = np.zeros(self._nc)
+        for j in range(self._nc):
+            a = max(self._input_floor, -max(v, 0.0) / dt)
+            uc[j] = a
+            v += dt * a
+        return np.concatenate([u, uc])
+
+    def _shift_inputs(self, u: FloatArray) -> FloatArray:
+        """Shift nominal (and contingency) inputs one step, repeating the last."""
+        n = self._n
+        out = [u[1:n], u[n - 1 : n]]
+        if self._nc:
+            out += [u[n + 1 : self._nu], u[self._nu - 1 : self._nu]]
+        return np.concatenate(out)
 
     def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
         """One NLP solve from ``guess`` (implemented by the backends)."""
@@ -752,6 +826,10 @@ class _ProblemBase:
 
     def _prepare(self, p: FloatArray) -> None:
         """Backend hook called once per solve with the packed parameters."""
+
+    def _set_input_floor(self, floor: float) -> None:
+        """Backend hook: lower bound of every input [m/s^2] in the following solves."""
+        self._input_floor = floor
 
     def _solve_staged(
         self, p: FloatArray, x0: float, v0: float, ctx: _Context
@@ -784,7 +862,7 @@ class _ProblemBase:
         if self.params.soft_fallback and self._has_step_fallback:
             ok = sorted((a for a in attempts if a.ok), key=lambda a: self._exposure(a.w, p))
             seeds = [self._warm] if self._soft_streak and self._warm is not None else []
-            seeds += [_Guess(a.name, a.w[: self._n]) for a in ok[: 2 - len(seeds)]]
+            seeds += [_Guess(a.name, a.w[: self._nu]) for a in ok[: 2 - len(seeds)]]
             if not seeds:
                 seeds = [guesses[0], self._heuristic("yield", x0, v0, ctx)]
             step = [self._run("step", g, p) for g in seeds]
@@ -816,7 +894,17 @@ class _ProblemBase:
         x0, v0 = float(p[0]), float(p[1])
         ctx = self._context(x0, v0)
         self._prepare(p)
+        comfort = self.params.comfort_bound
+        self._set_input_floor(comfort)
         chosen, attempts = self._solve_staged(p, x0, v0, ctx)
+        if (chosen is None or chosen.soft) and comfort > self.params.a_min:
+            # no clean plan within the comfort bound: relax it to full braking
+            self._set_input_floor(self.params.a_min)
+            relaxed, more = self._solve_staged(p, x0, v0, ctx)
+            attempts = attempts + more
+            if relaxed is not None and (chosen is None or not relaxed.soft or (
+                    self._exposure(relaxed.w, p) < self._exposure(chosen.w, p))):
+                chosen = relaxed
         sol = self._solution(p, chosen, attempts, t0, ctx)
         self._after_solve(chosen if sol.success else None, attempts, x0, v0, ctx)
         return sol
@@ -874,41 +962,40 @@ class _ProblemBase:
 
     def _exposure(self, w: FloatArray, p: FloatArray) -> float:
         """Speed-weighted d_min violation sum_i v(i) max(0, d_min - d(i)) [m^2/s]."""
-        n = self._n
-        xs, vs, yk, _ = self._traj(w[:n], p)
+        xs, vs, yk, _, xc, vc = self._traj(w[: self._nu], p)
         lp = self._last_pack
-        preds = []
         if self.kind == "explicit":
-            preds.append(np.stack([np.broadcast_to(lp["x"][:, None], yk.shape), yk], axis=-1))
+            own = np.stack([np.broadcast_to(lp["x"][:, None], yk.shape), yk], axis=-1)
         else:
-            preds.append(lp["pred"])
+            own = lp["pred"]
+        preds = [(own, xs, vs, lp["d_min"])]
         if lp["cv"] is not None:
-            preds.append(lp["cv"])
+            preds.append((lp["cv"], xc, vc, lp["d_min_c"]))
         total = 0.0
-        for arr in preds:
-            d = np.hypot(xs[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
-            total += float(np.sum(vs[None, 1:] * np.maximum(lp["d_min"][:, None] - d, 0.0)))
+        for arr, xv, vv, dm in preds:
+            d = np.hypot(xv[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
+            total += float(np.sum(vv[None, 1:] * np.maximum(dm[:, None] - d, 0.0)))
         return total
 
     def _shift_warm(self, att: _Attempt) -> _Guess:
         """Shift an accepted plan (and multipliers) one step for the next solve."""
-        n, m = self._n, self._m_dist
-        w = att.w
-        u = np.concatenate((w[1:n], w[n - 1 : n]))
+        n, m, nu = self._n, self._m_dist, self._nu
+        u = self._shift_inputs(att.w[:nu])
         lam_x = lam_g = None
         if att.lam_x is not None and att.lam_g is not None:
             lx, lg = att.lam_x, att.lam_g
-            lam_x = np.concatenate((lx[1:n], lx[n - 1 : n]))
-            # g = [v(1..N); N blocks of m distance rows]: drop step 1, repeat step N
-            lam_g = np.concatenate(
-                (lg[1:n], lg[n - 1 : n], lg[n + m :], lg[len(lg) - m :])
-            )
+            lam_x = self._shift_inputs(lx[:nu])
+            # g = [v(1..N); N blocks of m distance rows; v_c]: drop step 1, repeat step N
+            e = n + n * m
+            parts = [lg[1:n], lg[n - 1 : n], lg[n + m : e], lg[e - m : e]]
+            if self._nc:
+                parts += [lg[e + 1 :], lg[len(lg) - 1 :]]
+            lam_g = np.concatenate(parts)
         return _Guess("warm", u, lam_x, lam_g)
 
-    @staticmethod
-    def _shift_guess(g: _Guess) -> _Guess:
+    def _shift_guess(self, g: _Guess) -> _Guess:
         """Shift a stored guess one step (inputs only)."""
-        return _Guess(g.name, np.append(g.u[1:], g.u[-1]))
+        return _Guess(g.name, self._shift_inputs(g.u))
 
     def reset(self) -> None:
         """Forget the warm starts (call at the start of an episode)."""
@@ -932,8 +1019,9 @@ class _ProblemBase:
         if shown is None:  # report the last finite attempt, else zeros
             finite = [a for a in attempts if np.all(np.isfinite(a.w))]
             shown = finite[-1] if finite else None
-        u = shown.w[:n] if shown is not None else np.zeros(n)
-        xs, vs, ys, _ = self._traj(u, p)
+        w_u = shown.w[: self._nu] if shown is not None else np.zeros(self._nu)
+        u = w_u[:n]
+        xs, vs, ys, _, xc, _ = self._traj(w_u, p)
         lp = self._last_pack
         ped = np.zeros((k_n, n + 1, 2))
         py_out: FloatArray | None = None
@@ -945,12 +1033,14 @@ class _ProblemBase:
             else:
                 ped[:] = lp["pred"]
         viol, dmin_all = 0.0, math.inf
-        preds = [ped] + ([lp["cv"]] if self.mixed and k_n else [])
-        for arr in preds:
-            d = np.hypot(xs[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
+        preds = [(ped, xs, lp["d_min"])]
+        if self.mixed and k_n:
+            preds.append((lp["cv"], xc, lp["d_min_c"]))  # the contingency branch
+        for arr, xv, dm in preds:
+            d = np.hypot(xv[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
             if d.size:
                 dmin_all = min(dmin_all, float(d.min()))
-                viol = max(viol, float(np.max(lp["d_min"][:, None] - d)))
+                viol = max(viol, float(np.max(dm[:, None] - d)))
         status = shown.status if shown is not None else "no_attempt"
         if chosen is None and shown is not None and shown.ok:
             status = "rejected"
@@ -988,7 +1078,7 @@ class _ProblemBase:
             pedestrians: pedestrian inputs as for ``solve``.
         """
         if not hasattr(self, "_cost_fn"):
-            u = ca.SX.sym("u", self._n)
+            u = ca.SX.sym("u", self._nu)
             p = ca.SX.sym("p", self._np)
             m = self._model(u, p)
             _, f = self._constraints_and_cost(m, p, None)
@@ -1044,33 +1134,36 @@ class MpcProblem(_ProblemBase):
         self._buffers = {mode: _Buffered(fn) for mode, fn in self._solvers.items()}
         for mode, buf in self._buffers.items():
             for i, b in enumerate(self._bounds(mode)):
-                buf.args[2 + i][:] = b  # lbx, ubx, lbg, ubg never change
+                buf.args[2 + i][:] = b  # lbx, ubx, lbg, ubg (only the input floor changes)
+        self._set_input_floor(self._input_floor)
+
+    def _set_input_floor(self, floor: float) -> None:
+        """Lower bound of every input [m/s^2] in the following solves."""
+        self._input_floor = floor
+        for buf in getattr(self, "_buffers", {}).values():
+            buf.args[2][: self._nu] = floor
 
     def _build_solver(self, mode: str) -> ca.Function:
         """Create the sqpmethod solver for slack layout ``mode``."""
         prm = self.params
-        n = self._n
+        nu = self._nu
         ns = self._n_slack[mode]
-        u = ca.SX.sym("u", n)
+        u = ca.SX.sym("u", nu)
         s = ca.SX.sym("s", ns) if ns else None
         p = ca.SX.sym("p", self._np)
         m = self._model(u, p)
         g, f = self._constraints_and_cost(m, p, s, mode)
         w = u if s is None else ca.vertcat(u, s)
         nw = w.numel()
-        # Gauss-Newton Hessian: 2 (w1 I + w2 Lv^T Lv) + 2 Jd^T Jd (+ 2 w_l2 I on s)
-        lv = prm.dt * np.tril(np.ones((n, n)))
-        h_const = 2.0 * (prm.w_acc * np.eye(n) + prm.w_speed * lv.T @ lv)
+        # Gauss-Newton Hessian of the sum of squares: 2 J^T J (+ 2 w_l2 I on s); the
+        # linear residuals' part is constant unless the branch weights scale it (mixed)
         wm = ca.MX.sym("x", nw)
         pm = ca.MX.sym("p", self._np)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", g.numel())
-        h_uu: Any = ca.DM(h_const)
-        if m["r_dist"]:
-            jd = ca.Function("mpc_jd", [u, p], [ca.jacobian(ca.vertcat(*m["r_dist"]), u)])
-            jdm = jd(wm[:n], pm)
-            h_uu = h_uu + 2.0 * ca.mtimes(jdm.T, jdm)
-        h = lf * h_uu
+        jr = ca.Function("mpc_jr", [u, p], [ca.jacobian(ca.vertcat(*m["r_lin"], *m["r_dist"]), u)])
+        jrm = jr(wm[:nu], pm)
+        h = lf * 2.0 * ca.mtimes(jrm.T, jrm)
         if s is not None:
             h = ca.diagcat(h, lf * ca.DM(2.0 * prm.slack_l2_weight * np.eye(ns)))
         hess = ca.Function(
@@ -1107,7 +1200,7 @@ class MpcProblem(_ProblemBase):
 
     def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
         """One sqpmethod solve from ``guess`` with slack layout ``mode``."""
-        n = self._n
+        n = self._nu
         buf = self._buffers[mode]
         x0, _, _, _, _, _, lam_x0, lam_g0 = buf.args
         x0[:n] = guess.u
@@ -1164,12 +1257,13 @@ class MpcProblem(_ProblemBase):
 # reference: plain casadi.Opti + Ipopt
 # ---------------------------------------------------------------------------
 class ReferenceOptiProblem(_ProblemBase):
-    """Reference solver: the same problem as a plain ``casadi.Opti`` + Ipopt NLP.
+    """Reference solver: the same NLP as a plain ``casadi.Opti`` + Ipopt.
 
-    Multiple shooting (states are decision variables, the dynamics equality
-    constraints), exact Hessian, Ipopt defaults (tol 1e-8), always with the
-    slacked distance constraint (same optimum as the hard one when feasible,
-    exact L1 penalty).  It uses the same initial guesses and plan selection as
+    The same single-shooting model, constraints and cost as :class:`MpcProblem`
+    (one expression graph, built with MX), exact Hessian, Ipopt defaults (tol
+    1e-8), always with one slack per step on the distance constraint (same
+    optimum as the hard one when feasible, exact L1 penalty). It uses the same
+    initial guesses, comfort-bound relaxation and plan selection as
     :class:`MpcProblem`, with a primal warm start only.
     """
 
@@ -1180,81 +1274,44 @@ class ReferenceOptiProblem(_ProblemBase):
         self._primary_mode = "step"
         self._has_step_fallback = False
         prm = self.params
-        n, k_n = self._n, self.n_pedestrians
         opti = ca.Opti()
         self._opti = opti
-        self._u = opti.variable(n)
-        self._xv = opti.variable(n + 1)
-        self._vv = opti.variable(n + 1)
+        self._u = opti.variable(self._nu)
         self._p = opti.parameter(self._np)
-        self._s = opti.variable(self._n_slack["step"]) if self._n_slack["step"] else None
-        p = self._p
-        opti.subject_to(self._xv[0] == p[0])
-        opti.subject_to(self._vv[0] == p[1])
-        base = [2 + k * self._stride for k in range(k_n)]
-        self._yv: list[Any] = []
-        self._vyv: list[Any] = []
-        if kind == "explicit":
-            for b in base:
-                yk, vyk = opti.variable(n + 1), opti.variable(n + 1)
-                opti.subject_to(yk[0] == p[b + 1])
-                opti.subject_to(vyk[0] == p[b + 2])
-                self._yv.append(yk)
-                self._vyv.append(vyk)
-        cost: Any = 0
-        for i in range(n):
-            x1, v1 = _vehicle_step(self._xv[i], self._vv[i], self._u[i], prm.dt)
-            opti.subject_to(self._xv[i + 1] == x1)  # eq. (3): vehicle dynamics
-            opti.subject_to(self._vv[i + 1] == v1)
-            for k, b in enumerate(base if kind == "explicit" else []):
-                y1, vy1 = _ped_step(
-                    self._yv[k][i], self._vyv[k][i], self._xv[i], self._vv[i], p[b], p[b + 3],
-                    prm.ped_character, prm.ttc_speed_eps, prm.dt,
-                )
-                opti.subject_to(self._yv[k][i + 1] == y1)  # eq. (1)-(3): pedestrian model
-                opti.subject_to(self._vyv[k][i + 1] == vy1)
-            cost = cost + prm.w_acc * self._u[i] ** 2  # eq. (5a)
-            cost = cost + prm.w_speed * (self._vv[i + 1] - prm.v_ref) ** 2  # eq. (5b)
-            x = self._xv[i + 1]
-            for k, b in enumerate(base):
-                o = b + _PED_BASE
-                d2s = []
-                if kind == "explicit":
-                    d2s.append((x - p[b]) ** 2 + self._yv[k][i + 1] ** 2)  # eq. (6)
-                else:
-                    d2s.append((x - p[o + 2 * i]) ** 2 + p[o + 2 * i + 1] ** 2)  # eq. (9)-(10)
-                    o += 2 * n
-                if mixed:
-                    d2s.append((x - p[o + 2 * i]) ** 2 + p[o + 2 * i + 1] ** 2)  # const. velocity
-                for e in d2s:
-                    cost = cost + prm.w_dist * p[b + 4] / (e + prm.dist_sq_floor) ** 2  # eq. (5c)
-                    assert self._s is not None
-                    # eq. (6c), slacked: dx^2 + dy^2 + s >= d_min^2
-                    opti.subject_to(e + self._s[i] >= p[b + 5] ** 2)
-        opti.subject_to(opti.bounded(prm.v_min, self._vv[1:], prm.v_max))  # eq. (6d)
-        opti.subject_to(opti.bounded(prm.a_min, self._u, prm.a_max))  # eq. (6e)
+        self._floor = opti.parameter()
+        ns = self._n_slack["step"]
+        self._s = opti.variable(ns) if ns else None
+        m = self._model(self._u, self._p)
+        g, f = self._constraints_and_cost(m, self._p, self._s, "step")
+        _, _, lbg, ubg = self._bounds("step")
+        lower = np.isfinite(lbg)
+        upper = np.isfinite(ubg)
+        both = np.flatnonzero(lower & upper)
+        only_lower = np.flatnonzero(lower & ~upper)
+        if both.size:  # eq. (6d): speed bounds
+            opti.subject_to(opti.bounded(lbg[both], g[both.tolist()], ubg[both]))
+        if only_lower.size:  # eq. (6c), slacked
+            opti.subject_to(g[only_lower.tolist()] >= lbg[only_lower])
+        opti.subject_to(opti.bounded(self._floor, self._u, prm.a_max))  # eq. (6e)
         if self._s is not None:
             opti.subject_to(self._s >= 0)
-            cost = cost + prm.slack_l1_weight * ca.sum1(self._s)
-            cost = cost + prm.slack_l2_weight * ca.sumsqr(self._s)
-        opti.minimize(cost)
+        opti.minimize(f)
         opti.solver(
             "ipopt",
             {"print_time": False},
             {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter},
         )
+        self._set_input_floor(self._input_floor)
+
+    def _set_input_floor(self, floor: float) -> None:
+        """Lower bound of every input [m/s^2] in the following solves."""
+        self._input_floor = floor
+        self._opti.set_value(self._floor, floor)
 
     def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
         """One Ipopt solve from ``guess`` (primal guess only; ``mode`` unused)."""
         opti = self._opti
-        xs, vs, yarr, vyarr = self._traj(guess.u, p)
         opti.set_initial(self._u, guess.u)
-        opti.set_initial(self._xv, xs)
-        opti.set_initial(self._vv, vs)
-        if self.kind == "explicit" and self.n_pedestrians:
-            for k in range(self.n_pedestrians):
-                opti.set_initial(self._yv[k], yarr[k])
-                opti.set_initial(self._vyv[k], vyarr[k])
         if self._s is not None:
             opti.set_initial(self._s, 0.0)
         sol = opti.solve_limited()
