@@ -7,8 +7,10 @@ velocity prediction per hypothesis instead of a full Kalman filter each):
   model says (sigmoid-of-TTC for the explicit MPC, social force for the implicit
   one); the caller supplies that model's predicted velocity for the next step;
 * ``non-reactive``: the pedestrian keeps its velocity (constant velocity);
-* ``waiting``: the pedestrian stops and stays, its velocity relaxing to zero with
-  the time constant ``stop_time``.
+* ``waiting``: the pedestrian stops before the road and stays: walking towards
+  the road, it decelerates uniformly to stand at the stop line (``stop_line``
+  from the vehicle's path); at or past it, its velocity relaxes to zero with the
+  time constant ``stop_time``.
 
 Each step: mix the belief towards the cue prior (the Markov switch of an IMM
 filter, rate ``switch_rate``), multiply by each hypothesis' Gaussian likelihood
@@ -41,11 +43,13 @@ class BeliefParams:
     """Noise model, floor and prior cues of the behaviour belief."""
 
     floor: float = 0.02  # [-] no hypothesis falls below this probability
-    switch_rate: float = 0.05  # [-] per step: share of the belief mixed towards the cue prior
-    observation_std: float = 0.05  # [m/s] assumed std of each observed velocity component
-    interactive_std: float = 0.2  # [m/s] per-step model error of the interactive prediction
-    non_reactive_std: float = 0.06  # [m/s] per-step velocity change a constant walker shows
-    waiting_std: float = 0.1  # [m/s] per-step model error of a stopping pedestrian
+    switch_rate: float = 0.01  # [-] per step: share of the belief mixed towards the cue prior
+    # [m/s] assumed std of each observed velocity component: the sensor's noise (the
+    # controller sets it from the scenario's ObservationNoise), at least this floor
+    observation_std: float = 0.02
+    # [m/s] per-step model error, the same for every hypothesis: with different ones the
+    # sharpest would win whenever all predictions agree (a standing pedestrian)
+    process_std: float = 0.03
     stop_time: float = 0.5  # [s] waiting: velocity relaxes to 0 with this time constant
     max_log_ratio: float = 4.0  # [-] per-step cap on a hypothesis' log-likelihood deficit
     # [-] cue prior: base weights of (interactive, non-reactive, waiting) ...
@@ -59,8 +63,7 @@ class BeliefParams:
     def __post_init__(self) -> None:
         require_in_range("BeliefParams.floor", self.floor, 0.0, 0.3, "-")
         require_in_range("BeliefParams.switch_rate", self.switch_rate, 0.0, 1.0, "-")
-        for name in ("observation_std", "interactive_std", "non_reactive_std", "waiting_std",
-                     "stop_time", "max_log_ratio"):
+        for name in ("observation_std", "process_std", "stop_time", "max_log_ratio"):
             require_positive(f"BeliefParams.{name}", getattr(self, name), "m/s, s or -")
         for name in ("prior_interactive", "prior_non_reactive", "prior_waiting"):
             require_in_range(f"BeliefParams.{name}", getattr(self, name), 0.0, 1.0, "-")
@@ -74,17 +77,25 @@ class BeliefParams:
 class PedestrianBelief:
     """Probabilities ``(N, 3)`` over :data:`HYPOTHESES` for N pedestrians."""
 
-    def __init__(self, n_pedestrians: int, dt: float, params: BeliefParams | None = None) -> None:
+    def __init__(
+        self, n_pedestrians: int, dt: float, params: BeliefParams | None = None,
+        stop_line: float = 2.0,
+    ) -> None:
+        """Belief for ``n_pedestrians``; ``dt`` [s] between updates; ``stop_line`` [m]:
+        distance from the vehicle's path (y = 0) at which a waiting pedestrian stands."""
         if isinstance(n_pedestrians, bool) or not isinstance(n_pedestrians, int) or (
             n_pedestrians < 0
         ):
             raise ValueError(f"n_pedestrians must be an integer >= 0, got {n_pedestrians!r}")
         require_positive("PedestrianBelief.dt", dt, "s")
+        require_positive("PedestrianBelief.stop_line", stop_line, "m")
+        self.stop_line = stop_line
         self.params = params or BeliefParams()
         self.dt = dt
         self.n = n_pedestrians
         self._p = np.zeros((n_pedestrians, _H))
         self._velocity: NDArray[np.float64] | None = None
+        self._waiting = np.zeros((n_pedestrians, 2))
         self._interactive: NDArray[np.float64] | None = None
 
     def reset(self) -> None:
@@ -117,6 +128,7 @@ class PedestrianBelief:
 
     def update(
         self,
+        positions: NDArray[np.float64],
         velocities: NDArray[np.float64],
         intention: NDArray[np.float64],
         interactive_next: NDArray[np.float64] | None = None,
@@ -125,6 +137,8 @@ class PedestrianBelief:
         """Take one observation and return the updated ``(N, 3)`` belief.
 
         Args:
+            positions: ``(N, 2)`` observed pedestrian positions now [m] (the vehicle's
+                path is y = 0).
             velocities: ``(N, 2)`` observed pedestrian velocities now [m/s].
             intention: ``(N,)`` signalled intention in [0, 1] (cue prior).
             interactive_next: ``(N, 2)`` the interactive model's velocity prediction for
@@ -135,12 +149,16 @@ class PedestrianBelief:
         v = np.asarray(velocities, dtype=float)
         if v.shape != (self.n, 2) or not np.all(np.isfinite(v)):
             raise ValueError(f"velocities must be finite with shape ({self.n}, 2), got {v!r}")
+        y = np.asarray(positions, dtype=float)
+        if y.shape != (self.n, 2) or not np.all(np.isfinite(y)):
+            raise ValueError(f"positions must be finite with shape ({self.n}, 2), got {y!r}")
         prior = self.prior(intention, decision)
         if self._velocity is None:
             self._p = prior
         else:
             self._p = self._posterior(v, prior)
         self._velocity = v.copy()
+        self._waiting = self._stopping(y[:, 1], v)
         if interactive_next is None:
             self._interactive = None
         else:
@@ -158,15 +176,27 @@ class PedestrianBelief:
         previous = self._velocity
         predictions = np.empty((self.n, _H, 2))
         predictions[:, NON_REACTIVE] = previous
-        predictions[:, WAITING] = previous * math.exp(-self.dt / b.stop_time)
+        predictions[:, WAITING] = self._waiting
         predictions[:, INTERACTIVE] = previous if self._interactive is None else self._interactive
-        std = np.array([b.interactive_std, b.non_reactive_std, b.waiting_std])
-        var = std**2 + 2.0 * b.observation_std**2  # the previous and the current one are noisy
+        var = b.process_std**2 + 2.0 * b.observation_std**2  # previous and current are noisy
         residual = np.sum((v[:, None, :] - predictions) ** 2, axis=2)  # (N, H) [m^2/s^2]
-        log_lik = -0.5 * residual / var[None, :] - np.log(var)[None, :]
+        log_lik = -0.5 * residual / var
         log_lik -= log_lik.max(axis=1, keepdims=True)
         log_lik = np.maximum(log_lik, -b.max_log_ratio)
         mixed = (1.0 - b.switch_rate) * self._p + b.switch_rate * prior
         post = mixed * np.exp(log_lik)
         post /= post.sum(axis=1, keepdims=True)
         return b.floor + (1.0 - _H * b.floor) * post
+
+    def _stopping(self, y: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N, 2)`` next-step velocity [m/s] of the waiting hypothesis from ``y``, ``v`` now."""
+        towards = -np.sign(y) * v[:, 1]  # [m/s] speed towards the vehicle's path
+        gap = np.abs(y) - self.stop_line  # [m] left to the stop line
+        approaching = (towards > 0.0) & (gap > 0.05)
+        # uniform deceleration v^2 / (2 gap) that stands the pedestrian at the stop line
+        decel = np.where(approaching, towards**2 / (2.0 * np.maximum(gap, 0.05)), 0.0)
+        scale = np.where(
+            approaching, np.maximum(towards - decel * self.dt, 0.0) / np.maximum(towards, 1e-9),
+            math.exp(-self.dt / self.params.stop_time),
+        )
+        return v * scale[:, None]

@@ -1,9 +1,14 @@
 """Vehicle controllers around the MPC problems: explicit, implicit, and their mixed variants.
 
 Each step: read the vehicle and pedestrian states and the intentions received on
-the cooperation level; apply intention lowering (paper eq. (7)-(8)) to every
-pedestrian in the near zone; for the implicit MPC predict the pedestrians with
-the social force model (eq. (9)); solve; check the status. A failed solve, or a
+the cooperation level; update the belief over each pedestrian's behaviour
+(``negotiation.agents.belief``: interactive, non-reactive, waiting) from the
+observed velocities; apply intention lowering (paper eq. (7)-(8)) only to a
+pedestrian in the near zone whom the belief holds to be waiting and who does not
+walk towards the road; for the implicit MPC predict the pedestrians with the
+social force model (eq. (9)); in the mixed variant keep a contingency branch
+against the constant-velocity prediction of every pedestrian whose non-reactive
+hypothesis is still plausible, weighted by its belief; solve; check the status. A failed solve, or a
 soft (slacked) one that undercuts ``d_min``, counts as a failure: the previous
 plan is shifted one step; if there is none, the vehicle brakes. The
 operational safety layer (``negotiation.agents.safety``) may still override the
@@ -22,6 +27,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from negotiation.agents.belief import (
+    HYPOTHESES,
+    NON_REACTIVE,
+    WAITING,
+    BeliefParams,
+    PedestrianBelief,
+)
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import (
     MpcProblem,
@@ -57,10 +69,17 @@ class MpcControllerParams:
     # [m] floor on the lowered d_min of eq. (8): half the vehicle's width plus the body radius
     # (0.9 + 0.27 m) plus 0.2 m, so a lowered plan never grazes a pedestrian who walks on
     lowered_distance_floor: float = 1.37
-    # [m/s] lowering applies only to a pedestrian walking towards the road no faster than
-    # this; the paper lowers for any speed (inf). With constant-speed walkers about
-    # (paper-mixed: 0.3 m/s) only those who wait are lowered: motion beats the signal
-    lowering_max_speed: float = math.inf
+    # [m/s] lowering applies only to a pedestrian who could still stand before the road edge
+    # decelerating at ``pedestrian_stop_deceleration``, arriving no faster than this (the
+    # paper lowers for any motion): a walker heading for the road is never lowered, whatever
+    # intention it signals; motion beats the signal
+    lowering_max_speed: float = 0.3
+    pedestrian_stop_deceleration: float = 1.0  # [m/s^2] a pedestrian's plausible stop
+    # [-] lowering also needs the belief's P(waiting) to reach this
+    waiting_belief: float = 0.5
+    # [-] mixed: a pedestrian keeps its contingency branch constraint while P(non-reactive)
+    # is at least this (the belief's floor is 0.02: below 0.1 the hypothesis is implausible)
+    plausible_belief: float = 0.1
     interaction_range: float = 30.0  # [m] eHMI READY while a pedestrian is this close along x
     yield_speed_drop: float = 1.0  # [m/s] a plan that slows this much below v_now is a YIELD
     crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
@@ -80,6 +99,14 @@ class MpcControllerParams:
                 "MpcControllerParams.lowering_max_speed must be > 0 m/s (inf: any speed), got "
                 f"{self.lowering_max_speed!r}"
             )
+        require_in_range("MpcControllerParams.waiting_belief", self.waiting_belief, 0.0, 1.0, "-")
+        require_positive(
+            "MpcControllerParams.pedestrian_stop_deceleration", self.pedestrian_stop_deceleration,
+            "m/s^2",
+        )
+        require_in_range(
+            "MpcControllerParams.plausible_belief", self.plausible_belief, 0.0, 1.0, "-"
+        )
         require_positive("MpcControllerParams.interaction_range", self.interaction_range, "m")
         require_positive("MpcControllerParams.yield_speed_drop", self.yield_speed_drop, "m/s")
         require_in_range(
@@ -134,6 +161,7 @@ class MpcVehicle:
         prediction: SocialForceParams | None = None,
         fault_injection: str | None = None,
         solver: str = "fast",
+        belief: BeliefParams | None = None,
     ) -> None:
         """Build the MPC once for the scenario's number of pedestrians.
 
@@ -149,6 +177,7 @@ class MpcVehicle:
             fault_injection: ``"status"`` or ``"nan"`` makes every solve fail (tests).
             solver: ``"fast"`` (SQP, built once, warm-started) or ``"reference"`` (the same
                 problem as a plain ``casadi.Opti`` + Ipopt, for the benchmark).
+            belief: noise model and priors of the behaviour belief.
         """
         if kind not in KINDS:
             raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
@@ -171,6 +200,17 @@ class MpcVehicle:
         self.overrides = 0
         self.last_solution: MpcSolution | None = None
         self._plan: MpcSolution | None = None
+        noise = scenario.observation_noise.velocity_std
+        belief = belief or BeliefParams()
+        belief = dataclasses.replace(belief, observation_std=max(belief.observation_std, noise))
+        self._belief = PedestrianBelief(
+            scenario.n_pedestrians, scenario.dt, belief, stop_line=self.prediction.wait_distance
+        )
+
+    @property
+    def belief(self) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+        """The current belief: hypothesis names and read-only ``(N, 3)`` probabilities."""
+        return HYPOTHESES, self._belief.probabilities
 
     @classmethod
     def from_scenario(
@@ -202,24 +242,32 @@ class MpcVehicle:
         self.last_solution = None
         self._plan = None
         self.solve_times = []
+        self._belief.reset()
 
     # -- inputs -----------------------------------------------------------------------
 
     def lowered(
         self, zones: NDArray[np.int64], intention: NDArray[np.float64],
-        pedestrians: NDArray[np.float64],
+        pedestrians: NDArray[np.float64], belief: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``w3`` scale and ``d_min`` [m] per pedestrian after eq. (7)-(8).
 
-        Lowered are the pedestrians in the near zone who wait: their speed towards
-        the road is at most ``lowering_max_speed``.
+        Lowered are the pedestrians in the near zone who wait: decelerating at
+        ``pedestrian_stop_deceleration`` they would reach the road edge no faster than
+        ``lowering_max_speed``, and the belief ``(N, 3)`` (if given) puts at least
+        ``waiting_belief`` on the waiting hypothesis.
         """
         n = zones.shape[0]
-        if not self.controller.intention_lowering:
+        c = self.controller
+        if not c.intention_lowering:
             return np.ones(n), np.full(n, self.params.d_min)
-        factor = np.maximum(intention, self.controller.min_lowered_intention)
+        factor = np.maximum(intention, c.min_lowered_intention)
         towards_road = -np.sign(pedestrians[:, 1]) * pedestrians[:, 3]  # [m/s]
-        waiting = (zones == Zone.NEAR) & (towards_road <= self.controller.lowering_max_speed)
+        gap = np.maximum(np.abs(pedestrians[:, 1]) - self.scenario.zones.road_half_width, 0.0)
+        can_stop = np.sqrt(c.lowering_max_speed**2 + 2.0 * c.pedestrian_stop_deceleration * gap)
+        waiting = (zones == Zone.NEAR) & (towards_road <= can_stop)
+        if belief is not None:
+            waiting &= belief[:, WAITING] >= self.controller.waiting_belief
         scale = np.where(waiting, factor, 1.0)
         floor = min(self.controller.lowered_distance_floor, self.params.d_min)
         return scale, np.maximum(self.params.d_min * scale, floor)
@@ -249,19 +297,51 @@ class MpcVehicle:
         path = predict_positions(state, vehicle, p, self.params.dt, self.params.horizon_steps)
         return np.ascontiguousarray(np.swapaxes(path, 0, 1))
 
+    def interactive_velocity(
+        self, x: float, speed: float, pedestrians: NDArray[np.float64],
+        predicted: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """``(N, 2)`` velocity [m/s] the MPC's own pedestrian model predicts for the next step.
+
+        Implicit: the first step of the social-force prediction; explicit: the sigmoid
+        of eq. (1)-(2) with the vehicle keeping its speed (``vx`` kept).
+        """
+        if predicted is not None:
+            return (predicted[:, 1, :] - predicted[:, 0, :]) / self.params.dt
+        prm = self.params
+        ttc = (pedestrians[:, 0] - x) / math.hypot(speed, prm.ttc_speed_eps) + (
+            pedestrians[:, 1] / prm.ped_v_ref
+        )
+        vy = prm.ped_v_ref / (1.0 + np.exp(-(ttc - prm.ped_character)))
+        return np.column_stack([pedestrians[:, 2], vy])
+
     def inputs(self, observation: Mapping[str, Any]) -> PedestrianInputs:
-        """The MPC's pedestrian inputs for this observation."""
+        """The MPC's pedestrian inputs for this observation (updates the belief)."""
         x, speed, _ = observation["vehicle"].tolist()
         pedestrians = observation["pedestrians"]
         intention = observation["intention"]
-        scale, d_min = self.lowered(observation["zones"], intention, pedestrians)
         predicted = (
             self.sfm_prediction(x, speed, pedestrians, intention)
             if self.kind == "implicit" else None
         )
+        belief = self._belief.update(
+            pedestrians[:, 0:2], pedestrians[:, 2:4], intention,
+            self.interactive_velocity(x, speed, pedestrians, predicted),
+            observation.get("decision"),
+        )
+        scale, d_min = self.lowered(observation["zones"], intention, pedestrians, belief)
+        contingency: dict[str, Any] = {}
+        if self.problem.mixed:
+            p_nr = belief[:, NON_REACTIVE]
+            plausible = p_nr >= self.controller.plausible_belief
+            contingency = {
+                "d_min_contingency": np.where(plausible, d_min, 0.0),
+                "contingency_weight": float(p_nr[plausible].max()) if plausible.any() else 0.0,
+            }
         return PedestrianInputs(
             x=pedestrians[:, 0], y=pedestrians[:, 1], vy=pedestrians[:, 3],
             vx=pedestrians[:, 2], w3_scale=scale, d_min=d_min, predicted=predicted,
+            **contingency,
         )
 
     # -- decision ---------------------------------------------------------------------
