@@ -267,7 +267,11 @@ class MpcVehicle:
         can_stop = np.sqrt(c.lowering_max_speed**2 + 2.0 * c.pedestrian_stop_deceleration * gap)
         waiting = (zones == Zone.NEAR) & (towards_road <= can_stop)
         if belief is not None:
-            waiting &= belief[:, WAITING] >= self.controller.waiting_belief
+            waiting &= belief[:, WAITING] >= c.waiting_belief
+            # motion beats the signal: the intention of eq. (7)-(8) is capped by the belief
+            # that the pedestrian keeps waiting (1 - P(waiting))
+            factor = np.maximum(np.minimum(factor, 1.0 - belief[:, WAITING]),
+                                c.min_lowered_intention)
         scale = np.where(waiting, factor, 1.0)
         floor = min(self.controller.lowered_distance_floor, self.params.d_min)
         return scale, np.maximum(self.params.d_min * scale, floor)

@@ -1137,6 +1137,12 @@ class MpcProblem(_ProblemBase):
                 buf.args[2 + i][:] = b  # lbx, ubx, lbg, ubg (only the input floor changes)
         self._set_input_floor(self._input_floor)
 
+    def _linear_hessian(self, select: FloatArray, lv: FloatArray) -> FloatArray:
+        """Gauss-Newton Hessian 2 (w1 S^T S + w2 (Lv S)^T (Lv S)) of a branch's linear terms."""
+        prm = self.params
+        speeds = lv @ select
+        return 2.0 * (prm.w_acc * select.T @ select + prm.w_speed * speeds.T @ speeds)
+
     def _set_input_floor(self, floor: float) -> None:
         """Lower bound of every input [m/s^2] in the following solves."""
         self._input_floor = floor
@@ -1156,14 +1162,26 @@ class MpcProblem(_ProblemBase):
         w = u if s is None else ca.vertcat(u, s)
         nw = w.numel()
         # Gauss-Newton Hessian of the sum of squares: 2 J^T J (+ 2 w_l2 I on s); the
-        # linear residuals' part is constant unless the branch weights scale it (mixed)
+        # linear residuals' part is constant per branch, scaled by the branch weights (mixed)
         wm = ca.MX.sym("x", nw)
         pm = ca.MX.sym("p", self._np)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", g.numel())
-        jr = ca.Function("mpc_jr", [u, p], [ca.jacobian(ca.vertcat(*m["r_lin"], *m["r_dist"]), u)])
-        jrm = jr(wm[:nu], pm)
-        h = lf * 2.0 * ca.mtimes(jrm.T, jrm)
+        n = self._n
+        lv = prm.dt * np.tril(np.ones((n, n)))  # v(1..N) - v0 = Lv u
+        nominal = np.eye(n, nu)  # selects u(0..N-1) from the inputs
+        h_uu: Any = ca.DM(self._linear_hessian(nominal, lv))
+        if self.mixed:  # the branches' linear parts, weighted by the belief parameters
+            branch = np.zeros((n, nu))
+            for i in range(n):
+                branch[i, i if i < self._shared else n + i - self._shared] = 1.0
+            h_uu = pm[self._np - 2] * h_uu + pm[self._np - 1] * ca.DM(
+                self._linear_hessian(branch, lv))
+        if m["r_dist"]:
+            jd = ca.Function("mpc_jd", [u, p], [ca.jacobian(ca.vertcat(*m["r_dist"]), u)])
+            jdm = jd(wm[:nu], pm)
+            h_uu = h_uu + 2.0 * ca.mtimes(jdm.T, jdm)
+        h = lf * h_uu
         if s is not None:
             h = ca.diagcat(h, lf * ca.DM(2.0 * prm.slack_l2_weight * np.eye(ns)))
         hess = ca.Function(
