@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from negotiation.agents.belief import (
     HYPOTHESES,
+    INTERACTIVE,
     NON_REACTIVE,
     WAITING,
     BeliefParams,
@@ -75,8 +76,11 @@ class MpcControllerParams:
     # intention it signals; motion beats the signal
     lowering_max_speed: float = 0.3
     pedestrian_stop_deceleration: float = 1.0  # [m/s^2] a pedestrian's plausible stop
-    # [-] lowering also needs the belief's P(waiting) to reach this
+    # [-] lowering also needs the belief's P(waiting) to reach this; a pedestrian lowered
+    # on the last step stays lowered while it is at least ``waiting_release`` (hysteresis:
+    # a plan that passes a waiting pedestrian does not lose its d_min halfway)
     waiting_belief: float = 0.5
+    waiting_release: float = 0.3
     # [-] mixed: a pedestrian keeps its contingency branch constraint while P(non-reactive)
     # is at least this (the belief's floor is 0.02: below 0.1 the hypothesis is implausible)
     plausible_belief: float = 0.1
@@ -100,6 +104,10 @@ class MpcControllerParams:
                 f"{self.lowering_max_speed!r}"
             )
         require_in_range("MpcControllerParams.waiting_belief", self.waiting_belief, 0.0, 1.0, "-")
+        require_in_range(
+            "MpcControllerParams.waiting_release", self.waiting_release, 0.0,
+            self.waiting_belief, "-",
+        )
         require_positive(
             "MpcControllerParams.pedestrian_stop_deceleration", self.pedestrian_stop_deceleration,
             "m/s^2",
@@ -203,6 +211,8 @@ class MpcVehicle:
         noise = scenario.observation_noise.velocity_std
         belief = belief or BeliefParams()
         belief = dataclasses.replace(belief, observation_std=max(belief.observation_std, noise))
+        self._interactive_path: NDArray[np.float64] | None = None
+        self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
         self._belief = PedestrianBelief(
             scenario.n_pedestrians, scenario.dt, belief, stop_line=self.prediction.wait_distance
         )
@@ -243,6 +253,7 @@ class MpcVehicle:
         self._plan = None
         self.solve_times = []
         self._belief.reset()
+        self._lowered[:] = False
 
     # -- inputs -----------------------------------------------------------------------
 
@@ -267,14 +278,31 @@ class MpcVehicle:
         can_stop = np.sqrt(c.lowering_max_speed**2 + 2.0 * c.pedestrian_stop_deceleration * gap)
         waiting = (zones == Zone.NEAR) & (towards_road <= can_stop)
         if belief is not None:
-            waiting &= belief[:, WAITING] >= c.waiting_belief
+            p_wait = self.waiting_probability(belief)
+            threshold = np.where(self._lowered, c.waiting_release, c.waiting_belief)
+            waiting &= p_wait >= threshold
+            self._lowered = waiting
             # motion beats the signal: the intention of eq. (7)-(8) is capped by the belief
             # that the pedestrian keeps waiting (1 - P(waiting))
-            factor = np.maximum(np.minimum(factor, 1.0 - belief[:, WAITING]),
-                                c.min_lowered_intention)
+            factor = np.maximum(np.minimum(factor, 1.0 - p_wait), c.min_lowered_intention)
         scale = np.where(waiting, factor, 1.0)
         floor = min(self.controller.lowered_distance_floor, self.params.d_min)
         return scale, np.maximum(self.params.d_min * scale, floor)
+
+    def waiting_probability(self, belief: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N,)`` belief that each pedestrian stays off the road for now.
+
+        P(waiting), plus P(interactive) where the interactive model's own prediction
+        (the implicit MPC's social-force path) keeps the pedestrian off the road.
+        """
+        p_wait = belief[:, WAITING].copy()
+        if self._interactive_path is not None:
+            off_road = (
+                np.abs(self._interactive_path[:, :, 1]).min(axis=1)
+                >= self.scenario.zones.road_half_width
+            )
+            p_wait += np.where(off_road, belief[:, INTERACTIVE], 0.0)
+        return p_wait
 
     def sfm_prediction(
         self, x: float, speed: float, pedestrians: NDArray[np.float64],
@@ -328,6 +356,7 @@ class MpcVehicle:
             self.sfm_prediction(x, speed, pedestrians, intention)
             if self.kind == "implicit" else None
         )
+        self._interactive_path = predicted
         belief = self._belief.update(
             pedestrians[:, 0:2], pedestrians[:, 2:4], intention,
             self.interactive_velocity(x, speed, pedestrians, predicted),
