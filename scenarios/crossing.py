@@ -59,12 +59,10 @@ def paper_mixed() -> Scenario:
         # lower the intention only of pedestrians who wait (a walker may not be rational);
         # tuned: negotiation tune --controller NAME --scenario paper-mixed --trials 50 --seed 0
         controller_overrides={
-            "explicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3,
-                             "w_acc": 0.06750701016929873, "w_speed": 71.63306553725988,
-                             "w_dist": 5.920013357919838},
-            "implicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3,
-                             "w_acc": 51.0198964584343, "w_speed": 19.767833642831267,
-                             "w_dist": 899.4729828145413},
+            "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
+                             "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884},
+            "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
+                             "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438},
             "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
                            "medium_intention": 0.025071179278694886,
                            "stop_gain": 3.243823443301982},

@@ -212,6 +212,7 @@ class MpcVehicle:
         belief = belief or BeliefParams()
         belief = dataclasses.replace(belief, observation_std=max(belief.observation_std, noise))
         self._interactive_path: NDArray[np.float64] | None = None
+        self._pass_steps = np.zeros(scenario.n_pedestrians)
         self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
         self._belief = PedestrianBelief(
             scenario.n_pedestrians, scenario.dt, belief, stop_line=self.prediction.wait_distance
@@ -293,14 +294,15 @@ class MpcVehicle:
         """``(N,)`` belief that each pedestrian stays off the road for now.
 
         P(waiting), plus P(interactive) where the interactive model's own prediction
-        (the implicit MPC's social-force path) keeps the pedestrian off the road.
+        (the implicit MPC's social-force path) keeps the pedestrian off the road until
+        the vehicle, at its current speed, has passed it.
         """
         p_wait = belief[:, WAITING].copy()
-        if self._interactive_path is not None:
-            off_road = (
-                np.abs(self._interactive_path[:, :, 1]).min(axis=1)
-                >= self.scenario.zones.road_half_width
-            )
+        path = self._interactive_path
+        if path is not None:
+            steps = np.arange(path.shape[1])[None, :]
+            on_road = np.abs(path[:, :, 1]) < self.scenario.zones.road_half_width
+            off_road = ~(on_road & (steps <= self._pass_steps[:, None])).any(axis=1)
             p_wait += np.where(off_road, belief[:, INTERACTIVE], 0.0)
         return p_wait
 
@@ -357,6 +359,10 @@ class MpcVehicle:
             if self.kind == "implicit" else None
         )
         self._interactive_path = predicted
+        # [steps] until the vehicle's rear passes each pedestrian at the current speed
+        behind = pedestrians[:, 0] + self.scenario.pedestrian.radius - x + (
+            self.scenario.vehicle.half_length)
+        self._pass_steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.params.dt)
         belief = self._belief.update(
             pedestrians[:, 0:2], pedestrians[:, 2:4], intention,
             self.interactive_velocity(x, speed, pedestrians, predicted),
