@@ -4,12 +4,19 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from negotiation.scenarios.base import InitialState, InitialStateDistribution, Scenario
+from negotiation.scenarios.base import (
+    InitialState,
+    InitialStateDistribution,
+    ObservationNoise,
+    Scenario,
+)
 from negotiation.scenarios.crossing import (
     crossing,
     crossing_deterministic,
     paper_mixed,
+    paper_mixed_noisy,
     paper_sfm,
+    paper_sfm_noisy,
 )
 
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
@@ -17,6 +24,8 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "crossing-deterministic": crossing_deterministic,
     "paper-sfm": paper_sfm,
     "paper-mixed": paper_mixed,
+    "paper-sfm-noisy": paper_sfm_noisy,
+    "paper-mixed-noisy": paper_mixed_noisy,
 }
 """Scenario name -> factory."""
 
@@ -35,6 +44,7 @@ __all__ = [
     "SCENARIOS",
     "InitialState",
     "InitialStateDistribution",
+    "ObservationNoise",
     "Scenario",
     "get_scenario",
 ]

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from negotiation.scenarios.base import InitialStateDistribution, Scenario
+import dataclasses
+
+from negotiation.scenarios.base import InitialStateDistribution, ObservationNoise, Scenario
+
+SENSOR_NOISE = ObservationNoise(position_std=0.05, velocity_std=0.05)
+"""The noise of the ``-noisy`` variants: 0.05 m on positions, 0.05 m/s on velocities."""
 
 
 def crossing() -> Scenario:
@@ -68,3 +73,21 @@ def paper_mixed() -> Scenario:
                            "stop_gain": 3.243823443301982},
         },
     )
+
+
+def with_sensor_noise(scenario: Scenario) -> Scenario:
+    """``scenario`` with :data:`SENSOR_NOISE` on the observed pedestrians, named ``<name>-noisy``."""
+    return dataclasses.replace(
+        scenario, name=f"{scenario.name}-noisy", observation_noise=SENSOR_NOISE,
+        description=f"{scenario.description} Observed pedestrians: sensor noise.",
+    )
+
+
+def paper_sfm_noisy() -> Scenario:
+    """Table I with sensor noise on the observed pedestrian states."""
+    return with_sensor_noise(paper_sfm())
+
+
+def paper_mixed_noisy() -> Scenario:
+    """Table II with sensor noise on the observed pedestrian states."""
+    return with_sensor_noise(paper_mixed())

@@ -255,6 +255,9 @@ class MpcSolution:
         min_distance_m: smallest predicted centre distance [m] (inf if K = 0).
         decision_open: whether the yield/go multistart was active.
         dt: step [s].
+        contingency_states: (N+1, 2) [x [m], v [m/s]] of the contingency branch
+            (``mixed``: it shares the first ``contingency_shared_steps`` inputs and
+            keeps its d_min from the constant-velocity prediction), else None.
     """
 
     accelerations: FloatArray
@@ -274,6 +277,7 @@ class MpcSolution:
     min_distance_m: float = math.inf
     decision_open: bool = False
     dt: float = 0.1
+    contingency_states: FloatArray | None = None
 
 
 def shifted(previous: MpcSolution) -> MpcSolution:
@@ -321,6 +325,8 @@ def shifted(previous: MpcSolution) -> MpcSolution:
         min_distance_m=previous.min_distance_m,
         decision_open=previous.decision_open,
         dt=previous.dt,
+        contingency_states=None if previous.contingency_states is None else _frozen(
+            np.vstack([previous.contingency_states[1:], previous.contingency_states[-1:]])),
     )
 
 
@@ -1021,7 +1027,7 @@ class _ProblemBase:
             shown = finite[-1] if finite else None
         w_u = shown.w[: self._nu] if shown is not None else np.zeros(self._nu)
         u = w_u[:n]
-        xs, vs, ys, _, xc, _ = self._traj(w_u, p)
+        xs, vs, ys, _, xc, vc = self._traj(w_u, p)
         lp = self._last_pack
         ped = np.zeros((k_n, n + 1, 2))
         py_out: FloatArray | None = None
@@ -1064,6 +1070,7 @@ class _ProblemBase:
             min_distance_m=dmin_all,
             decision_open=ctx.open,
             dt=self.params.dt,
+            contingency_states=_readonly(np.column_stack([xc, vc])) if self.mixed else None,
         )
 
     def evaluate_cost(

@@ -1,0 +1,90 @@
+"""The contingency branch of the mixed MPC, the comfort bound and the Ipopt reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from negotiation.agents.mpc.problem import (
+    MpcParams,
+    MpcProblem,
+    PedestrianInputs,
+    ReferenceOptiProblem,
+)
+
+PRM = MpcParams()
+N = PRM.horizon_steps
+TOL = 1e-3
+
+
+def walker(d_min_c: float, weight: float = 0.5) -> PedestrianInputs:
+    # interactive (sigmoid) pedestrian at the kerb; its constant-velocity prediction crosses
+    return PedestrianInputs.single(
+        0.0, -3.0, 1.4, d_min_contingency=d_min_c, contingency_weight=weight
+    )
+
+
+def branch_distance(sol, x_ped: float, y0: float, vy: float) -> float:  # type: ignore[no-untyped-def]
+    t = np.arange(N + 1) * PRM.dt
+    assert sol.contingency_states is not None
+    return float(np.hypot(sol.contingency_states[1:, 0] - x_ped, y0 + vy * t[1:]).min())
+
+
+@pytest.mark.parametrize("kind", ["explicit", "implicit"])
+def test_the_branch_shares_the_first_input_and_keeps_its_distance(kind: str) -> None:
+    problem = MpcProblem(PRM, kind, 1, mixed=True)
+    t = np.arange(N + 1) * PRM.dt
+    pred = np.stack([np.zeros(N + 1), -3.0 + 0.2 * t], axis=-1)  # the model: it slows down
+    inputs = PedestrianInputs.single(0.0, -3.0, 1.4, predicted=pred if kind == "implicit" else None,
+                                     d_min_contingency=PRM.d_min, contingency_weight=0.3)
+    sol = problem.solve(-10.0, 6.0, inputs)
+    assert sol.success and not sol.soft, sol.status
+    assert sol.contingency_states is not None
+    # shared first input: both branches reach the same state after one step
+    assert sol.contingency_states[1] == pytest.approx(sol.vehicle_states[1], abs=1e-9)
+    assert branch_distance(sol, 0.0, -3.0, 1.4) >= PRM.d_min - TOL
+    assert sol.accelerations.min() >= PRM.a_min - 1e-6
+
+
+def test_an_implausible_hypothesis_does_not_constrain_the_plan() -> None:
+    problem = MpcProblem(PRM, "explicit", 1, mixed=True)
+    off = problem.solve(-10.0, 6.0, walker(0.0, 0.0))
+    problem.reset()
+    on = problem.solve(-10.0, 6.0, walker(PRM.d_min, 0.9))
+    assert off.success and on.success
+    assert branch_distance(off, 0.0, -3.0, 1.4) < PRM.d_min  # the branch ignores the walker
+    assert branch_distance(on, 0.0, -3.0, 1.4) >= PRM.d_min - TOL
+    # believing the walker more makes the committed first input more cautious
+    assert on.accelerations[0] < off.accelerations[0]
+
+
+def test_the_comfort_bound_holds_unless_only_full_braking_is_clean() -> None:
+    problem = MpcProblem(PRM, "explicit", 1)
+    easy = problem.solve(-20.0, 6.0, PedestrianInputs.single(0.0, -3.0, 1.4))
+    assert easy.success and easy.accelerations.min() >= PRM.comfort_bound - 1e-6
+    problem.reset()
+    # 6 m/s, a pedestrian standing in the lane 7.5 m ahead: 3 m/s^2 stops in 6 m, too late
+    hard = problem.solve(-7.5, 6.0, PedestrianInputs.single(0.0, 0.0, 0.0, v_ref=0.05))
+    assert hard.success and not hard.soft, hard.status
+    assert hard.accelerations.min() < PRM.comfort_bound - 0.5
+
+
+def test_comfort_bound_is_capped_by_full_braking() -> None:
+    assert MpcParams(a_min=-2.0).comfort_bound == -2.0
+    with pytest.raises(ValueError, match=r"MpcParams.contingency_min_weight must lie in"):
+        MpcParams(contingency_min_weight=0.7)
+
+
+def test_the_contingency_weight_must_be_a_probability() -> None:
+    problem = MpcProblem(PRM, "explicit", 1, mixed=True)
+    with pytest.raises(ValueError, match=r"contingency_weight=1.5 is outside the allowed range"):
+        problem.solve(-10.0, 6.0, walker(PRM.d_min, 1.5))
+
+
+def test_reference_solves_the_same_mixed_problem() -> None:
+    fast = MpcProblem(PRM, "explicit", 1, mixed=True)
+    ref = ReferenceOptiProblem(PRM, "explicit", 1, mixed=True)
+    a = fast.solve(-10.0, 6.0, walker(PRM.d_min, 0.5))
+    b = ref.solve(-10.0, 6.0, walker(PRM.d_min, 0.5))
+    assert a.success and b.success
+    assert a.cost == pytest.approx(b.cost, rel=0.02)
