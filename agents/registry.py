@@ -61,15 +61,19 @@ evaluation)."""
 
 TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     "cruise": {"gain": (0.1, 5.0, True)},
+    # MPC weights bounded so that w_speed / w_acc <= 20: with a ratio ~1000 the Gauss-Newton
+    # SQP stops converging on the yield branch (issue 11); the comfort bound is searched too
     "explicit-mpc": {
-        "w_acc": (0.01, 100.0, True),
-        "w_speed": (0.01, 100.0, True),
-        "w_dist": (1.0, 1e4, True),
+        "w_acc": (0.05, 10.0, True),
+        "w_speed": (0.01, 1.0, True),
+        "w_dist": (1.0, 1e3, True),
+        "a_comfort": (-4.5, -1.5, False),
     },
     "implicit-mpc": {
-        "w_acc": (0.01, 100.0, True),
-        "w_speed": (0.01, 100.0, True),
-        "w_dist": (1.0, 1e4, True),
+        "w_acc": (0.05, 10.0, True),
+        "w_speed": (0.01, 1.0, True),
+        "w_dist": (1.0, 1e3, True),
+        "a_comfort": (-4.5, -1.5, False),
     },
     "rule-based": {
         "target_speed": (4.0, 10.0, False),
