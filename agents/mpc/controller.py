@@ -207,6 +207,7 @@ class MpcVehicle:
         self.fallbacks = 0
         self.overrides = 0
         self.last_solution: MpcSolution | None = None
+        self.last_inputs: PedestrianInputs | None = None  # what the last solve was given
         self._plan: MpcSolution | None = None
         noise = scenario.observation_noise.velocity_std
         belief = belief or BeliefParams()
@@ -251,6 +252,7 @@ class MpcVehicle:
         self.fallbacks = 0
         self.overrides = 0
         self.last_solution = None
+        self.last_inputs = None
         self._plan = None
         self.solve_times = []
         self._belief.reset()
@@ -390,7 +392,8 @@ class MpcVehicle:
         x, speed, _ = observation["vehicle"].tolist()
         lo, hi = self.params.v_init_range
         try:
-            solution = self.problem.solve(x, min(max(speed, lo), hi), self.inputs(observation))
+            self.last_inputs = self.inputs(observation)
+            solution = self.problem.solve(x, min(max(speed, lo), hi), self.last_inputs)
         except ValueError:
             solution = None  # inputs the problem cannot take: treated as a failed solve
         self.last_solution = solution

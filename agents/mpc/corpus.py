@@ -1,0 +1,209 @@
+"""A regression corpus of hard MPC states: logged from closed loops, each with an Ipopt solution.
+
+Hard states are the steps on which the yield/go decision is open and the vehicle is
+slow or a pedestrian is close to the kerb (waiting pedestrians, an active yield
+branch, a contingency branch): where the fast solver used to fail. Each state
+stores the problem (kind, mixed, the weights in force, the vehicle state and the
+MPC's pedestrian inputs) and the cost and cleanliness of the Ipopt reference
+solved from cold. :func:`check` solves every state with the fast solver from cold
+(reset, the same multistart) and reports the share of Ipopt-feasible states on
+which it reaches a clean plan of no higher cost (``cost_tolerance``).
+
+Regenerate the shipped file with ``python -m negotiation.agents.mpc.corpus OUT``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs, ReferenceOptiProblem
+
+_ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contingency")
+
+
+@dataclass(frozen=True, slots=True)
+class CorpusConfig:
+    """Which closed loops are logged and which of their steps are kept."""
+
+    runs: int = 30  # [-] episodes per (scenario, kind)
+    seed: int = 2000  # [-] base seed: disjoint from evaluation (0, 1) and tuning (1000)
+    slow_speed: float = 3.0  # [m/s] a step is hard if the vehicle is slower than this ...
+    kerb_distance: float = 2.6  # [m] ... or a pedestrian is this close to the vehicle's path
+    every: int = 2  # [-] keep every this-many hard steps of an episode
+    cost_tolerance: float = 0.01  # [-] relative cost above Ipopt's still counted as the same
+
+    def __post_init__(self) -> None:
+        for name in ("runs", "every"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"CorpusConfig.{name} must be an integer >= 1, got {value!r}")
+        for name in ("slow_speed", "kerb_distance", "cost_tolerance"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"CorpusConfig.{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class CorpusResult:
+    """The fast solver on a corpus."""
+
+    states: int  # [-] all states
+    feasible: int  # [-] states on which Ipopt found a clean plan
+    converged: int  # [-] feasible states with a clean fast plan of no higher cost
+    worst_gap: float  # [-] largest relative cost gap (fast - Ipopt) / |Ipopt| over feasible ones
+    failures: list[int]  # indices of the feasible states the fast solver missed
+
+    @property
+    def share(self) -> float:
+        """Converged share of the feasible states [-]."""
+        return self.converged / self.feasible if self.feasible else 1.0
+
+
+def _inputs_to_json(inputs: PedestrianInputs) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in _ARRAYS:
+        value = getattr(inputs, name)
+        if value is not None:
+            out[name] = np.asarray(value, dtype=float).tolist()
+    if inputs.contingency_weight is not None:
+        out["contingency_weight"] = float(inputs.contingency_weight)
+    return out
+
+
+def _inputs_from_json(data: Mapping[str, Any]) -> PedestrianInputs:
+    return PedestrianInputs(**{k: (v if k == "contingency_weight" else np.asarray(v))
+                               for k, v in data.items()})
+
+
+def collect(scenario_names: Sequence[str], kinds: Sequence[str],
+            config: CorpusConfig | None = None) -> list[dict[str, Any]]:
+    """Log hard states of closed loops and solve each with the Ipopt reference from cold."""
+    from negotiation.actions import VEHICLE
+    from negotiation.agents.registry import pedestrian_factory
+    from negotiation.env import SharedSpaceEnv
+    from negotiation.evaluation import episode_seed
+    from negotiation.scenarios import get_scenario
+
+    cfg = config or CorpusConfig()
+    states: list[dict[str, Any]] = []
+    for scenario_name in scenario_names:
+        scenario = get_scenario(scenario_name)
+        for kind in kinds:
+            vehicle = MpcVehicle.from_scenario(scenario, kind)
+            overrides = scenario.overrides_for(f"{kind}-mpc")
+            weights = {k: overrides[k] for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
+                       if k in overrides}
+            reference = ReferenceOptiProblem(
+                vehicle.params, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
+            env = SharedSpaceEnv(scenario)
+            policy = pedestrian_factory(scenario.pedestrian_model)
+            for run in range(cfg.runs):
+                seed = episode_seed(cfg.seed, run)
+                observations, _ = env.reset(seed=seed)
+                vehicle.reset(seed)
+                walkers = {n: policy(n, scenario) for n in env.pedestrian_agents}
+                for offset, walker in enumerate(walkers.values(), start=1):
+                    walker.reset(seed + offset)
+                hard_steps = 0
+                while env.agents:
+                    obs = observations[VEHICLE]
+                    x, speed, _ = obs["vehicle"].tolist()
+                    near = float(np.abs(obs["pedestrians"][:, 1]).min())
+                    action = vehicle.act(obs)
+                    solution, inputs = vehicle.last_solution, vehicle.last_inputs
+                    hard = solution is not None and inputs is not None and solution.decision_open and (
+                        speed < cfg.slow_speed or near < cfg.kerb_distance)
+                    if hard:
+                        hard_steps += 1
+                        if hard_steps % cfg.every == 0:
+                            reference.reset()
+                            lo, hi = vehicle.params.v_init_range
+                            v0 = min(max(speed, lo), hi)
+                            ref = reference.solve(x, v0, inputs)
+                            states.append({
+                                "scenario": scenario_name, "kind": kind,
+                                "mixed": vehicle.problem.mixed, "weights": weights,
+                                "x": x, "v": v0, "inputs": _inputs_to_json(inputs),
+                                "ipopt_cost": ref.cost, "ipopt_clean": bool(
+                                    ref.success and not ref.soft),
+                            })
+                    actions = {VEHICLE: action}
+                    for name, walker in walkers.items():
+                        if name in env.agents:
+                            actions[name] = walker.act(observations[name])
+                    observations, *_ = env.step(actions)
+    return states
+
+
+def check(states: Sequence[Mapping[str, Any]], config: CorpusConfig | None = None
+          ) -> CorpusResult:
+    """Solve every state with the fast solver from cold; compare with the stored Ipopt cost."""
+    from negotiation.scenarios import get_scenario
+
+    cfg = config or CorpusConfig()
+    problems: dict[tuple[Any, ...], MpcProblem] = {}
+    feasible = converged = 0
+    worst = 0.0
+    failures: list[int] = []
+    for i, state in enumerate(states):
+        scenario = get_scenario(str(state["scenario"]))
+        key = (state["scenario"], state["kind"], state["mixed"],
+               tuple(sorted(state["weights"].items())))
+        if key not in problems:
+            params = mpc_params_for(scenario, dict(state["weights"]))
+            problems[key] = MpcProblem(params, str(state["kind"]), scenario.n_pedestrians,
+                                       mixed=bool(state["mixed"]))
+        problem = problems[key]
+        if not state["ipopt_clean"]:
+            continue
+        feasible += 1
+        problem.reset()
+        sol = problem.solve(float(state["x"]), float(state["v"]),
+                            _inputs_from_json(state["inputs"]))
+        ref = float(state["ipopt_cost"])
+        gap = (sol.cost - ref) / max(abs(ref), 1e-9)
+        if sol.success and not sol.soft and gap <= cfg.cost_tolerance:
+            converged += 1
+            worst = max(worst, gap)
+        else:
+            failures.append(i)
+    return CorpusResult(len(states), feasible, converged, worst, failures)
+
+
+def save(states: Sequence[Mapping[str, Any]], path: Path) -> None:
+    """Write the corpus as JSON."""
+    path.write_text(json.dumps({"version": 1, "states": list(states)}, indent=None) + "\n")
+
+
+def load(path: Path) -> list[dict[str, Any]]:
+    """Read a corpus written by :func:`save`."""
+    data = json.loads(path.read_text())
+    states: list[dict[str, Any]] = data["states"]
+    return states
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m negotiation.agents.mpc.corpus OUT``: collect, save, check, print."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 1:
+        print("usage: python -m negotiation.agents.mpc.corpus OUT.json", file=sys.stderr)
+        return 2
+    states = collect(["paper-mixed", "paper-sfm"], ["explicit", "implicit"])
+    save(states, Path(args[0]))
+    result = check(states)
+    print(json.dumps(dataclasses.asdict(result) | {"share": result.share}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
