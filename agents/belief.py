@@ -81,8 +81,11 @@ class PedestrianBelief:
         self, n_pedestrians: int, dt: float, params: BeliefParams | None = None,
         stop_line: float = 2.0,
     ) -> None:
-        """Belief for ``n_pedestrians``; ``dt`` [s] between updates; ``stop_line`` [m]:
-        distance from the vehicle's path (y = 0) at which a waiting pedestrian stands."""
+        """Belief for ``n_pedestrians``, updated every ``dt`` [s].
+
+        ``stop_line`` [m]: distance from the vehicle's path (y = 0) at which a waiting
+        pedestrian stands.
+        """
         if isinstance(n_pedestrians, bool) or not isinstance(n_pedestrians, int) or (
             n_pedestrians < 0
         ):

@@ -76,7 +76,7 @@ def paper_mixed() -> Scenario:
 
 
 def with_sensor_noise(scenario: Scenario) -> Scenario:
-    """``scenario`` with :data:`SENSOR_NOISE` on the observed pedestrians, named ``<name>-noisy``."""
+    """``scenario`` with :data:`SENSOR_NOISE` on the observed pedestrians, as ``<name>-noisy``."""
     return dataclasses.replace(
         scenario, name=f"{scenario.name}-noisy", observation_noise=SENSOR_NOISE,
         description=f"{scenario.description} Observed pedestrians: sensor noise.",

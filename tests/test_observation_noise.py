@@ -19,7 +19,7 @@ def views(noise: ObservationNoise, seed: int, steps: int = 5) -> list[tuple[np.n
     scenario = dataclasses.replace(get_scenario("crossing"), observation_noise=noise)
     env = SharedSpaceEnv(scenario)
     obs, _ = env.reset(seed=seed)
-    out = []
+    out: list[tuple[np.ndarray, ...]] = []
     for _ in range(steps):
         out.append((obs[VEHICLE]["pedestrians"].copy(), obs["pedestrian_0"]["self"].copy(),
                     np.concatenate([env.world.positions, env.world.velocities], axis=1)))

@@ -35,11 +35,11 @@ _ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contin
 class CorpusConfig:
     """Which closed loops are logged and which of their steps are kept."""
 
-    runs: int = 30  # [-] episodes per (scenario, kind)
+    runs: int = 6  # [-] episodes per (scenario, kind)
     seed: int = 2000  # [-] base seed: disjoint from evaluation (0, 1) and tuning (1000)
     slow_speed: float = 3.0  # [m/s] a step is hard if the vehicle is slower than this ...
     kerb_distance: float = 2.6  # [m] ... or a pedestrian is this close to the vehicle's path
-    every: int = 2  # [-] keep every this-many hard steps of an episode
+    every: int = 4  # [-] keep every this-many hard steps of an episode
     cost_tolerance: float = 0.01  # [-] relative cost above Ipopt's still counted as the same
 
     def __post_init__(self) -> None:
@@ -121,8 +121,10 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                     near = float(np.abs(obs["pedestrians"][:, 1]).min())
                     action = vehicle.act(obs)
                     solution, inputs = vehicle.last_solution, vehicle.last_inputs
-                    hard = solution is not None and inputs is not None and solution.decision_open and (
-                        speed < cfg.slow_speed or near < cfg.kerb_distance)
+                    hard = (
+                        solution is not None and inputs is not None and solution.decision_open
+                        and (speed < cfg.slow_speed or near < cfg.kerb_distance)
+                    )
                     if hard:
                         hard_steps += 1
                         if hard_steps % cfg.every == 0:
