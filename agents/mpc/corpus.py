@@ -4,8 +4,8 @@ Hard states are the steps on which the yield/go decision is open and the vehicle
 slow or a pedestrian is close to the kerb (waiting pedestrians, an active yield
 branch, a contingency branch): where the fast solver used to fail. Each state
 stores the problem (kind, mixed, the weights in force, the vehicle state and the
-MPC's pedestrian inputs) and the cost and cleanliness of the Ipopt reference
-solved from cold. :func:`check` solves every state with the fast solver from cold
+MPC's pedestrian inputs) and the plan cost (eq. 4-5, no slack term) and
+cleanliness of the Ipopt reference solved from cold. :func:`check` solves every state with the fast solver from cold
 (reset, the same multistart) and reports the share of Ipopt-feasible states on
 which it reaches a clean plan of no higher cost (``cost_tolerance``).
 
@@ -136,7 +136,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                                 "scenario": scenario_name, "kind": kind,
                                 "mixed": vehicle.problem.mixed, "weights": weights,
                                 "x": x, "v": v0, "inputs": _inputs_to_json(inputs),
-                                "ipopt_cost": ref.cost, "ipopt_clean": bool(
+                                "ipopt_cost": ref.plan_cost, "ipopt_clean": bool(
                                     ref.success and not ref.soft),
                             })
                     actions = {VEHICLE: action}
@@ -173,7 +173,7 @@ def check(states: Sequence[Mapping[str, Any]], config: CorpusConfig | None = Non
         sol = problem.solve(float(state["x"]), float(state["v"]),
                             _inputs_from_json(state["inputs"]))
         ref = float(state["ipopt_cost"])
-        gap = (sol.cost - ref) / max(abs(ref), 1e-9)
+        gap = (sol.plan_cost - ref) / max(abs(ref), 1e-9)
         if sol.success and not sol.soft and gap <= cfg.cost_tolerance:
             converged += 1
             worst = max(worst, gap)

@@ -143,12 +143,16 @@ class MpcParams:
     # [-]: least cost weight of the contingency branch, so its inputs stay well conditioned
     # when the non-reactive hypothesis is unlikely (the branch's weight is its belief)
     contingency_min_weight: float = 0.1
+    # the contingency branch's own inputs obey the comfort bound too (False: only a_min, so
+    # the branch is an emergency stop and binds later)
+    contingency_comfort: bool = True
 
     def __post_init__(self) -> None:
         """Check every field's type and range; raise ValueError on a bad one."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate"):
+            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate",
+                          "contingency_comfort"):
                 if not isinstance(value, bool):
                     raise ValueError(f"MpcParams.{f.name}={value!r} must be a bool")
                 continue

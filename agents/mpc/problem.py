@@ -86,6 +86,7 @@ __all__ = [
     "MpcProblem",
     "MpcSolution",
     "PedestrianInputs",
+    "ReferenceIpoptProblem",
     "ReferenceOptiProblem",
     "shifted",
     "simulate_pedestrian",
@@ -255,6 +256,8 @@ class MpcSolution:
         min_distance_m: smallest predicted centre distance [m] (inf if K = 0).
         decision_open: whether the yield/go multistart was active.
         dt: step [s].
+        plan_cost: objective of eq. (4)-(5) of the plan without the slack penalty
+            (the belief-weighted sum of both branches if mixed) [-].
         contingency_states: (N+1, 2) [x [m], v [m/s]] of the contingency branch
             (``mixed``: it shares the first ``contingency_shared_steps`` inputs and
             keeps its d_min from the constant-velocity prediction), else None.
@@ -278,6 +281,7 @@ class MpcSolution:
     decision_open: bool = False
     dt: float = 0.1
     contingency_states: FloatArray | None = None
+    plan_cost: float = math.inf
 
 
 def shifted(previous: MpcSolution) -> MpcSolution:
@@ -325,6 +329,7 @@ def shifted(previous: MpcSolution) -> MpcSolution:
         min_distance_m=previous.min_distance_m,
         decision_open=previous.decision_open,
         dt=previous.dt,
+        plan_cost=previous.plan_cost,
         contingency_states=None if previous.contingency_states is None else _frozen(
             np.vstack([previous.contingency_states[1:], previous.contingency_states[-1:]])),
     )
@@ -458,6 +463,7 @@ class _ProblemBase:
         self._input_floor = params.comfort_bound  # [m/s^2] lower input bound of this solve
         self._traj_fn = self._build_traj()
         self._traj_buf = _Buffered(self._traj_fn)
+        self._plan_cost_fn = self._build_plan_cost()
 
     # ----------------------------------------------------------- packing
     def _pack(self, x_veh: float, v_veh: float, peds: PedestrianInputs | None) -> FloatArray:
@@ -651,6 +657,13 @@ class _ProblemBase:
         vy = b.res[3].reshape(n1, k_n).T.copy()
         return b.res[0].copy(), b.res[1].copy(), y, vy, b.res[4].copy(), b.res[5].copy()
 
+    def _build_plan_cost(self) -> ca.Function:
+        """Function (u, p) -> objective of eq. (4)-(5) without slack."""
+        u = ca.SX.sym("u", self._nu)
+        p = ca.SX.sym("p", self._np)
+        _, f = self._constraints_and_cost(self._model(u, p), p, None)
+        return ca.Function("mpc_cost", [u, p], [f])
+
     def _build_traj(self) -> ca.Function:
         """Function (u, p) -> x (N+1), v (N+1), y and vy (K, N+1), heading coords."""
         u = ca.SX.sym("u", self._nu)
@@ -813,7 +826,7 @@ class _ProblemBase:
         v = v0 + dt * float(np.sum(u[: self._shared]))
         uc = np.zeros(self._nc)
         for j in range(self._nc):
-            a = max(self._input_floor, -max(v, 0.0) / dt)
+            a = max(self._floors()[-1], -max(v, 0.0) / dt)
             uc[j] = a
             v += dt * a
         return np.concatenate([u, uc])
@@ -836,6 +849,14 @@ class _ProblemBase:
     def _set_input_floor(self, floor: float) -> None:
         """Backend hook: lower bound of every input [m/s^2] in the following solves."""
         self._input_floor = floor
+
+    def _floors(self) -> FloatArray:
+        """(nu,) lower input bounds [m/s^2]: the floor; the contingency branch's own inputs
+        may brake fully unless ``contingency_comfort``."""
+        out = np.full(self._nu, self._input_floor)
+        if not self.params.contingency_comfort:
+            out[self._n :] = self.params.a_min
+        return out
 
     def _solve_staged(
         self, p: FloatArray, x0: float, v0: float, ctx: _Context
@@ -1071,6 +1092,7 @@ class _ProblemBase:
             decision_open=ctx.open,
             dt=self.params.dt,
             contingency_states=_readonly(np.column_stack([xc, vc])) if self.mixed else None,
+            plan_cost=float(self._plan_cost_fn(w_u, p)) if shown is not None else math.inf,
         )
 
     def evaluate_cost(
@@ -1084,14 +1106,8 @@ class _ProblemBase:
             v_veh: initial vehicle speed [m/s].
             pedestrians: pedestrian inputs as for ``solve``.
         """
-        if not hasattr(self, "_cost_fn"):
-            u = ca.SX.sym("u", self._nu)
-            p = ca.SX.sym("p", self._np)
-            m = self._model(u, p)
-            _, f = self._constraints_and_cost(m, p, None)
-            self._cost_fn = ca.Function("mpc_cost", [u, p], [f])
         p_num = self._pack(x_veh, v_veh, pedestrians)
-        return float(self._cost_fn(np.asarray(accelerations, dtype=float), p_num))
+        return float(self._plan_cost_fn(np.asarray(accelerations, dtype=float), p_num))
 
 
 def _finite_scalar(name: str, value: Any) -> float:
@@ -1154,7 +1170,7 @@ class MpcProblem(_ProblemBase):
         """Lower bound of every input [m/s^2] in the following solves."""
         self._input_floor = floor
         for buf in getattr(self, "_buffers", {}).values():
-            buf.args[2][: self._nu] = floor
+            buf.args[2][: self._nu] = self._floors()
 
     def _build_solver(self, mode: str) -> ca.Function:
         """Create the sqpmethod solver for slack layout ``mode``."""
@@ -1281,15 +1297,16 @@ class MpcProblem(_ProblemBase):
 # ---------------------------------------------------------------------------
 # reference: plain casadi.Opti + Ipopt
 # ---------------------------------------------------------------------------
-class ReferenceOptiProblem(_ProblemBase):
-    """Reference solver: the same NLP as a plain ``casadi.Opti`` + Ipopt.
+class ReferenceIpoptProblem(_ProblemBase):
+    """Reference solver: the same NLP solved by Ipopt (``casadi.nlpsol``), exact Hessian.
 
-    The same single-shooting model, constraints and cost as :class:`MpcProblem`
-    (one expression graph, built with MX), exact Hessian, Ipopt defaults (tol
-    1e-8), always with one slack per step on the distance constraint (same
-    optimum as the hard one when feasible, exact L1 penalty). It uses the same
-    initial guesses, comfort-bound relaxation and plan selection as
-    :class:`MpcProblem`, with a primal warm start only.
+    The same single-shooting SX graph, constraints and cost as :class:`MpcProblem`,
+    Ipopt defaults (tol 1e-8), always with one slack per step on the distance
+    constraint (same optimum as the hard one when feasible, exact L1 penalty). It
+    uses the same initial guesses, comfort-bound relaxation and plan selection as
+    :class:`MpcProblem`, with a primal warm start only. (Until issue 11 this was a
+    multiple-shooting ``casadi.Opti`` model; the same model through ``Opti`` with MX
+    took about 0.5 s per solve, ``nlpsol`` on the SX graph a few ms.)
     """
 
     def __init__(
@@ -1299,60 +1316,42 @@ class ReferenceOptiProblem(_ProblemBase):
         self._primary_mode = "step"
         self._has_step_fallback = False
         prm = self.params
-        opti = ca.Opti()
-        self._opti = opti
-        self._u = opti.variable(self._nu)
-        self._p = opti.parameter(self._np)
-        self._floor = opti.parameter()
         ns = self._n_slack["step"]
-        self._s = opti.variable(ns) if ns else None
-        m = self._model(self._u, self._p)
-        g, f = self._constraints_and_cost(m, self._p, self._s, "step")
-        _, _, lbg, ubg = self._bounds("step")
-        lower = np.isfinite(lbg)
-        upper = np.isfinite(ubg)
-        both = np.flatnonzero(lower & upper)
-        only_lower = np.flatnonzero(lower & ~upper)
-        if both.size:  # eq. (6d): speed bounds
-            opti.subject_to(opti.bounded(lbg[both], g[both.tolist()], ubg[both]))
-        if only_lower.size:  # eq. (6c), slacked
-            opti.subject_to(g[only_lower.tolist()] >= lbg[only_lower])
-        opti.subject_to(opti.bounded(self._floor, self._u, prm.a_max))  # eq. (6e)
-        if self._s is not None:
-            opti.subject_to(self._s >= 0)
-        opti.minimize(f)
-        opti.solver(
-            "ipopt",
-            {"print_time": False},
-            {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter},
+        u = ca.SX.sym("u", self._nu)
+        p = ca.SX.sym("p", self._np)
+        sl = ca.SX.sym("s", ns) if ns else None
+        g, f = self._constraints_and_cost(self._model(u, p), p, sl, "step")
+        w = u if sl is None else ca.vertcat(u, sl)
+        self._solver = ca.nlpsol(
+            "mpc_ipopt", "ipopt", {"x": w, "p": p, "f": f, "g": g},
+            {"print_time": False, "error_on_fail": False,
+             "ipopt": {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter}},
         )
+        self._lbx, self._ubx, self._lbg, self._ubg = self._bounds("step")
+        self._p_now = np.zeros(self._np)
         self._set_input_floor(self._input_floor)
 
     def _set_input_floor(self, floor: float) -> None:
         """Lower bound of every input [m/s^2] in the following solves."""
         self._input_floor = floor
-        self._opti.set_value(self._floor, floor)
+        if hasattr(self, "_lbx"):
+            self._lbx[: self._nu] = self._floors()
 
     def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
         """One Ipopt solve from ``guess`` (primal guess only; ``mode`` unused)."""
-        opti = self._opti
-        opti.set_initial(self._u, guess.u)
-        if self._s is not None:
-            opti.set_initial(self._s, 0.0)
-        sol = opti.solve_limited()
-        st = opti.stats()
-        u = np.atleast_1d(np.asarray(sol.value(self._u), dtype=float)).ravel()
-        s = (
-            np.atleast_1d(np.asarray(sol.value(self._s), dtype=float)).ravel()
-            if self._s is not None
-            else np.zeros(0)
-        )
-        cost = float(sol.value(opti.f))
+        x0 = np.zeros(self._lbx.size)
+        x0[: self._nu] = guess.u
+        out = self._solver(x0=x0, p=self._p_now, lbx=self._lbx, ubx=self._ubx,
+                           lbg=self._lbg, ubg=self._ubg)
+        st = self._solver.stats()
+        w = np.asarray(out["x"], dtype=float).ravel()
+        cost = float(out["f"])
         status = str(st.get("return_status", "unknown"))
-        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(u)))
+        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
+        s = w[self._nu :]
         return _Attempt(
             name=guess.name,
-            w=np.concatenate([u, s]),
+            w=w,
             cost=cost,
             ok=ok and math.isfinite(cost),
             status=status,
@@ -1361,8 +1360,12 @@ class ReferenceOptiProblem(_ProblemBase):
         )
 
     def _prepare(self, p: FloatArray) -> None:
-        """Set the Opti parameter vector."""
-        self._opti.set_value(self._p, p)
+        """Keep the parameter vector for this solve's attempts."""
+        self._p_now = p.copy()
+
+
+ReferenceOptiProblem = ReferenceIpoptProblem
+"""The reference's former name (it was a ``casadi.Opti`` model)."""
 
 
 def solve_reference_opti(
