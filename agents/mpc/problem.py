@@ -819,9 +819,16 @@ class _ProblemBase:
             self._simulate_inputs(x0, v0, policy, x_stop), v0))
 
     def _with_contingency(self, u: FloatArray, v0: float) -> FloatArray:
-        """Append the contingency branch's guess: after the shared inputs, stop at the floor."""
+        """Append the contingency branch's guess: after the shared inputs, stop at the floor.
+
+        With no plausible non-reactive pedestrian (every contingency d_min is 0) the branch
+        copies the nominal plan instead (a braking guess then led the SQP into a worse
+        local plan on 3 of 90 corpus states).
+        """
         if not self.mixed:
             return u
+        if not np.any(self._last_pack.get("d_min_c", np.zeros(0)) > 0.0):
+            return np.concatenate([u, u[self._shared :]])
         dt = self.params.dt
         v = v0 + dt * float(np.sum(u[: self._shared]))
         uc = np.zeros(self._nc)
