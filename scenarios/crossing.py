@@ -60,14 +60,18 @@ def paper_mixed() -> Scenario:
         description="Table II: per episode an SFM pedestrian or a constant-speed walker.",
         pedestrian_model="mixed",
         initial=InitialStateDistribution(constant_speed_probability=0.5),
-        # both MPCs add a constant-speed prediction of each pedestrian (paper Sec. IV-B), and
-        # lower the intention only of pedestrians who wait (a walker may not be rational);
-        # tuned: negotiation tune --controller NAME --scenario paper-mixed --trials 50 --seed 0
+        # both MPCs keep a contingency branch against a constant-speed prediction of each
+        # pedestrian the belief still holds plausibly non-reactive (paper Sec. IV-B). Weights:
+        # paper-sfm's (a 10-trial re-tune on paper-mixed training seeds did not beat them);
+        # comfort bound and an emergency-stop contingency chosen on training seeds (base 1000,
+        # 40 runs: explicit -4.95 -> -4.49, implicit -6.30 -> -6.20)
         controller_overrides={
             "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
-                             "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884},
+                             "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
+                             "a_comfort": -2.5, "contingency_comfort": False},
             "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
-                             "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438},
+                             "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438,
+                             "a_comfort": -2.5, "contingency_comfort": False},
             "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
                            "medium_intention": 0.025071179278694886,
                            "stop_gain": 3.243823443301982},
