@@ -151,8 +151,8 @@ def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> l
     """Closed-loop episodes of ``paper-sfm`` (and ``paper-mixed`` for the mixed variant).
 
     The explicit MPC runs with the default weights (``tuned``: the scenario's
-    shipped ones), once with the fast solver and once with the ``casadi.Opti`` +
-    Ipopt reference. Every
+    shipped ones), once with the fast solver and once with the Ipopt reference on
+    the same NLP (``ReferenceIpoptProblem``). Every
     configuration plays the same ``seeds`` episodes; the solve time is the wall
     time of the MPC's ``solve`` (all its multistart attempts) per step.
     """

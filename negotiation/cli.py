@@ -127,7 +127,7 @@ def _bench_mpc(args: argparse.Namespace) -> int:
                 f"{'met' if item['meets_median'] else 'MISSED'}, p99 target 5 ms "
                 f"{'met' if item['meets_p99'] else 'MISSED'}")
         if "speedup" in item:
-            line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 3x), "
+            line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 10x), "
                      f"mean J differs by {item['j_difference_percent']:.2f}% (target 2%)")
         print(line)
     return 0
