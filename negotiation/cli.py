@@ -239,7 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seeds", type=int, default=20, help="mpc: closed-loop episodes per "
                        "configuration (default: 20)")
     bench.add_argument("--no-reference", action="store_true",
-                       help="mpc: skip the casadi.Opti + Ipopt reference")
+                       help="mpc: skip the Ipopt reference")
     bench.add_argument("--tuned", action="store_true",
                        help="mpc: the scenarios' tuned weights instead of the defaults")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -184,7 +184,7 @@ class MpcVehicle:
             prediction: SFM parameters of the implicit MPC's pedestrian prediction.
             fault_injection: ``"status"`` or ``"nan"`` makes every solve fail (tests).
             solver: ``"fast"`` (SQP, built once, warm-started) or ``"reference"`` (the same
-                problem as a plain ``casadi.Opti`` + Ipopt, for the benchmark).
+                problem solved by Ipopt, for the benchmark).
             belief: noise model and priors of the behaviour belief.
         """
         if kind not in KINDS:

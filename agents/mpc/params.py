@@ -130,7 +130,7 @@ class MpcParams:
     # [steps]: after the heuristic opposite-class guess converged to the warm
     # plan's class (no distinct alternative), skip it for this many steps
     alt_retry_steps: int = 2
-    ref_max_iter: int = 3000  # Ipopt iteration cap of the Opti reference
+    ref_max_iter: int = 3000  # Ipopt iteration cap of the reference
     # --- comfort bound and contingency branch ---------------------------
     # [m/s^2]: lower input bound of every solve; relaxed to a_min only when no clean plan
     # (within d_min) exists under it. |a_max| enters J one to one, and a 3 m/s^2 stop from

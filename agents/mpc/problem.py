@@ -1,4 +1,4 @@
-"""Pedestrian-aware vehicle MPC (paper eq. 1-8): fast SQP core and an Opti reference.
+"""Pedestrian-aware vehicle MPC (paper eq. 1-8): fast SQP core and an Ipopt reference.
 
 The vehicle drives along +x on the line y = 0; pedestrian k walks along +y
 (``heading = -1`` mirrors a pedestrian coming from +y).  One builder serves
@@ -8,16 +8,32 @@ The vehicle drives along +x on the line y = 0; pedestrian k walks along +y
   the pedestrian reacting to the vehicle (eq. 3);
 * ``implicit``: pedestrian positions over the horizon are parameters (e.g. a
   social-force prediction, eq. 9-10); the dynamics are the vehicle's only;
-* ``mixed=True``: each pedestrian additionally has a constant-velocity
-  prediction; cost and distance constraint hold against both predictions.
+* ``mixed=True``: a contingency (branch) MPC (Alsterda et al. 2019; Chen et
+  al. 2022): a second input sequence shares the first ``contingency_shared_steps``
+  inputs with the nominal plan and must keep its own ``d_min`` from each
+  pedestrian's constant-velocity prediction (the non-reactive hypothesis; d_min
+  0 switches a pedestrian's branch constraint off). The objective is the
+  belief-weighted sum ``(1 - P) J_nominal + P J_contingency`` (P floored at
+  ``contingency_min_weight``). So the committed input keeps a stop possible
+  against a pedestrian who may not react, without planning the whole horizon
+  for it.
+
+Comfort bound
+    Every solve first bounds the inputs below by ``a_comfort`` (3 m/s^2 by
+    default); only if no clean plan (within d_min) exists under it is the
+    bound relaxed to ``a_min`` and the staged solve repeated. The contingency
+    branch's own inputs may always brake fully if ``contingency_comfort`` is off.
 
 Solver (:class:`MpcProblem`)
     Single shooting: the decision variables are the N accelerations (plus
     slacks); vehicle and pedestrian states are explicit functions of them in
     one CasADi SX graph.  ``sqpmethod`` with the dense active-set QP solver
     ``daqp`` and a Gauss-Newton Hessian (``hess_lag``: the cost is a sum of
-    squares, J^T J is positive definite, no convexification) is built once per
-    problem.  Each solve writes parameters and the warm start (previous plan
+    squares, J^T J is positive definite, no convexification; mixed: the two
+    branches' constant linear parts scaled by their belief weights) is built
+    once per problem.  Its convergence needs well-conditioned weights: with
+    ``w_speed / w_acc`` ~ 1000 it failed on the yield branch of 98 % of sampled
+    fallback states (issue 11), so the tuning spaces bound the ratio to <= 20.  Each solve writes parameters and the warm start (previous plan
     and multipliers shifted one step) into persistent numpy buffers bound with
     ``Function.buffer()`` (building ``DM`` arguments costs ~17 us each, more
     than a warm SQP iteration), then checks status, finiteness and
@@ -1302,7 +1318,7 @@ class MpcProblem(_ProblemBase):
 
 
 # ---------------------------------------------------------------------------
-# reference: plain casadi.Opti + Ipopt
+# reference: Ipopt on the same NLP
 # ---------------------------------------------------------------------------
 class ReferenceIpoptProblem(_ProblemBase):
     """Reference solver: the same NLP solved by Ipopt (``casadi.nlpsol``), exact Hessian.

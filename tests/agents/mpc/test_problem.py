@@ -1,4 +1,4 @@
-"""Tests of the pedestrian MPC solver core (fast SQP and the Opti reference)."""
+"""Tests of the pedestrian MPC solver core (fast SQP and the Ipopt reference)."""
 
 from __future__ import annotations
 
