@@ -88,3 +88,14 @@ def test_reference_solves_the_same_mixed_problem() -> None:
     b = ref.solve(-10.0, 6.0, walker(PRM.d_min, 0.5))
     assert a.success and b.success
     assert a.cost == pytest.approx(b.cost, rel=0.02)
+
+
+def test_an_idle_branch_starts_as_a_copy_of_the_nominal_guess() -> None:
+    problem = MpcProblem(PRM, "explicit", 1, mixed=True)
+    problem.solve(-10.0, 6.0, walker(0.0, 0.0))  # no plausible non-reactive pedestrian
+    u = np.linspace(1.0, -1.0, N)
+    guess = problem._with_contingency(u, 6.0)
+    assert guess[N:] == pytest.approx(u[PRM.contingency_shared_steps :])
+    problem.solve(-10.0, 6.0, walker(PRM.d_min, 0.5))  # plausible: the branch brakes
+    braking = problem._with_contingency(u, 6.0)[N:]
+    assert braking.max() <= 0.0 and braking.min() < -1.0
