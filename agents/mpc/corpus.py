@@ -5,9 +5,10 @@ slow or a pedestrian is close to the kerb (waiting pedestrians, an active yield
 branch, a contingency branch): where the fast solver used to fail. Each state
 stores the problem (kind, mixed, the weights in force, the vehicle state and the
 MPC's pedestrian inputs) and the plan cost (eq. 4-5, no slack term) and
-cleanliness of the Ipopt reference solved from cold. :func:`check` solves every state with the fast solver from cold
-(reset, the same multistart) and reports the share of Ipopt-feasible states on
-which it reaches a clean plan of no higher cost (``cost_tolerance``).
+cleanliness of the Ipopt reference solved from cold. :func:`check` solves every
+state with the fast solver from cold (reset, the same multistart) and reports
+the share of Ipopt-feasible states on which it reaches a clean plan of no higher
+cost (within ``cost_tolerance``).
 
 Regenerate the shipped file with ``python -m negotiation.agents.mpc.corpus OUT``.
 """

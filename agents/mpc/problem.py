@@ -33,8 +33,9 @@ Solver (:class:`MpcProblem`)
     branches' constant linear parts scaled by their belief weights) is built
     once per problem.  Its convergence needs well-conditioned weights: with
     ``w_speed / w_acc`` ~ 1000 it failed on the yield branch of 98 % of sampled
-    fallback states (issue 11), so the tuning spaces bound the ratio to <= 20.  Each solve writes parameters and the warm start (previous plan
-    and multipliers shifted one step) into persistent numpy buffers bound with
+    fallback states (issue 11), so the tuning spaces bound the ratio to <= 20.
+    Each solve writes parameters and the warm start (previous plan and
+    multipliers shifted one step) into persistent numpy buffers bound with
     ``Function.buffer()`` (building ``DM`` arguments costs ~17 us each, more
     than a warm SQP iteration), then checks status, finiteness and
     feasibility.  Stops: ``tol_dual``, ``min_step`` (small QP step,
@@ -874,8 +875,11 @@ class _ProblemBase:
         self._input_floor = floor
 
     def _floors(self) -> FloatArray:
-        """(nu,) lower input bounds [m/s^2]: the floor; the contingency branch's own inputs
-        may brake fully unless ``contingency_comfort``."""
+        """(nu,) lower input bounds [m/s^2] of the next solves.
+
+        The floor; the contingency branch's own inputs may brake fully (``a_min``)
+        unless ``contingency_comfort``.
+        """
         out = np.full(self._nu, self._input_floor)
         if not self.params.contingency_comfort:
             out[self._n :] = self.params.a_min
