@@ -63,15 +63,16 @@ def paper_mixed() -> Scenario:
         # both MPCs keep a contingency branch against a constant-speed prediction of each
         # pedestrian the belief still holds plausibly non-reactive (paper Sec. IV-B). Weights:
         # paper-sfm's (a 10-trial re-tune on paper-mixed training seeds did not beat them);
-        # comfort bound and an emergency-stop contingency chosen on training seeds (base 1000,
-        # 40 runs: explicit -4.95 -> -4.49, implicit -6.30 -> -6.20)
+        # comfort bound and an emergency-stop contingency for unlikely non-reactive pedestrians
+        # chosen on training seeds (base 1000, 40 runs: explicit -4.95 -> -4.49, implicit
+        # -6.30 -> -6.14)
         controller_overrides={
             "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
                              "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
-                             "a_comfort": -2.5, "contingency_comfort": False},
+                             "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
             "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
                              "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438,
-                             "a_comfort": -2.5, "contingency_comfort": False},
+                             "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
             "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
                            "medium_intention": 0.025071179278694886,
                            "stop_gain": 3.243823443301982},

@@ -42,6 +42,7 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "a_comfort": (-15.0, 0.0, True, False),
     "contingency_shared_steps": (1, 200, True, True),
     "contingency_min_weight": (0.0, 0.5, True, True),
+    "contingency_emergency_belief": (0.0, 1.0, True, True),
 }
 
 _INT_FIELDS = frozenset(
@@ -144,16 +145,17 @@ class MpcParams:
     # [-]: least cost weight of the contingency branch, so its inputs stay well conditioned
     # when the non-reactive hypothesis is unlikely (the branch's weight is its belief)
     contingency_min_weight: float = 0.1
-    # the contingency branch's own inputs obey the comfort bound too (False: only a_min, so
-    # the branch is an emergency stop and binds later)
-    contingency_comfort: bool = True
+    # [-]: while the contingency branch's belief weight is below this, its own inputs may
+    # brake fully (a_min: an emergency stop option for an unlikely non-reactive pedestrian,
+    # binding late); at or above it they obey the comfort bound (a likely one gets a
+    # comfortable stop). 0: always the comfort bound
+    contingency_emergency_belief: float = 0.0
 
     def __post_init__(self) -> None:
         """Check every field's type and range; raise ValueError on a bad one."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate",
-                          "contingency_comfort"):
+            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate"):
                 if not isinstance(value, bool):
                     raise ValueError(f"MpcParams.{f.name}={value!r} must be a bool")
                 continue

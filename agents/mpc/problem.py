@@ -22,7 +22,8 @@ Comfort bound
     Every solve first bounds the inputs below by ``a_comfort`` (3 m/s^2 by
     default); only if no clean plan (within d_min) exists under it is the
     bound relaxed to ``a_min`` and the staged solve repeated. The contingency
-    branch's own inputs may always brake fully if ``contingency_comfort`` is off.
+    branch's own inputs may brake fully while its belief weight is below
+    ``contingency_emergency_belief``.
 
 Solver (:class:`MpcProblem`)
     Single shooting: the decision variables are the N accelerations (plus
@@ -556,6 +557,7 @@ class _ProblemBase:
                 raise ValueError(
                     f"pedestrians.contingency_weight={weight} is outside the allowed range [0, 1]"
                 )
+            belief_weight = weight
             weight = min(max(weight, prm.contingency_min_weight), 1.0 - prm.contingency_min_weight)
             p[-2], p[-1] = 1.0 - weight, weight
         block = p[2 : 2 + k_n * self._stride].reshape(k_n, self._stride)  # a view
@@ -570,7 +572,8 @@ class _ProblemBase:
         if cv is not None:
             block[:, o : o + 2 * n] = cv[:, 1:, :].reshape(k_n, -1)
         self._last_pack = {"x": xs, "y": ys, "heading": heads, "d_min": dmins,
-                           "pred": pred, "cv": cv, "v_ref": vrefs, "d_min_c": dmins_c}
+                           "pred": pred, "cv": cv, "v_ref": vrefs, "d_min_c": dmins_c,
+                           "weight": belief_weight if self.mixed else 1.0}
         return p
 
     def _traj_array(self, raw: Any, name: str, required: bool) -> FloatArray | None:
@@ -878,10 +881,10 @@ class _ProblemBase:
         """(nu,) lower input bounds [m/s^2] of the next solves.
 
         The floor; the contingency branch's own inputs may brake fully (``a_min``)
-        unless ``contingency_comfort``.
+        while its belief weight is below ``contingency_emergency_belief``.
         """
         out = np.full(self._nu, self._input_floor)
-        if not self.params.contingency_comfort:
+        if self._last_pack.get("weight", 1.0) < self.params.contingency_emergency_belief:
             out[self._n :] = self.params.a_min
         return out
 

@@ -99,3 +99,14 @@ def test_an_idle_branch_starts_as_a_copy_of_the_nominal_guess() -> None:
     problem.solve(-10.0, 6.0, walker(PRM.d_min, 0.5))  # plausible: the branch brakes
     braking = problem._with_contingency(u, 6.0)[N:]
     assert braking.max() <= 0.0 and braking.min() < -1.0
+
+
+def test_an_unlikely_walker_only_needs_an_emergency_stop() -> None:
+    prm = MpcParams(contingency_emergency_belief=0.5)
+    problem = MpcProblem(prm, "explicit", 1, mixed=True)
+    unlikely = problem.solve(-10.0, 6.0, walker(PRM.d_min, 0.2))
+    assert unlikely.success and problem._floors()[N:].min() == prm.a_min
+    likely = problem.solve(-10.0, 6.0, walker(PRM.d_min, 0.9))
+    assert likely.success and problem._floors().min() == prm.comfort_bound
+    # the branch's own inputs obey the floor of their belief
+    assert likely.accelerations.min() >= prm.comfort_bound - 1e-6
