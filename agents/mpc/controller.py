@@ -40,9 +40,9 @@ from negotiation.agents.mpc.problem import (
     MpcProblem,
     MpcSolution,
     PedestrianInputs,
-    ReferenceOptiProblem,
     shifted,
 )
+from negotiation.agents.mpc.reference import ReferenceOptiProblem
 from negotiation.agents.protocol import Action
 from negotiation.agents.safety import SafetyParams, check_command
 from negotiation.agents.sfm_pedestrian import synced_params

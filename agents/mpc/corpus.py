@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
-from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs, ReferenceOptiProblem
+from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs
+from negotiation.agents.mpc.reference import ReferenceOptiProblem
 
 _ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contingency")
 

@@ -1,4 +1,4 @@
-"""Pedestrian-aware vehicle MPC (paper eq. 1-8): fast SQP core and an Ipopt reference.
+"""Pedestrian-aware vehicle MPC (paper eq. 1-8): the fast SQP core (Ipopt reference: reference.py).
 
 The vehicle drives along +x on the line y = 0; pedestrian k walks along +y
 (``heading = -1`` mirrors a pedestrian coming from +y).  One builder serves
@@ -111,16 +111,16 @@ FaultInjection: TypeAlias = Literal["status", "nan"] | None
 FloatArray: TypeAlias = NDArray[np.float64]
 
 __all__ = [
+    "Attempt",
+    "Guess",
     "Kind",
     "MpcParams",
     "MpcProblem",
     "MpcSolution",
     "PedestrianInputs",
-    "ReferenceIpoptProblem",
-    "ReferenceOptiProblem",
+    "ProblemBase",
     "shifted",
     "simulate_pedestrian",
-    "solve_reference_opti",
 ]
 
 # Solver statuses accepted as success besides the solver's own success flag,
@@ -137,7 +137,7 @@ _PED_BASE = 7
 
 
 @dataclass(slots=True)
-class _Attempt:
+class Attempt:
     """One NLP solve from one initial guess (internal)."""
 
     name: str
@@ -152,7 +152,7 @@ class _Attempt:
 
 
 @dataclass(slots=True)
-class _Guess:
+class Guess:
     """Initial guess (internal): inputs, optional duals, name."""
 
     name: str
@@ -203,7 +203,7 @@ class _Buffered:
 # ---------------------------------------------------------------------------
 # shared problem layout, guesses and selection
 # ---------------------------------------------------------------------------
-class _ProblemBase:
+class ProblemBase:
     """Parameter layout, input validation, guesses and plan selection."""
 
     def __init__(
@@ -241,8 +241,8 @@ class _ProblemBase:
         self._wx = params.dt * params.dt * (n - np.arange(n) - 0.5)
         self._primary_mode = "none"
         self._has_step_fallback = False
-        self._warm: _Guess | None = None  # chosen plan of the last step, shifted
-        self._alt: _Guess | None = None  # best plan of the other class, shifted
+        self._warm: Guess | None = None  # chosen plan of the last step, shifted
+        self._alt: Guess | None = None  # best plan of the other class, shifted
         self._cooldown = 0  # steps until the heuristic opposite guess is retried
         self._soft_streak = False  # the last chosen plan violated d_min
         # a plan whose largest slack exceeds this violates d_min [m^2]
@@ -581,7 +581,7 @@ class _ProblemBase:
         x_end = x0 + v0 * self.params.horizon_s + float(self._wx @ u[: self._n])
         return x_end > ctx.x_conflict
 
-    def _guesses(self, x0: float, v0: float, ctx: _Context) -> list[_Guess]:
+    def _guesses(self, x0: float, v0: float, ctx: _Context) -> list[Guess]:
         """Initial guesses: warm start, plus one of the opposite class if open.
 
         The opposite-class guess is the tracked plan of that class from the
@@ -597,17 +597,17 @@ class _ProblemBase:
             tracked = self._alt
             if tracked is not None and self._passes(tracked.u, x0, v0, ctx) == alt_go:
                 name = "go-tracked" if alt_go else "yield-tracked"
-                out.append(_Guess(name, tracked.u, tracked.lam_x, tracked.lam_g))
+                out.append(Guess(name, tracked.u, tracked.lam_x, tracked.lam_g))
             elif self._cooldown <= 0 or self._warm is None:
                 out.append(self._heuristic("rush" if alt_go else "yield", x0, v0, ctx))
             else:
                 self._cooldown -= 1
         return out
 
-    def _heuristic(self, policy: str, x0: float, v0: float, ctx: _Context) -> _Guess:
+    def _heuristic(self, policy: str, x0: float, v0: float, ctx: _Context) -> Guess:
         """Named heuristic initial guess (``go``, ``rush`` or ``yield``)."""
         x_stop = ctx.x_conflict - ctx.d_min - self.params.yield_margin if ctx.open else math.inf
-        return _Guess(policy, self._with_contingency(
+        return Guess(policy, self._with_contingency(
             self._simulate_inputs(x0, v0, policy, x_stop), v0))
 
     def _with_contingency(self, u: FloatArray, v0: float) -> FloatArray:
@@ -638,7 +638,7 @@ class _ProblemBase:
             out += [u[n + 1 : self._nu], u[self._nu - 1 : self._nu]]
         return np.concatenate(out)
 
-    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+    def _run(self, mode: str, guess: Guess, p: FloatArray) -> Attempt:
         """One NLP solve from ``guess`` (implemented by the backends)."""
         raise NotImplementedError
 
@@ -662,7 +662,7 @@ class _ProblemBase:
 
     def _solve_staged(
         self, p: FloatArray, x0: float, v0: float, ctx: _Context
-    ) -> tuple[_Attempt | None, list[_Attempt]]:
+    ) -> tuple[Attempt | None, list[Attempt]]:
         """Run the guesses in stages; return the chosen attempt and all attempts.
 
         1. warm start (+ opposite-class guess if the decision is open);
@@ -691,7 +691,7 @@ class _ProblemBase:
         if self.params.soft_fallback and self._has_step_fallback:
             ok = sorted((a for a in attempts if a.ok), key=lambda a: self._exposure(a.w, p))
             seeds = [self._warm] if self._soft_streak and self._warm is not None else []
-            seeds += [_Guess(a.name, a.w[: self._nu]) for a in ok[: 2 - len(seeds)]]
+            seeds += [Guess(a.name, a.w[: self._nu]) for a in ok[: 2 - len(seeds)]]
             if not seeds:
                 seeds = [guesses[0], self._heuristic("yield", x0, v0, ctx)]
             step = [self._run("step", g, p) for g in seeds]
@@ -739,7 +739,7 @@ class _ProblemBase:
         return sol
 
     def _after_solve(
-        self, chosen: _Attempt | None, attempts: Sequence[_Attempt], x0: float, v0: float,
+        self, chosen: Attempt | None, attempts: Sequence[Attempt], x0: float, v0: float,
         ctx: _Context,
     ) -> None:
         """Update the warm start and the tracked opposite-class plan."""
@@ -766,7 +766,7 @@ class _ProblemBase:
             # ``alt_retry_steps`` steps (the warm plan's class is re-checked then)
             self._cooldown = self.params.alt_retry_steps
 
-    def _select(self, attempts: Sequence[_Attempt], p: FloatArray) -> _Attempt | None:
+    def _select(self, attempts: Sequence[Attempt], p: FloatArray) -> Attempt | None:
         """Pick the plan among successful attempts.
 
         Hard attempts: lowest cost; the warm one wins within ``switch_tolerance``.
@@ -806,7 +806,7 @@ class _ProblemBase:
             total += float(np.sum(vv[None, 1:] * np.maximum(dm[:, None] - d, 0.0)))
         return total
 
-    def _shift_warm(self, att: _Attempt) -> _Guess:
+    def _shift_warm(self, att: Attempt) -> Guess:
         """Shift an accepted plan (and multipliers) one step for the next solve."""
         n, m, nu = self._n, self._m_dist, self._nu
         u = self._shift_inputs(att.w[:nu])
@@ -820,11 +820,11 @@ class _ProblemBase:
             if self._nc:
                 parts += [lg[e + 1 :], lg[len(lg) - 1 :]]
             lam_g = np.concatenate(parts)
-        return _Guess("warm", u, lam_x, lam_g)
+        return Guess("warm", u, lam_x, lam_g)
 
-    def _shift_guess(self, g: _Guess) -> _Guess:
+    def _shift_guess(self, g: Guess) -> Guess:
         """Shift a stored guess one step (inputs only)."""
-        return _Guess(g.name, self._shift_inputs(g.u))
+        return Guess(g.name, self._shift_inputs(g.u))
 
     def reset(self) -> None:
         """Forget the warm starts (call at the start of an episode)."""
@@ -837,8 +837,8 @@ class _ProblemBase:
     def _solution(
         self,
         p: FloatArray,
-        chosen: _Attempt | None,
-        attempts: Sequence[_Attempt],
+        chosen: Attempt | None,
+        attempts: Sequence[Attempt],
         t_start: float,
         ctx: _Context,
     ) -> MpcSolution:
@@ -926,7 +926,7 @@ def _finite_scalar(name: str, value: Any) -> float:
 # ---------------------------------------------------------------------------
 # fast solver
 # ---------------------------------------------------------------------------
-class MpcProblem(_ProblemBase):
+class MpcProblem(ProblemBase):
     """Fast MPC: sqpmethod + daqp + Gauss-Newton, built once, solved with params.
 
     Args:
@@ -1041,7 +1041,7 @@ class MpcProblem(_ProblemBase):
             and np.all(g >= lbg - tol) and np.all(g <= ubg + tol)
         )
 
-    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+    def _run(self, mode: str, guess: Guess, p: FloatArray) -> Attempt:
         """One sqpmethod solve from ``guess`` with slack layout ``mode``."""
         n = self._nu
         buf = self._buffers[mode]
@@ -1083,7 +1083,7 @@ class MpcProblem(_ProblemBase):
             status = "Maximum_Iterations_Exceeded:feasible"
         if self.fault_injection == "status":
             ok, status = False, "Injected_Failure"
-        return _Attempt(
+        return Attempt(
             name=guess.name,
             w=w,
             cost=cost,
@@ -1094,104 +1094,3 @@ class MpcProblem(_ProblemBase):
             lam_x=buf.res[3][:n].copy() if finite else None,
             lam_g=buf.res[4].copy() if finite else None,
         )
-
-
-# ---------------------------------------------------------------------------
-# reference: Ipopt on the same NLP
-# ---------------------------------------------------------------------------
-class ReferenceIpoptProblem(_ProblemBase):
-    """Reference solver: the same NLP solved by Ipopt (``casadi.nlpsol``), exact Hessian.
-
-    The same single-shooting SX graph, constraints and cost as :class:`MpcProblem`,
-    Ipopt defaults (tol 1e-8), always with one slack per step on the distance
-    constraint (same optimum as the hard one when feasible, exact L1 penalty). It
-    uses the same initial guesses, comfort-bound relaxation and plan selection as
-    :class:`MpcProblem`, with a primal warm start only. (Until issue 11 this was a
-    multiple-shooting ``casadi.Opti`` model; the same model through ``Opti`` with MX
-    took about 0.5 s per solve, ``nlpsol`` on the SX graph a few ms.)
-    """
-
-    def __init__(
-        self, params: MpcParams, kind: str = "explicit", n_pedestrians: int = 1, mixed: bool = False
-    ) -> None:
-        super().__init__(params, kind, n_pedestrians, mixed)
-        self._primary_mode = "step"
-        self._has_step_fallback = False
-        prm = self.params
-        ns = self._n_slack["step"]
-        u = ca.SX.sym("u", self._nu)
-        p = ca.SX.sym("p", self._np)
-        sl = ca.SX.sym("s", ns) if ns else None
-        g, f = self._constraints_and_cost(self._model(u, p), p, sl, "step")
-        w = u if sl is None else ca.vertcat(u, sl)
-        self._solver = ca.nlpsol(
-            "mpc_ipopt", "ipopt", {"x": w, "p": p, "f": f, "g": g},
-            {"print_time": False, "error_on_fail": False,
-             "ipopt": {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter}},
-        )
-        self._lbx, self._ubx, self._lbg, self._ubg = self._bounds("step")
-        self._p_now = np.zeros(self._np)
-        self._set_input_floor(self._input_floor)
-
-    def _set_input_floor(self, floor: float) -> None:
-        """Lower bound of every input [m/s^2] in the following solves."""
-        self._input_floor = floor
-        if hasattr(self, "_lbx"):
-            self._lbx[: self._nu] = self._floors()
-
-    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
-        """One Ipopt solve from ``guess`` (primal guess only; ``mode`` unused)."""
-        x0 = np.zeros(self._lbx.size)
-        x0[: self._nu] = guess.u
-        out = self._solver(x0=x0, p=self._p_now, lbx=self._lbx, ubx=self._ubx,
-                           lbg=self._lbg, ubg=self._ubg)
-        st = self._solver.stats()
-        w = np.asarray(out["x"], dtype=float).ravel()
-        cost = float(out["f"])
-        status = str(st.get("return_status", "unknown"))
-        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
-        s = w[self._nu :]
-        return _Attempt(
-            name=guess.name,
-            w=w,
-            cost=cost,
-            ok=ok and math.isfinite(cost),
-            status=status,
-            iterations=int(st.get("iter_count", 0)),
-            soft=bool(np.any(s > self._slack_tol)),
-        )
-
-    def _prepare(self, p: FloatArray) -> None:
-        """Keep the parameter vector for this solve's attempts."""
-        self._p_now = p.copy()
-
-
-ReferenceOptiProblem = ReferenceIpoptProblem
-"""The reference's former name (it was a ``casadi.Opti`` model)."""
-
-
-def solve_reference_opti(
-    params: MpcParams,
-    kind: str,
-    x_veh: float,
-    v_veh: float,
-    pedestrians: PedestrianInputs | None,
-    n_pedestrians: int | None = None,
-    mixed: bool = False,
-) -> MpcSolution:
-    """One-shot reference solve (builds a :class:`ReferenceOptiProblem`; slow).
-
-    Args:
-        params: MPC parameters.
-        kind: ``"explicit"`` or ``"implicit"``.
-        x_veh: vehicle position [m].
-        v_veh: vehicle speed [m/s].
-        pedestrians: pedestrian inputs.
-        n_pedestrians: K; default ``len(pedestrians.x)``.
-        mixed: add the constant-velocity prediction.
-    """
-    k_n = n_pedestrians
-    if k_n is None:
-        k_n = 0 if pedestrians is None else len(np.atleast_1d(pedestrians.x))
-    return ReferenceOptiProblem(params, kind, k_n, mixed).solve(x_veh, v_veh, pedestrians)
-

@@ -5,12 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from negotiation.agents.mpc.problem import (
-    MpcParams,
-    MpcProblem,
-    PedestrianInputs,
-    ReferenceOptiProblem,
-)
+from negotiation.agents.mpc.problem import MpcParams, MpcProblem, PedestrianInputs
+from negotiation.agents.mpc.reference import ReferenceOptiProblem
 
 PRM = MpcParams()
 N = PRM.horizon_steps

@@ -12,11 +12,10 @@ from negotiation.agents.mpc.problem import (
     MpcProblem,
     MpcSolution,
     PedestrianInputs,
-    ReferenceOptiProblem,
     shifted,
     simulate_pedestrian,
-    solve_reference_opti,
 )
+from negotiation.agents.mpc.reference import ReferenceOptiProblem, solve_reference_opti
 
 PRM = MpcParams()
 N = PRM.horizon_steps
