@@ -166,7 +166,7 @@ def _bench_mpc(args: argparse.Namespace) -> int:
                 f"{'met' if item['meets_median'] else 'MISSED'}, p99 target 5 ms "
                 f"{'met' if item['meets_p99'] else 'MISSED'}")
         if "speedup" in item:
-            line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 3x), "
+            line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 10x), "
                      f"mean J differs by {item['j_difference_percent']:.2f}% (target 2%)")
         print(line)
     return 0
@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seeds", type=integer_at_least(1), default=20, help="mpc: closed-loop "
                        "episodes per configuration (default: 20)")
     bench.add_argument("--no-reference", action="store_true",
-                       help="mpc: skip the casadi.Opti + Ipopt reference")
+                       help="mpc: skip the Ipopt reference")
     bench.add_argument("--tuned", action="store_true",
                        help="mpc: the scenarios' tuned weights instead of the defaults")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")

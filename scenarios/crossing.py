@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from negotiation.scenarios.base import InitialStateDistribution, Scenario
+import dataclasses
+
+from negotiation.scenarios.base import InitialStateDistribution, ObservationNoise, Scenario
+
+SENSOR_NOISE = ObservationNoise(position_std=0.05, velocity_std=0.05)
+"""The noise of the ``-noisy`` variants: 0.05 m on positions, 0.05 m/s on velocities."""
 
 
 def crossing() -> Scenario:
@@ -55,18 +60,39 @@ def paper_mixed() -> Scenario:
         description="Table II: per episode an SFM pedestrian or a constant-speed walker.",
         pedestrian_model="mixed",
         initial=InitialStateDistribution(constant_speed_probability=0.5),
-        # both MPCs add a constant-speed prediction of each pedestrian (paper Sec. IV-B), and
-        # lower the intention only of pedestrians who wait (a walker may not be rational);
-        # tuned: negotiation tune --controller NAME --scenario paper-mixed --trials 50 --seed 0
+        # both MPCs keep a contingency branch against a constant-speed prediction of each
+        # pedestrian the belief still holds plausibly non-reactive (paper Sec. IV-B). Weights:
+        # paper-sfm's (a 10-trial re-tune on paper-mixed training seeds did not beat them);
+        # comfort bound and an emergency-stop contingency for unlikely non-reactive pedestrians
+        # chosen on training seeds (base 1000, 40 runs: explicit -4.95 -> -4.49, implicit
+        # -6.30 -> -6.14)
         controller_overrides={
-            "explicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3,
-                             "w_acc": 0.06750701016929873, "w_speed": 71.63306553725988,
-                             "w_dist": 5.920013357919838},
-            "implicit-mpc": {"mixed": 1.0, "lowering_max_speed": 0.3,
-                             "w_acc": 51.0198964584343, "w_speed": 19.767833642831267,
-                             "w_dist": 899.4729828145413},
+            "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
+                             "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
+                             "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
+            "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
+                             "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438,
+                             "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
             "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
                            "medium_intention": 0.025071179278694886,
                            "stop_gain": 3.243823443301982},
         },
     )
+
+
+def with_sensor_noise(scenario: Scenario) -> Scenario:
+    """``scenario`` with :data:`SENSOR_NOISE` on the observed pedestrians, as ``<name>-noisy``."""
+    return dataclasses.replace(
+        scenario, name=f"{scenario.name}-noisy", observation_noise=SENSOR_NOISE,
+        description=f"{scenario.description} Observed pedestrians: sensor noise.",
+    )
+
+
+def paper_sfm_noisy() -> Scenario:
+    """Table I with sensor noise on the observed pedestrian states."""
+    return with_sensor_noise(paper_sfm())
+
+
+def paper_mixed_noisy() -> Scenario:
+    """Table II with sensor noise on the observed pedestrian states."""
+    return with_sensor_noise(paper_mixed())

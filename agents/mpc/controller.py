@@ -1,9 +1,14 @@
 """Vehicle controllers around the MPC problems: explicit, implicit, and their mixed variants.
 
 Each step: read the vehicle and pedestrian states and the intentions received on
-the cooperation level; apply intention lowering (paper eq. (7)-(8)) to every
-pedestrian in the near zone; for the implicit MPC predict the pedestrians with
-the social force model (eq. (9)); solve; check the status. A failed solve, or a
+the cooperation level; update the belief over each pedestrian's behaviour
+(``negotiation.agents.belief``: interactive, non-reactive, waiting) from the
+observed velocities; apply intention lowering (paper eq. (7)-(8)) only to a
+pedestrian in the near zone whom the belief holds to be waiting and who does not
+walk towards the road; for the implicit MPC predict the pedestrians with the
+social force model (eq. (9)); in the mixed variant keep a contingency branch
+against the constant-velocity prediction of every pedestrian whose non-reactive
+hypothesis is still plausible, weighted by its belief; solve; check the status. A failed solve, or a
 soft (slacked) one that undercuts ``d_min``, counts as a failure: the previous
 plan is shifted one step; if there is none, the vehicle brakes. The
 operational safety layer (``negotiation.agents.safety``) may still override the
@@ -22,14 +27,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from negotiation.agents.belief import (
+    HYPOTHESES,
+    INTERACTIVE,
+    NON_REACTIVE,
+    WAITING,
+    BeliefParams,
+    PedestrianBelief,
+)
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import (
     MpcProblem,
     MpcSolution,
     PedestrianInputs,
-    ReferenceOptiProblem,
     shifted,
 )
+from negotiation.agents.mpc.reference import ReferenceOptiProblem
 from negotiation.agents.mpc.relevance import Relevance, RelevanceParams, crossing_heading
 from negotiation.agents.protocol import Action
 from negotiation.agents.safety import SafetyParams, check_command
@@ -58,10 +71,20 @@ class MpcControllerParams:
     # [m] floor on the lowered d_min of eq. (8): half the vehicle's width plus the body radius
     # (0.9 + 0.27 m) plus 0.2 m, so a lowered plan never grazes a pedestrian who walks on
     lowered_distance_floor: float = 1.37
-    # [m/s] lowering applies only to a pedestrian walking towards the road no faster than
-    # this; the paper lowers for any speed (inf). With constant-speed walkers about
-    # (paper-mixed: 0.3 m/s) only those who wait are lowered: motion beats the signal
-    lowering_max_speed: float = math.inf
+    # [m/s] lowering applies only to a pedestrian who could still stand before the road edge
+    # decelerating at ``pedestrian_stop_deceleration``, arriving no faster than this (the
+    # paper lowers for any motion): a walker heading for the road is never lowered, whatever
+    # intention it signals; motion beats the signal
+    lowering_max_speed: float = 0.3
+    pedestrian_stop_deceleration: float = 1.0  # [m/s^2] a pedestrian's plausible stop
+    # [-] lowering also needs the belief's P(waiting) to reach this; a pedestrian lowered
+    # on the last step stays lowered while it is at least ``waiting_release`` (hysteresis:
+    # a plan that passes a waiting pedestrian does not lose its d_min halfway)
+    waiting_belief: float = 0.5
+    waiting_release: float = 0.3
+    # [-] mixed: a pedestrian keeps its contingency branch constraint while P(non-reactive)
+    # is at least this (the belief's floor is 0.02: below 0.1 the hypothesis is implausible)
+    plausible_belief: float = 0.1
     interaction_range: float = 30.0  # [m] eHMI READY while a pedestrian is this close along x
     yield_speed_drop: float = 1.0  # [m/s] a plan that slows this much below v_now is a YIELD
     crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
@@ -81,6 +104,18 @@ class MpcControllerParams:
                 "MpcControllerParams.lowering_max_speed must be > 0 m/s (inf: any speed), got "
                 f"{self.lowering_max_speed!r}"
             )
+        require_in_range("MpcControllerParams.waiting_belief", self.waiting_belief, 0.0, 1.0, "-")
+        require_in_range(
+            "MpcControllerParams.waiting_release", self.waiting_release, 0.0,
+            self.waiting_belief, "-",
+        )
+        require_positive(
+            "MpcControllerParams.pedestrian_stop_deceleration", self.pedestrian_stop_deceleration,
+            "m/s^2",
+        )
+        require_in_range(
+            "MpcControllerParams.plausible_belief", self.plausible_belief, 0.0, 1.0, "-"
+        )
         require_positive("MpcControllerParams.interaction_range", self.interaction_range, "m")
         require_positive("MpcControllerParams.yield_speed_drop", self.yield_speed_drop, "m/s")
         require_in_range(
@@ -135,6 +170,7 @@ class MpcVehicle:
         prediction: SocialForceParams | None = None,
         fault_injection: str | None = None,
         solver: str = "fast",
+        belief: BeliefParams | None = None,
         relevance: RelevanceParams | None = None,
     ) -> None:
         """Build the MPC once for the scenario's number of pedestrians.
@@ -150,7 +186,8 @@ class MpcVehicle:
             prediction: SFM parameters of the implicit MPC's pedestrian prediction.
             fault_injection: ``"status"`` or ``"nan"`` makes every solve fail (tests).
             solver: ``"fast"`` (SQP, built once, warm-started) or ``"reference"`` (the same
-                problem as a plain ``casadi.Opti`` + Ipopt, for the benchmark).
+                problem solved by Ipopt, for the benchmark).
+            belief: noise model and priors of the behaviour belief.
             relevance: how many pedestrians the problem holds (``agents/mpc/relevance.py``:
                 each step only those that can reach the vehicle within the horizon).
         """
@@ -177,7 +214,22 @@ class MpcVehicle:
         self.fallbacks = 0
         self.overrides = 0
         self.last_solution: MpcSolution | None = None
+        self.last_inputs: PedestrianInputs | None = None  # what the last solve was given
         self._plan: MpcSolution | None = None
+        noise = scenario.observation_noise.velocity_std
+        belief = belief or BeliefParams()
+        belief = dataclasses.replace(belief, observation_std=max(belief.observation_std, noise))
+        self._interactive_path: NDArray[np.float64] | None = None
+        self._pass_steps = np.zeros(scenario.n_pedestrians)
+        self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
+        self._belief = PedestrianBelief(
+            scenario.n_pedestrians, scenario.dt, belief, stop_line=self.prediction.wait_distance
+        )
+
+    @property
+    def belief(self) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+        """The current belief: hypothesis names and read-only ``(N, 3)`` probabilities."""
+        return HYPOTHESES, self._belief.probabilities
 
     @classmethod
     def from_scenario(
@@ -211,29 +263,61 @@ class MpcVehicle:
         self.fallbacks = 0
         self.overrides = 0
         self.last_solution = None
+        self.last_inputs = None
         self._plan = None
         self.solve_times = []
+        self._belief.reset()
+        self._lowered[:] = False
 
     # -- inputs -----------------------------------------------------------------------
 
     def lowered(
         self, zones: NDArray[np.int64], intention: NDArray[np.float64],
-        pedestrians: NDArray[np.float64],
+        pedestrians: NDArray[np.float64], belief: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``w3`` scale and ``d_min`` [m] per pedestrian after eq. (7)-(8).
 
-        Lowered are the pedestrians in the near zone who wait: their speed towards
-        the road is at most ``lowering_max_speed``.
+        Lowered are the pedestrians in the near zone who wait: decelerating at
+        ``pedestrian_stop_deceleration`` they would reach the road edge no faster than
+        ``lowering_max_speed``, and the belief ``(N, 3)`` (if given) puts at least
+        ``waiting_belief`` on the waiting hypothesis.
         """
         n = zones.shape[0]
-        if not self.controller.intention_lowering:
+        c = self.controller
+        if not c.intention_lowering:
             return np.ones(n), np.full(n, self.params.d_min)
-        factor = np.maximum(intention, self.controller.min_lowered_intention)
+        factor = np.maximum(intention, c.min_lowered_intention)
         towards_road = -np.sign(pedestrians[:, 1]) * pedestrians[:, 3]  # [m/s]
-        waiting = (zones == Zone.NEAR) & (towards_road <= self.controller.lowering_max_speed)
+        gap = np.maximum(np.abs(pedestrians[:, 1]) - self.scenario.zones.road_half_width, 0.0)
+        can_stop = np.sqrt(c.lowering_max_speed**2 + 2.0 * c.pedestrian_stop_deceleration * gap)
+        waiting = (zones == Zone.NEAR) & (towards_road <= can_stop)
+        if belief is not None:
+            p_wait = self.waiting_probability(belief)
+            threshold = np.where(self._lowered, c.waiting_release, c.waiting_belief)
+            waiting &= p_wait >= threshold
+            self._lowered = waiting
+            # motion beats the signal: the intention of eq. (7)-(8) is capped by the belief
+            # that the pedestrian keeps waiting (1 - P(waiting))
+            factor = np.maximum(np.minimum(factor, 1.0 - p_wait), c.min_lowered_intention)
         scale = np.where(waiting, factor, 1.0)
         floor = min(self.controller.lowered_distance_floor, self.params.d_min)
         return scale, np.maximum(self.params.d_min * scale, floor)
+
+    def waiting_probability(self, belief: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(N,)`` belief that each pedestrian stays off the road for now.
+
+        P(waiting), plus P(interactive) where the interactive model's own prediction
+        (the implicit MPC's social-force path) keeps the pedestrian off the road until
+        the vehicle, at its current speed, has passed it.
+        """
+        p_wait = belief[:, WAITING].copy()
+        path = self._interactive_path
+        if path is not None:
+            steps = np.arange(path.shape[1])[None, :]
+            on_road = np.abs(path[:, :, 1]) < self.scenario.zones.road_half_width
+            off_road = ~(on_road & (steps <= self._pass_steps[:, None])).any(axis=1)
+            p_wait += np.where(off_road, belief[:, INTERACTIVE], 0.0)
+        return p_wait
 
     def sfm_prediction(
         self, x: float, speed: float, pedestrians: NDArray[np.float64],
@@ -260,20 +344,56 @@ class MpcVehicle:
         path = predict_positions(state, vehicle, p, self.params.dt, self.params.horizon_steps)
         return np.ascontiguousarray(np.swapaxes(path, 0, 1))
 
+    def interactive_velocity(
+        self, x: float, speed: float, pedestrians: NDArray[np.float64],
+        predicted: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """``(N, 2)`` velocity [m/s] the MPC's own pedestrian model predicts for the next step.
+
+        Implicit: the first step of the social-force prediction; explicit: the sigmoid
+        of eq. (1)-(2) with the vehicle keeping its speed (``vx`` kept).
+        """
+        if predicted is not None:
+            return (predicted[:, 1, :] - predicted[:, 0, :]) / self.params.dt
+        prm = self.params
+        ttc = (pedestrians[:, 0] - x) / math.hypot(speed, prm.ttc_speed_eps) + (
+            pedestrians[:, 1] / prm.ped_v_ref
+        )
+        vy = prm.ped_v_ref / (1.0 + np.exp(-(ttc - prm.ped_character)))
+        return np.column_stack([pedestrians[:, 2], vy])
+
     def inputs(self, observation: Mapping[str, Any]) -> PedestrianInputs:
-        """The MPC's pedestrian inputs for this observation."""
+        """The MPC's pedestrian inputs for this observation (updates the belief)."""
         x, speed, _ = observation["vehicle"].tolist()
         pedestrians = observation["pedestrians"]
         intention = observation["intention"]
-        scale, d_min = self.lowered(observation["zones"], intention, pedestrians)
         predicted = (
             self.sfm_prediction(x, speed, pedestrians, intention)
             if self.kind == "implicit" else None
         )
+        self._interactive_path = predicted
+        # [steps] until the vehicle's rear passes each pedestrian at the current speed
+        behind = pedestrians[:, 0] + self.scenario.pedestrian.radius - x + (
+            self.scenario.vehicle.half_length)
+        self._pass_steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.params.dt)
+        belief = self._belief.update(
+            pedestrians[:, 0:2], pedestrians[:, 2:4], intention,
+            self.interactive_velocity(x, speed, pedestrians, predicted),
+            observation.get("decision"),
+        )
+        scale, d_min = self.lowered(observation["zones"], intention, pedestrians, belief)
+        contingency: dict[str, Any] = {}
+        if self.problem.mixed:
+            p_nr = belief[:, NON_REACTIVE]
+            plausible = p_nr >= self.controller.plausible_belief
+            contingency = {
+                "d_min_contingency": np.where(plausible, d_min, 0.0),
+                "contingency_weight": float(p_nr[plausible].max()) if plausible.any() else 0.0,
+            }
         every = PedestrianInputs(
             x=pedestrians[:, 0], y=pedestrians[:, 1], vy=pedestrians[:, 3],
             vx=pedestrians[:, 2], w3_scale=scale, d_min=d_min, predicted=predicted,
-            heading=crossing_heading(pedestrians),
+            heading=crossing_heading(pedestrians), **contingency,
         )
         return self.relevance.pick(every, x, speed)  # only those reaching the vehicle
 
@@ -284,7 +404,8 @@ class MpcVehicle:
         x, speed, _ = observation["vehicle"].tolist()
         lo, hi = self.params.v_init_range
         try:
-            solution = self.problem.solve(x, min(max(speed, lo), hi), self.inputs(observation))
+            self.last_inputs = self.inputs(observation)
+            solution = self.problem.solve(x, min(max(speed, lo), hi), self.last_inputs)
         except ValueError:
             solution = None  # inputs the problem cannot take: treated as a failed solve
         self.last_solution = solution

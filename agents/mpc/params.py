@@ -39,10 +39,15 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "yield_margin": (0.0, 10.0, True, True),
     "ref_max_iter": (1, 10000, True, True),
     "alt_retry_steps": (0, 1000, True, True),
+    "a_comfort": (-15.0, 0.0, True, False),
+    "contingency_shared_steps": (1, 200, True, True),
+    "contingency_min_weight": (0.0, 0.5, True, True),
+    "contingency_emergency_belief": (0.0, 1.0, True, True),
 }
 
 _INT_FIELDS = frozenset(
-    {"horizon_steps", "max_sqp_iter", "soft_max_sqp_iter", "ref_max_iter", "alt_retry_steps"}
+    {"horizon_steps", "max_sqp_iter", "soft_max_sqp_iter", "ref_max_iter", "alt_retry_steps",
+     "contingency_shared_steps"}
 )
 
 
@@ -110,8 +115,9 @@ class MpcParams:
     accept_feasible_iterate: bool = True
     tol_primal: float = 1e-4  # [m^2 | m/s]: SQP primal infeasibility tolerance
     # [cost/(m/s^2)]: SQP stationarity tolerance (absolute; the Gauss-Newton SQP
-    # converges linearly; 0.2 stops once the plan no longer changes materially:
-    # closed-loop cost within 0.1 % of the Ipopt reference at tol 1e-8)
+    # converges linearly; 0.2 stops once the plan no longer changes materially: on the
+    # hard-state corpus every plan is within 1 % of Ipopt's cost at tol 1e-8, and 0.02
+    # changed no result while costing 30 % more iterations in closed loop)
     tol_dual: float = 0.2
     # [m/s^2]: SQP stops ("Search_Direction_Becomes_Too_Small", accepted if the
     # point is feasible) when the QP step's largest input change is below this
@@ -126,7 +132,24 @@ class MpcParams:
     # [steps]: after the heuristic opposite-class guess converged to the warm
     # plan's class (no distinct alternative), skip it for this many steps
     alt_retry_steps: int = 2
-    ref_max_iter: int = 3000  # Ipopt iteration cap of the Opti reference
+    ref_max_iter: int = 3000  # Ipopt iteration cap of the reference
+    # --- comfort bound and contingency branch ---------------------------
+    # [m/s^2]: lower input bound of every solve; relaxed to a_min only when no clean plan
+    # (within d_min) exists under it. |a_max| enters J one to one, and a 3 m/s^2 stop from
+    # 6 m/s takes 6 m: enough for every pedestrian seen in time (bounded below by a_min).
+    a_comfort: float = -3.0
+    # [steps]: inputs the contingency branch shares with the nominal plan (mixed problems:
+    # only these are committed before the branch must be able to keep d_min on its own;
+    # capped at horizon_steps)
+    contingency_shared_steps: int = 1
+    # [-]: least cost weight of the contingency branch, so its inputs stay well conditioned
+    # when the non-reactive hypothesis is unlikely (the branch's weight is its belief)
+    contingency_min_weight: float = 0.1
+    # [-]: while the contingency branch's belief weight is below this, its own inputs may
+    # brake fully (a_min: an emergency stop option for an unlikely non-reactive pedestrian,
+    # binding late); at or above it they obey the comfort bound (a likely one gets a
+    # comfortable stop). 0: always the comfort bound
+    contingency_emergency_belief: float = 0.0
 
     def __post_init__(self) -> None:
         """Check every field's type and range; raise ValueError on a bad one."""
@@ -147,6 +170,11 @@ class MpcParams:
             )
         require_ordered("MpcParams.v_min", self.v_min, "v_max", self.v_max, "m/s")
         require_in_range("MpcParams.v_ref", self.v_ref, self.v_min, self.v_max, "m/s")
+
+    @property
+    def comfort_bound(self) -> float:
+        """Lower input bound of a first solve, ``max(a_comfort, a_min)`` [m/s^2]."""
+        return max(self.a_comfort, self.a_min)
 
     @property
     def horizon_s(self) -> float:

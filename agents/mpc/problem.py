@@ -1,4 +1,4 @@
-"""Pedestrian-aware vehicle MPC (paper eq. 1-8): fast SQP core and an Opti reference.
+"""Pedestrian-aware vehicle MPC (paper eq. 1-8): the fast SQP core (Ipopt reference: reference.py).
 
 The vehicle drives along +x on the line y = 0; pedestrian k walks along +y
 (``heading = -1`` mirrors a pedestrian coming from +y).  One builder serves
@@ -8,17 +8,35 @@ The vehicle drives along +x on the line y = 0; pedestrian k walks along +y
   the pedestrian reacting to the vehicle (eq. 3);
 * ``implicit``: pedestrian positions over the horizon are parameters (e.g. a
   social-force prediction, eq. 9-10); the dynamics are the vehicle's only;
-* ``mixed=True``: each pedestrian additionally has a constant-velocity
-  prediction; cost and distance constraint hold against both predictions.
+* ``mixed=True``: a contingency (branch) MPC (Alsterda et al. 2019; Chen et
+  al. 2022): a second input sequence shares the first ``contingency_shared_steps``
+  inputs with the nominal plan and must keep its own ``d_min`` from each
+  pedestrian's constant-velocity prediction (the non-reactive hypothesis; d_min
+  0 switches a pedestrian's branch constraint off). The objective is the
+  belief-weighted sum ``(1 - P) J_nominal + P J_contingency`` (P floored at
+  ``contingency_min_weight``). So the committed input keeps a stop possible
+  against a pedestrian who may not react, without planning the whole horizon
+  for it.
+
+Comfort bound
+    Every solve first bounds the inputs below by ``a_comfort`` (3 m/s^2 by
+    default); only if no clean plan (within d_min) exists under it is the
+    bound relaxed to ``a_min`` and the staged solve repeated. The contingency
+    branch's own inputs may brake fully while its belief weight is below
+    ``contingency_emergency_belief``.
 
 Solver (:class:`MpcProblem`)
     Single shooting: the decision variables are the N accelerations (plus
     slacks); vehicle and pedestrian states are explicit functions of them in
     one CasADi SX graph.  ``sqpmethod`` with the dense active-set QP solver
     ``daqp`` and a Gauss-Newton Hessian (``hess_lag``: the cost is a sum of
-    squares, J^T J is positive definite, no convexification) is built once per
-    problem.  Each solve writes parameters and the warm start (previous plan
-    and multipliers shifted one step) into persistent numpy buffers bound with
+    squares, J^T J is positive definite, no convexification; mixed: the two
+    branches' constant linear parts scaled by their belief weights) is built
+    once per problem.  Its convergence needs well-conditioned weights: with
+    ``w_speed / w_acc`` ~ 1000 it failed on the yield branch of 98 % of sampled
+    fallback states (issue 11), so the tuning spaces bound the ratio to <= 20.
+    Each solve writes parameters and the warm start (previous plan and
+    multipliers shifted one step) into persistent numpy buffers bound with
     ``Function.buffer()`` (building ``DM`` arguments costs ~17 us each, more
     than a warm SQP iteration), then checks status, finiteness and
     feasibility.  Stops: ``tol_dual``, ``min_step`` (small QP step,
@@ -72,24 +90,37 @@ from typing import Any, Literal, TypeAlias
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from negotiation.agents.mpc.model import (
+    pedestrian_step,
+    simulate_pedestrian,
+    vehicle_step,
+)
 from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.solution import (
+    MpcSolution,
+    PedestrianInputs,
+    frozen_copy,
+    readonly,
+    shifted,
+)
 
 Kind: TypeAlias = Literal["explicit", "implicit"]
 FaultInjection: TypeAlias = Literal["status", "nan"] | None
 FloatArray: TypeAlias = NDArray[np.float64]
 
 __all__ = [
+    "Attempt",
+    "Guess",
     "Kind",
     "MpcParams",
     "MpcProblem",
     "MpcSolution",
     "PedestrianInputs",
-    "ReferenceOptiProblem",
+    "ProblemBase",
     "shifted",
     "simulate_pedestrian",
-    "solve_reference_opti",
 ]
 
 # Solver statuses accepted as success besides the solver's own success flag,
@@ -100,231 +131,13 @@ __all__ = [
 _ACCEPTED_STATUS = frozenset(
     {"Solve_Succeeded", "Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small"}
 )
-_PED_BASE = 6  # per-pedestrian scalars in the parameter vector
-
-
-# ---------------------------------------------------------------------------
-# model equations, generic over float / SX / MX
-# ---------------------------------------------------------------------------
-def _sigmoid(z: Any) -> Any:
-    """Numerically safe logistic function 1/(1+exp(-z)) = (1 + tanh(z/2))/2."""
-    return 0.5 * (1.0 + ca.tanh(0.5 * z))
-
-
-def _vehicle_step(x: Any, v: Any, u: Any, dt: float) -> tuple[Any, Any]:
-    """Double integrator of eq. (3), rows 1-2: position [m], speed [m/s]."""
-    return x + v * dt + 0.5 * u * dt * dt, v + dt * u
-
-
-def _ped_step(
-    y: Any,
-    vy: Any,
-    x_veh: Any,
-    v_veh: Any,
-    x_ped: Any,
-    v_ref: Any,
-    c: float,
-    eps: float,
-    dt: float,
-) -> tuple[Any, Any]:
-    """Sigmoid pedestrian of eq. (1)-(3), rows 3-4, in heading coordinates.
-
-    ``TTC = (x_ped - x_veh)/sqrt(v_veh^2 + eps^2) - (0 - y)/v_ref`` [s] (eq. 2;
-    the vehicle path is y = 0, the smooth speed floor replaces 1/v_veh).
-    Returns y(i+1) [m] and vy(i+1) [m/s].
-    """
-    ttc = (x_ped - x_veh) / ca.sqrt(v_veh * v_veh + eps * eps) + y / v_ref
-    return y + dt * vy, _sigmoid(ttc - c) * v_ref
-
-
-def simulate_pedestrian(
-    params: MpcParams,
-    x_veh: float,
-    v_veh: float,
-    x_ped: float,
-    y: float,
-    vy: float,
-    v_ref: float | None = None,
-) -> tuple[float, float]:
-    """One step of the explicit pedestrian model (eq. 1-2) in plain floats.
-
-    Args:
-        params: MPC parameters (dt, character c, TTC epsilon).
-        x_veh: vehicle position at step i [m].
-        v_veh: vehicle speed at step i [m/s].
-        x_ped: pedestrian position along the road [m].
-        y: pedestrian lateral position [m] (walking towards +y).
-        vy: pedestrian lateral speed [m/s].
-        v_ref: pedestrian reference speed [m/s]; default ``params.ped_v_ref``.
-
-    Returns:
-        (y, vy) at step i + 1.
-    """
-    vr = params.ped_v_ref if v_ref is None else v_ref
-    y1, vy1 = _ped_step(
-        y, vy, x_veh, v_veh, x_ped, vr, params.ped_character, params.ttc_speed_eps, params.dt
-    )
-    return float(y1), float(vy1)
-
-
-# ---------------------------------------------------------------------------
-# inputs and outputs
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True, slots=True)
-class PedestrianInputs:
-    """Per-pedestrian inputs of one solve; every array has length K.
-
-    Attributes:
-        x: position along the road [m] (constant over the horizon, explicit).
-        y: lateral position [m]; the vehicle path is y = 0.
-        vy: lateral speed [m/s] (default 0).
-        v_ref: reference walking speed [m/s] (default ``params.ped_v_ref``).
-        w3_scale: factor on w3 for this pedestrian [-], eq. (7) (default 1).
-        d_min: minimum centre distance [m], eq. (8) (default ``params.d_min``).
-        heading: +1 walks towards +y, -1 towards -y (default +1).
-        vx: speed along the road [m/s], used by the constant-velocity
-            prediction only (default 0).
-        predicted: (K, N+1, 2) positions [x, y] [m] at steps 0..N; required
-            for ``implicit`` (row 0 is the current position, rows 1..N enter).
-        cv_predicted: (K, N+1, 2) constant-velocity positions for ``mixed``;
-            default ``(x + vx t, y + vy t)``.
-    """
-
-    x: ArrayLike
-    y: ArrayLike
-    vy: ArrayLike | None = None
-    v_ref: ArrayLike | None = None
-    w3_scale: ArrayLike | None = None
-    d_min: ArrayLike | None = None
-    heading: ArrayLike | None = None
-    vx: ArrayLike | None = None
-    predicted: ArrayLike | None = None
-    cv_predicted: ArrayLike | None = None
-
-    @classmethod
-    def single(cls, x: float, y: float, vy: float = 0.0, **kwargs: Any) -> PedestrianInputs:
-        """Inputs for one pedestrian from scalars (other fields as keyword scalars)."""
-        wrapped: dict[str, Any] = {}
-        for key, value in kwargs.items():
-            if value is None:
-                wrapped[key] = None
-            elif key in ("predicted", "cv_predicted"):
-                wrapped[key] = np.asarray(value, dtype=float)[None]
-            else:
-                wrapped[key] = [value]
-        return cls(x=[x], y=[y], vy=[vy], **wrapped)
-
-
-@dataclass(frozen=True, slots=True)
-class MpcSolution:
-    """Result of one MPC solve.
-
-    Attributes:
-        accelerations: (N,) planned inputs u(0..N-1) [m/s^2].
-        vehicle_states: (N+1, 2) predicted [x [m], v [m/s]] at steps 0..N.
-        pedestrian_positions: (K, N+1, 2) [x, y] [m] the plan was made against
-            (explicit: model prediction; implicit: the given prediction).
-        pedestrian_y: (K, N+1) predicted y [m] (explicit), else None.
-        cost: objective value (eq. 4-5, plus slack penalty if soft) [-].
-        success: True only if the solver reported success and every value is
-            finite; never use a plan with ``success=False``.
-        status: solver status string of the chosen attempt (``rejected`` or
-            ``no_attempt`` if none succeeded).
-        iterations: SQP (or Ipopt) iterations of the chosen attempt.
-        solve_time_s: wall time of the whole ``solve`` call [s].
-        candidate: initial guess of the chosen attempt: ``warm``, ``go``,
-            ``rush``, ``yield``, ``go-tracked`` or ``yield-tracked``.
-        n_solves: NLP solves run in this call.
-        total_iterations: iterations summed over all attempts.
-        soft: True if the plan violates d_min (a slack is active).
-        max_violation_m: largest d_min - distance over the plan [m] (>= 0).
-        min_distance_m: smallest predicted centre distance [m] (inf if K = 0).
-        decision_open: whether the yield/go multistart was active.
-        dt: step [s].
-    """
-
-    accelerations: FloatArray
-    vehicle_states: FloatArray
-    pedestrian_positions: FloatArray
-    pedestrian_y: FloatArray | None
-    cost: float
-    success: bool
-    status: str
-    iterations: int
-    solve_time_s: float
-    candidate: str = "warm"
-    n_solves: int = 1
-    total_iterations: int = 0
-    soft: bool = False
-    max_violation_m: float = 0.0
-    min_distance_m: float = math.inf
-    decision_open: bool = False
-    dt: float = 0.1
-
-
-def shifted(previous: MpcSolution) -> MpcSolution:
-    """Shift a plan one step ahead for the caller's fallback (repeat last input).
-
-    The vehicle trajectory is extended by one step with the last input (speed
-    clipped at 0: no reversing); pedestrian rows repeat their last position.
-
-    Args:
-        previous: the plan computed one step earlier.
-
-    Returns:
-        A plan of the same shapes, status ``"shifted:<old status>"``, zero
-        solve time and iterations, ``success`` as in ``previous``.
-    """
-    u = np.append(previous.accelerations[1:], previous.accelerations[-1])
-    xs = previous.vehicle_states
-    x_n, v_n = xs[-1]
-    u_last = float(previous.accelerations[-1])
-    v_next = max(v_n + previous.dt * u_last, 0.0)
-    dt_eff = previous.dt
-    if v_n + previous.dt * u_last < 0.0 and u_last < 0.0:
-        dt_eff = -v_n / u_last  # stops within the step
-    x_next = x_n + v_n * dt_eff + 0.5 * u_last * dt_eff * dt_eff
-    states = np.vstack([xs[1:], [[x_next, v_next]]])
-    ped = previous.pedestrian_positions
-    ped_s = np.concatenate([ped[:, 1:], ped[:, -1:]], axis=1) if ped.size else ped.copy()
-    py = previous.pedestrian_y
-    py_s = None if py is None else np.concatenate([py[:, 1:], py[:, -1:]], axis=1)
-    return MpcSolution(
-        accelerations=_frozen(u),
-        vehicle_states=_frozen(states),
-        pedestrian_positions=_frozen(ped_s),
-        pedestrian_y=None if py_s is None else _frozen(py_s),
-        cost=previous.cost,
-        success=previous.success,
-        status=f"shifted:{previous.status}",
-        iterations=0,
-        solve_time_s=0.0,
-        candidate=previous.candidate,
-        n_solves=0,
-        total_iterations=0,
-        soft=previous.soft,
-        max_violation_m=previous.max_violation_m,
-        min_distance_m=previous.min_distance_m,
-        decision_open=previous.decision_open,
-        dt=previous.dt,
-    )
-
-
-def _frozen(a: Any) -> FloatArray:
-    """Return a read-only float64 copy of ``a``."""
-    out = np.array(a, dtype=np.float64)
-    out.setflags(write=False)
-    return out
-
-
-def _readonly(a: FloatArray) -> FloatArray:
-    """Mark a freshly allocated array read-only and return it (no copy)."""
-    a.setflags(write=False)
-    return a
+# per-pedestrian scalars in the parameter vector:
+# x, y (heading coords), vy (heading coords), v_ref, w3 scale, d_min, d_min of the contingency
+_PED_BASE = 7
 
 
 @dataclass(slots=True)
-class _Attempt:
+class Attempt:
     """One NLP solve from one initial guess (internal)."""
 
     name: str
@@ -339,7 +152,7 @@ class _Attempt:
 
 
 @dataclass(slots=True)
-class _Guess:
+class Guess:
     """Initial guess (internal): inputs, optional duals, name."""
 
     name: str
@@ -390,7 +203,7 @@ class _Buffered:
 # ---------------------------------------------------------------------------
 # shared problem layout, guesses and selection
 # ---------------------------------------------------------------------------
-class _ProblemBase:
+class ProblemBase:
     """Parameter layout, input validation, guesses and plan selection."""
 
     def __init__(
@@ -409,11 +222,18 @@ class _ProblemBase:
         n = params.horizon_steps
         self._n = n
         self._stride = _PED_BASE + (2 * n if kind == "implicit" else 0) + (2 * n if mixed else 0)
-        self._np = 2 + n_pedestrians * self._stride
+        # mixed: a contingency branch against the constant-velocity prediction shares the
+        # first ``shared`` inputs with the nominal plan; its own inputs follow u in w
+        self._shared = min(params.contingency_shared_steps, n)
+        self._nc = n - self._shared if mixed else 0
+        self._nu = n + self._nc  # inputs in the decision vector
+        # parameters: x0, v0, pedestrian blocks, then (mixed) the two branch weights
+        self._np = 2 + n_pedestrians * self._stride + (2 if mixed else 0)
         # rows of the distance block: one per prediction per pedestrian per step
         self._n_pred = 1 + (1 if mixed else 0)
         self._m_dist = n_pedestrians * self._n_pred  # distance rows per step
-        self._ng = n + n * self._m_dist
+        # g = [v(1..N); N blocks of distance rows; contingency speeds v_c(shared+1..N)]
+        self._ng = n + n * self._m_dist + self._nc
         self._n_slack = {"none": 0, "linf": n_pedestrians, "step": n if n_pedestrians else 0}
         t = np.arange(n + 1) * params.dt
         self._t = t
@@ -421,15 +241,17 @@ class _ProblemBase:
         self._wx = params.dt * params.dt * (n - np.arange(n) - 0.5)
         self._primary_mode = "none"
         self._has_step_fallback = False
-        self._warm: _Guess | None = None  # chosen plan of the last step, shifted
-        self._alt: _Guess | None = None  # best plan of the other class, shifted
+        self._warm: Guess | None = None  # chosen plan of the last step, shifted
+        self._alt: Guess | None = None  # best plan of the other class, shifted
         self._cooldown = 0  # steps until the heuristic opposite guess is retried
         self._soft_streak = False  # the last chosen plan violated d_min
         # a plan whose largest slack exceeds this violates d_min [m^2]
         self._slack_tol = 10.0 * params.tol_primal
         self._last_pack: dict[str, Any] = {}
+        self._input_floor = params.comfort_bound  # [m/s^2] lower input bound of this solve
         self._traj_fn = self._build_traj()
         self._traj_buf = _Buffered(self._traj_fn)
+        self._plan_cost_fn = self._build_plan_cost()
 
     # ----------------------------------------------------------- packing
     def _pack(self, x_veh: float, v_veh: float, peds: PedestrianInputs | None) -> FloatArray:
@@ -448,7 +270,8 @@ class _ProblemBase:
         p[0], p[1] = x0, v0
         if k_n == 0:
             self._last_pack = {"x": np.zeros(0), "y": np.zeros(0), "heading": np.zeros(0),
-                               "d_min": np.zeros(0), "pred": None, "cv": None}
+                               "d_min": np.zeros(0), "pred": None, "cv": None,
+                               "d_min_c": np.zeros(0)}
             return p
         if peds is None:
             raise ValueError(f"pedestrians is None but the problem has {k_n} pedestrians")
@@ -487,6 +310,8 @@ class _ProblemBase:
         if np.any(np.abs(heads) != 1.0):
             raise ValueError(f"pedestrians.heading={heads.tolist()} must be +1 or -1")
         vxs = vec("vx", 0.0, -10.0, 10.0)
+        dmins_c = vec("d_min_contingency", None, 0.0, 20.0) if (
+            peds.d_min_contingency is not None) else dmins
         pred = self._traj_array(peds.predicted, "predicted", self.kind == "implicit")
         cv = None
         if self.mixed:
@@ -495,9 +320,19 @@ class _ProblemBase:
                 cv = np.empty((k_n, n + 1, 2))
                 cv[:, :, 0] = xs[:, None] + vxs[:, None] * self._t[None]
                 cv[:, :, 1] = ys[:, None] + vys[:, None] * self._t[None]
-        block = p[2:].reshape(k_n, self._stride)  # a view: one row per pedestrian
+        if self.mixed:
+            weight = 0.5 if peds.contingency_weight is None else _finite_scalar(
+                "pedestrians.contingency_weight", peds.contingency_weight)
+            if not 0.0 <= weight <= 1.0:
+                raise ValueError(
+                    f"pedestrians.contingency_weight={weight} is outside the allowed range [0, 1]"
+                )
+            belief_weight = weight
+            weight = min(max(weight, prm.contingency_min_weight), 1.0 - prm.contingency_min_weight)
+            p[-2], p[-1] = 1.0 - weight, weight
+        block = p[2 : 2 + k_n * self._stride].reshape(k_n, self._stride)  # a view
         block[:, :_PED_BASE] = np.column_stack(
-            [xs, heads * ys, heads * vys, vrefs, w3s, dmins]
+            [xs, heads * ys, heads * vys, vrefs, w3s, dmins, dmins_c]
         )
         o = _PED_BASE
         if self.kind == "implicit":
@@ -507,7 +342,8 @@ class _ProblemBase:
         if cv is not None:
             block[:, o : o + 2 * n] = cv[:, 1:, :].reshape(k_n, -1)
         self._last_pack = {"x": xs, "y": ys, "heading": heads, "d_min": dmins,
-                           "pred": pred, "cv": cv, "v_ref": vrefs}
+                           "pred": pred, "cv": cv, "v_ref": vrefs, "d_min_c": dmins_c,
+                           "weight": belief_weight if self.mixed else 1.0}
         return p
 
     def _traj_array(self, raw: Any, name: str, required: bool) -> FloatArray | None:
@@ -531,62 +367,78 @@ class _ProblemBase:
         """Build the single-shooting model: states, distances, cost pieces.
 
         Args:
-            u: (N,) symbolic inputs [m/s^2].
-            p: packed parameter vector (SX).
+            u: (nu,) symbolic inputs [m/s^2]: the nominal plan u(0..N-1), then (mixed)
+                the contingency branch's own inputs u_c(shared..N-1).
+            p: packed parameter vector (SX or MX).
 
         Returns:
-            dict with ``x``, ``v`` (lists, steps 0..N), ``y``, ``vy`` (per
-            pedestrian lists, explicit), ``d2`` (per step i = 1..N a list of
-            (k, expression)), ``r_lin`` (linear residuals), ``r_dist``.
+            dict with ``x``, ``v`` (lists, steps 0..N), ``xc``, ``vc`` (the contingency
+            branch, equal to ``x``, ``v`` if not mixed), ``y``, ``vy`` (per pedestrian
+            lists, explicit), ``d2`` (per step i = 1..N a list of (k, expression,
+            d_min slot)), ``r_lin`` (linear residuals), ``r_dist``.
         """
         prm = self.params
         n, dt = self._n, prm.dt
         c, eps = prm.ped_character, prm.ttc_speed_eps
         k_n = self.n_pedestrians
         x, v = p[0], p[1]
-        xs, vs = [x], [v]
+        xc, vc = p[0], p[1]
+        xs, vs, xcs, vcs = [x], [v], [xc], [vc]
         base = [2 + k * self._stride for k in range(k_n)]
         ys = [[p[b + 1]] for b in base]
         vys = [[p[b + 2]] for b in base]
-        d2: list[list[tuple[int, Any]]] = []
+        d2: list[list[tuple[int, Any, int]]] = []
         r_lin, r_dist = [], []
         sw1, sw2 = math.sqrt(prm.w_acc), math.sqrt(prm.w_speed)
+        # belief-weighted branch costs (mixed): (1 - P) J_nominal + P J_contingency
+        wn, wc = (ca.sqrt(p[self._np - 2]), ca.sqrt(p[self._np - 1])) if self.mixed else (1, 0)
         for i in range(n):
             if self.kind == "explicit":
                 for k, b in enumerate(base):
                     # eq. (1)-(3): pedestrian state update uses the state at i
-                    y1, vy1 = _ped_step(ys[k][-1], vys[k][-1], x, v, p[b], p[b + 3], c, eps, dt)
+                    y1, vy1 = pedestrian_step(
+                        ys[k][-1], vys[k][-1], x, v, p[b], p[b + 3], c, eps, dt
+                    )
                     ys[k].append(y1)
                     vys[k].append(vy1)
-            x, v = _vehicle_step(x, v, u[i], dt)  # eq. (3): vehicle double integrator
+            x, v = vehicle_step(x, v, u[i], dt)  # eq. (3): vehicle double integrator
             xs.append(x)
             vs.append(v)
-            r_lin.append(sw1 * u[i])  # eq. (5a): w1 u(i)^2, i = 0..N-1
-            r_lin.append(sw2 * (v - prm.v_ref))  # eq. (5b): w2 (v(i) - v_ref)^2, i = 1..N
-            row: list[tuple[int, Any]] = []
+            r_lin.append(wn * sw1 * u[i])  # eq. (5a): w1 u(i)^2, i = 0..N-1
+            r_lin.append(wn * sw2 * (v - prm.v_ref))  # eq. (5b): w2 (v(i) - v_ref)^2, i = 1..N
+            if self.mixed:
+                uc = u[i] if i < self._shared else u[n + i - self._shared]
+                xc, vc = vehicle_step(xc, vc, uc, dt)  # the contingency branch
+                xcs.append(xc)
+                vcs.append(vc)
+                r_lin.append(wc * sw1 * uc)
+                r_lin.append(wc * sw2 * (vc - prm.v_ref))
+            row: list[tuple[int, Any, int]] = []
             for k, b in enumerate(base):
                 o = b + _PED_BASE
                 if self.kind == "explicit":
                     # eq. (6): dx = x_veh - x_ped, dy = y_veh - y_ped = -y_ped
-                    row.append((k, (x - p[b]) ** 2 + ys[k][-1] ** 2))
+                    row.append((k, (x - p[b]) ** 2 + ys[k][-1] ** 2, 5))
                 else:
                     # eq. (9)-(10): distances to the given prediction
                     px, py = p[o + 2 * i], p[o + 2 * i + 1]
-                    row.append((k, (x - px) ** 2 + py**2))
+                    row.append((k, (x - px) ** 2 + py**2, 5))
                     o += 2 * n
                 if self.mixed:
+                    # the contingency branch against the constant-velocity prediction
                     qx, qy = p[o + 2 * i], p[o + 2 * i + 1]
-                    row.append((k, (x - qx) ** 2 + qy**2))  # constant-velocity prediction
-            for k, e in row:
+                    row.append((k, (xc - qx) ** 2 + qy**2, 6))
+            for k, e, slot in row:
                 b = base[k]
+                weight = wn if slot == 5 else wc
                 # eq. (5c) with eq. (7): w3 * I_ped * (1/(dx^2+dy^2))^2
-                r_dist.append(ca.sqrt(prm.w_dist * p[b + 4]) / (e + prm.dist_sq_floor))
+                r_dist.append(weight * ca.sqrt(prm.w_dist * p[b + 4]) / (e + prm.dist_sq_floor))
             d2.append(row)
-        return {"x": xs, "v": vs, "y": ys, "vy": vys, "d2": d2, "r_lin": r_lin,
-                "r_dist": r_dist, "base": base}
+        return {"x": xs, "v": vs, "xc": xcs, "vc": vcs, "y": ys, "vy": vys, "d2": d2,
+                "r_lin": r_lin, "r_dist": r_dist, "base": base}
 
     def _traj(self, u: FloatArray, p: FloatArray) -> tuple[FloatArray, ...]:
-        """Evaluate the trajectory: x, v (N+1,), y, vy (K, N+1) heading coords."""
+        """Evaluate the trajectory: x, v (N+1,), y, vy (K, N+1) heading coords, xc, vc."""
         b = self._traj_buf
         b.args[0][:] = u
         b.args[1][:] = p
@@ -595,11 +447,18 @@ class _ProblemBase:
         # CasADi stores column-major: a (K, N+1) output is N+1 columns of K
         y = b.res[2].reshape(n1, k_n).T.copy()
         vy = b.res[3].reshape(n1, k_n).T.copy()
-        return b.res[0].copy(), b.res[1].copy(), y, vy
+        return b.res[0].copy(), b.res[1].copy(), y, vy, b.res[4].copy(), b.res[5].copy()
+
+    def _build_plan_cost(self) -> ca.Function:
+        """Function (u, p) -> objective of eq. (4)-(5) without slack."""
+        u = ca.SX.sym("u", self._nu)
+        p = ca.SX.sym("p", self._np)
+        _, f = self._constraints_and_cost(self._model(u, p), p, None)
+        return ca.Function("mpc_cost", [u, p], [f])
 
     def _build_traj(self) -> ca.Function:
         """Function (u, p) -> x (N+1), v (N+1), y and vy (K, N+1), heading coords."""
-        u = ca.SX.sym("u", self._n)
+        u = ca.SX.sym("u", self._nu)
         p = ca.SX.sym("p", self._np)
         m = self._model(u, p)
         outs = [ca.vertcat(*m["x"]), ca.vertcat(*m["v"])]
@@ -609,6 +468,7 @@ class _ProblemBase:
         else:
             outs.append(ca.SX.zeros(self.n_pedestrians, self._n + 1))
             outs.append(ca.SX.zeros(self.n_pedestrians, self._n + 1))
+        outs += [ca.vertcat(*m["xc"]), ca.vertcat(*m["vc"])]
         return ca.Function("mpc_traj", [u, p], [ca.densify(o) for o in outs])
 
     def _constraints_and_cost(
@@ -622,17 +482,18 @@ class _ProblemBase:
         """
         prm = self.params
         g_v = m["v"][1:]  # eq. (6d): v_min <= v(i) <= v_max
+        g_c = m["vc"][self._shared + 1 :] if self.mixed else []  # the same, contingency
         g_d = []
         for i, row in enumerate(m["d2"]):
-            for k, e in row:
-                dmin = p[m["base"][k] + 5]
+            for k, e, slot in row:
+                dmin = p[m["base"][k] + slot]
                 gi = e - dmin * dmin  # eq. (6c): dx^2 + dy^2 >= d_min^2 (eq. 8 scales d_min)
                 if s is not None and mode == "linf":
                     gi = gi + s[k]  # soft eq. (6c): dx^2 + dy^2 + s_k >= d_min^2
                 elif s is not None and mode == "step":
                     gi = gi + s[i]  # dx^2 + dy^2 + s_i >= d_min^2
                 g_d.append(gi)
-        g = ca.vertcat(*g_v, *g_d)
+        g = ca.vertcat(*g_v, *g_d, *g_c)
         f = ca.sumsqr(ca.vertcat(*m["r_lin"]))
         if m["r_dist"]:
             f = f + ca.sumsqr(ca.vertcat(*m["r_dist"]))
@@ -643,12 +504,13 @@ class _ProblemBase:
     def _bounds(self, mode: str) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """lbx, ubx (eq. 6e: a_min <= u <= a_max; s >= 0), lbg, ubg."""
         prm = self.params
-        n = self._n
+        n, nu, nc = self._n, self._nu, self._nc
         ns = self._n_slack[mode]
-        lbx = np.concatenate([np.full(n, prm.a_min), np.zeros(ns)])
-        ubx = np.concatenate([np.full(n, prm.a_max), np.full(ns, np.inf)])
-        lbg = np.concatenate([np.full(n, prm.v_min), np.zeros(n * self._m_dist)])
-        ubg = np.concatenate([np.full(n, prm.v_max), np.full(n * self._m_dist, np.inf)])
+        lbx = np.concatenate([np.full(nu, prm.a_min), np.zeros(ns)])
+        ubx = np.concatenate([np.full(nu, prm.a_max), np.full(ns, np.inf)])
+        nd = n * self._m_dist
+        lbg = np.concatenate([np.full(n, prm.v_min), np.zeros(nd), np.full(nc, prm.v_min)])
+        ubg = np.concatenate([np.full(n, prm.v_max), np.full(nd, np.inf), np.full(nc, prm.v_max)])
         return lbx, ubx, lbg, ubg
 
     # ------------------------------------------------------------- guesses
@@ -663,10 +525,11 @@ class _ProblemBase:
         dt = prm.dt
         u = np.zeros(self._n)
         x, v = x0, v0
-        a_stop = prm.a_min
+        floor = self._input_floor
+        a_stop = floor
         if policy == "yield":
             gap = x_stop - x0
-            a_stop = prm.a_min if gap <= 0.05 else max(prm.a_min, -v0 * v0 / (2.0 * gap))
+            a_stop = floor if gap <= 0.05 else max(floor, -v0 * v0 / (2.0 * gap))
         for i in range(self._n):
             if policy == "go":
                 a = (prm.v_ref - v) / 1.0
@@ -674,10 +537,10 @@ class _ProblemBase:
                 a = prm.a_max
             else:
                 a = a_stop if v > 0.0 else 0.0
-            a = min(max(a, prm.a_min), prm.a_max)
+            a = min(max(a, floor), prm.a_max)
             a = min(max(a, (prm.v_min - v) / dt), (prm.v_max - v) / dt)
             u[i] = a
-            x, v = _vehicle_step(x, v, a, dt)
+            x, v = vehicle_step(x, v, a, dt)
         return u
 
     def _context(self, x0: float, v0: float) -> _Context:
@@ -715,10 +578,10 @@ class _ProblemBase:
 
     def _passes(self, u: FloatArray, x0: float, v0: float, ctx: _Context) -> bool:
         """Homotopy class of a plan: does the vehicle pass the nearest conflict?"""
-        x_end = x0 + v0 * self.params.horizon_s + float(self._wx @ u)
+        x_end = x0 + v0 * self.params.horizon_s + float(self._wx @ u[: self._n])
         return x_end > ctx.x_conflict
 
-    def _guesses(self, x0: float, v0: float, ctx: _Context) -> list[_Guess]:
+    def _guesses(self, x0: float, v0: float, ctx: _Context) -> list[Guess]:
         """Initial guesses: warm start, plus one of the opposite class if open.
 
         The opposite-class guess is the tracked plan of that class from the
@@ -734,28 +597,72 @@ class _ProblemBase:
             tracked = self._alt
             if tracked is not None and self._passes(tracked.u, x0, v0, ctx) == alt_go:
                 name = "go-tracked" if alt_go else "yield-tracked"
-                out.append(_Guess(name, tracked.u, tracked.lam_x, tracked.lam_g))
+                out.append(Guess(name, tracked.u, tracked.lam_x, tracked.lam_g))
             elif self._cooldown <= 0 or self._warm is None:
                 out.append(self._heuristic("rush" if alt_go else "yield", x0, v0, ctx))
             else:
                 self._cooldown -= 1
         return out
 
-    def _heuristic(self, policy: str, x0: float, v0: float, ctx: _Context) -> _Guess:
+    def _heuristic(self, policy: str, x0: float, v0: float, ctx: _Context) -> Guess:
         """Named heuristic initial guess (``go``, ``rush`` or ``yield``)."""
         x_stop = ctx.x_conflict - ctx.d_min - self.params.yield_margin if ctx.open else math.inf
-        return _Guess(policy, self._simulate_inputs(x0, v0, policy, x_stop))
+        return Guess(policy, self._with_contingency(
+            self._simulate_inputs(x0, v0, policy, x_stop), v0))
 
-    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+    def _with_contingency(self, u: FloatArray, v0: float) -> FloatArray:
+        """Append the contingency branch's guess: after the shared inputs, stop at the floor.
+
+        With no plausible non-reactive pedestrian (every contingency d_min is 0) the branch
+        copies the nominal plan instead (a braking guess then led the SQP into a worse
+        local plan on 3 of 90 corpus states).
+        """
+        if not self.mixed:
+            return u
+        if not np.any(self._last_pack.get("d_min_c", np.zeros(0)) > 0.0):
+            return np.concatenate([u, u[self._shared :]])
+        dt = self.params.dt
+        v = v0 + dt * float(np.sum(u[: self._shared]))
+        uc = np.zeros(self._nc)
+        for j in range(self._nc):
+            a = max(self._floors()[-1], -max(v, 0.0) / dt)
+            uc[j] = a
+            v += dt * a
+        return np.concatenate([u, uc])
+
+    def _shift_inputs(self, u: FloatArray) -> FloatArray:
+        """Shift nominal (and contingency) inputs one step, repeating the last."""
+        n = self._n
+        out = [u[1:n], u[n - 1 : n]]
+        if self._nc:
+            out += [u[n + 1 : self._nu], u[self._nu - 1 : self._nu]]
+        return np.concatenate(out)
+
+    def _run(self, mode: str, guess: Guess, p: FloatArray) -> Attempt:
         """One NLP solve from ``guess`` (implemented by the backends)."""
         raise NotImplementedError
 
     def _prepare(self, p: FloatArray) -> None:
         """Backend hook called once per solve with the packed parameters."""
 
+    def _set_input_floor(self, floor: float) -> None:
+        """Backend hook: lower bound of every input [m/s^2] in the following solves."""
+        self._input_floor = floor
+
+    def _floors(self) -> FloatArray:
+        """(nu,) lower input bounds [m/s^2] of the next solves.
+
+        The floor; the contingency branch's own inputs may brake fully (``a_min``)
+        while its belief weight is below ``contingency_emergency_belief``.
+        """
+        out = np.full(self._nu, self._input_floor)
+        if self._last_pack.get("weight", 1.0) < self.params.contingency_emergency_belief:
+            out[self._n :] = self.params.a_min
+        return out
+
     def _solve_staged(
         self, p: FloatArray, x0: float, v0: float, ctx: _Context
-    ) -> tuple[_Attempt | None, list[_Attempt]]:
+    ) -> tuple[Attempt | None, list[Attempt]]:
         """Run the guesses in stages; return the chosen attempt and all attempts.
 
         1. warm start (+ opposite-class guess if the decision is open);
@@ -784,7 +691,7 @@ class _ProblemBase:
         if self.params.soft_fallback and self._has_step_fallback:
             ok = sorted((a for a in attempts if a.ok), key=lambda a: self._exposure(a.w, p))
             seeds = [self._warm] if self._soft_streak and self._warm is not None else []
-            seeds += [_Guess(a.name, a.w[: self._n]) for a in ok[: 2 - len(seeds)]]
+            seeds += [Guess(a.name, a.w[: self._nu]) for a in ok[: 2 - len(seeds)]]
             if not seeds:
                 seeds = [guesses[0], self._heuristic("yield", x0, v0, ctx)]
             step = [self._run("step", g, p) for g in seeds]
@@ -816,13 +723,23 @@ class _ProblemBase:
         x0, v0 = float(p[0]), float(p[1])
         ctx = self._context(x0, v0)
         self._prepare(p)
+        comfort = self.params.comfort_bound
+        self._set_input_floor(comfort)
         chosen, attempts = self._solve_staged(p, x0, v0, ctx)
+        if (chosen is None or chosen.soft) and comfort > self.params.a_min:
+            # no clean plan within the comfort bound: relax it to full braking
+            self._set_input_floor(self.params.a_min)
+            relaxed, more = self._solve_staged(p, x0, v0, ctx)
+            attempts = attempts + more
+            if relaxed is not None and (chosen is None or not relaxed.soft or (
+                    self._exposure(relaxed.w, p) < self._exposure(chosen.w, p))):
+                chosen = relaxed
         sol = self._solution(p, chosen, attempts, t0, ctx)
         self._after_solve(chosen if sol.success else None, attempts, x0, v0, ctx)
         return sol
 
     def _after_solve(
-        self, chosen: _Attempt | None, attempts: Sequence[_Attempt], x0: float, v0: float,
+        self, chosen: Attempt | None, attempts: Sequence[Attempt], x0: float, v0: float,
         ctx: _Context,
     ) -> None:
         """Update the warm start and the tracked opposite-class plan."""
@@ -849,7 +766,7 @@ class _ProblemBase:
             # ``alt_retry_steps`` steps (the warm plan's class is re-checked then)
             self._cooldown = self.params.alt_retry_steps
 
-    def _select(self, attempts: Sequence[_Attempt], p: FloatArray) -> _Attempt | None:
+    def _select(self, attempts: Sequence[Attempt], p: FloatArray) -> Attempt | None:
         """Pick the plan among successful attempts.
 
         Hard attempts: lowest cost; the warm one wins within ``switch_tolerance``.
@@ -874,41 +791,40 @@ class _ProblemBase:
 
     def _exposure(self, w: FloatArray, p: FloatArray) -> float:
         """Speed-weighted d_min violation sum_i v(i) max(0, d_min - d(i)) [m^2/s]."""
-        n = self._n
-        xs, vs, yk, _ = self._traj(w[:n], p)
+        xs, vs, yk, _, xc, vc = self._traj(w[: self._nu], p)
         lp = self._last_pack
-        preds = []
         if self.kind == "explicit":
-            preds.append(np.stack([np.broadcast_to(lp["x"][:, None], yk.shape), yk], axis=-1))
+            own = np.stack([np.broadcast_to(lp["x"][:, None], yk.shape), yk], axis=-1)
         else:
-            preds.append(lp["pred"])
+            own = lp["pred"]
+        preds = [(own, xs, vs, lp["d_min"])]
         if lp["cv"] is not None:
-            preds.append(lp["cv"])
+            preds.append((lp["cv"], xc, vc, lp["d_min_c"]))
         total = 0.0
-        for arr in preds:
-            d = np.hypot(xs[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
-            total += float(np.sum(vs[None, 1:] * np.maximum(lp["d_min"][:, None] - d, 0.0)))
+        for arr, xv, vv, dm in preds:
+            d = np.hypot(xv[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
+            total += float(np.sum(vv[None, 1:] * np.maximum(dm[:, None] - d, 0.0)))
         return total
 
-    def _shift_warm(self, att: _Attempt) -> _Guess:
+    def _shift_warm(self, att: Attempt) -> Guess:
         """Shift an accepted plan (and multipliers) one step for the next solve."""
-        n, m = self._n, self._m_dist
-        w = att.w
-        u = np.concatenate((w[1:n], w[n - 1 : n]))
+        n, m, nu = self._n, self._m_dist, self._nu
+        u = self._shift_inputs(att.w[:nu])
         lam_x = lam_g = None
         if att.lam_x is not None and att.lam_g is not None:
             lx, lg = att.lam_x, att.lam_g
-            lam_x = np.concatenate((lx[1:n], lx[n - 1 : n]))
-            # g = [v(1..N); N blocks of m distance rows]: drop step 1, repeat step N
-            lam_g = np.concatenate(
-                (lg[1:n], lg[n - 1 : n], lg[n + m :], lg[len(lg) - m :])
-            )
-        return _Guess("warm", u, lam_x, lam_g)
+            lam_x = self._shift_inputs(lx[:nu])
+            # g = [v(1..N); N blocks of m distance rows; v_c]: drop step 1, repeat step N
+            e = n + n * m
+            parts = [lg[1:n], lg[n - 1 : n], lg[n + m : e], lg[e - m : e]]
+            if self._nc:
+                parts += [lg[e + 1 :], lg[len(lg) - 1 :]]
+            lam_g = np.concatenate(parts)
+        return Guess("warm", u, lam_x, lam_g)
 
-    @staticmethod
-    def _shift_guess(g: _Guess) -> _Guess:
+    def _shift_guess(self, g: Guess) -> Guess:
         """Shift a stored guess one step (inputs only)."""
-        return _Guess(g.name, np.append(g.u[1:], g.u[-1]))
+        return Guess(g.name, self._shift_inputs(g.u))
 
     def reset(self) -> None:
         """Forget the warm starts (call at the start of an episode)."""
@@ -921,8 +837,8 @@ class _ProblemBase:
     def _solution(
         self,
         p: FloatArray,
-        chosen: _Attempt | None,
-        attempts: Sequence[_Attempt],
+        chosen: Attempt | None,
+        attempts: Sequence[Attempt],
         t_start: float,
         ctx: _Context,
     ) -> MpcSolution:
@@ -932,8 +848,9 @@ class _ProblemBase:
         if shown is None:  # report the last finite attempt, else zeros
             finite = [a for a in attempts if np.all(np.isfinite(a.w))]
             shown = finite[-1] if finite else None
-        u = shown.w[:n] if shown is not None else np.zeros(n)
-        xs, vs, ys, _ = self._traj(u, p)
+        w_u = shown.w[: self._nu] if shown is not None else np.zeros(self._nu)
+        u = w_u[:n]
+        xs, vs, ys, _, xc, vc = self._traj(w_u, p)
         lp = self._last_pack
         ped = np.zeros((k_n, n + 1, 2))
         py_out: FloatArray | None = None
@@ -945,22 +862,24 @@ class _ProblemBase:
             else:
                 ped[:] = lp["pred"]
         viol, dmin_all = 0.0, math.inf
-        preds = [ped] + ([lp["cv"]] if self.mixed and k_n else [])
-        for arr in preds:
-            d = np.hypot(xs[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
+        preds = [(ped, xs, lp["d_min"])]
+        if self.mixed and k_n:
+            preds.append((lp["cv"], xc, lp["d_min_c"]))  # the contingency branch
+        for arr, xv, dm in preds:
+            d = np.hypot(xv[None, 1:] - arr[:, 1:, 0], arr[:, 1:, 1])
             if d.size:
                 dmin_all = min(dmin_all, float(d.min()))
-                viol = max(viol, float(np.max(lp["d_min"][:, None] - d)))
+                viol = max(viol, float(np.max(dm[:, None] - d)))
         status = shown.status if shown is not None else "no_attempt"
         if chosen is None and shown is not None and shown.ok:
             status = "rejected"
         cost = shown.cost if shown is not None and math.isfinite(shown.cost) else math.inf
         values_ok = bool(np.all(np.isfinite(xs)) and np.all(np.isfinite(vs)))
         return MpcSolution(
-            accelerations=_frozen(u),
-            vehicle_states=_readonly(np.column_stack([xs, vs])),
-            pedestrian_positions=_readonly(ped),
-            pedestrian_y=None if py_out is None else _readonly(py_out),
+            accelerations=frozen_copy(u),
+            vehicle_states=readonly(np.column_stack([xs, vs])),
+            pedestrian_positions=readonly(ped),
+            pedestrian_y=None if py_out is None else readonly(py_out),
             cost=float(cost),
             success=chosen is not None and values_ok and math.isfinite(cost),
             status=status,
@@ -974,6 +893,8 @@ class _ProblemBase:
             min_distance_m=dmin_all,
             decision_open=ctx.open,
             dt=self.params.dt,
+            contingency_states=readonly(np.column_stack([xc, vc])) if self.mixed else None,
+            plan_cost=float(self._plan_cost_fn(w_u, p)) if shown is not None else math.inf,
         )
 
     def evaluate_cost(
@@ -987,14 +908,8 @@ class _ProblemBase:
             v_veh: initial vehicle speed [m/s].
             pedestrians: pedestrian inputs as for ``solve``.
         """
-        if not hasattr(self, "_cost_fn"):
-            u = ca.SX.sym("u", self._n)
-            p = ca.SX.sym("p", self._np)
-            m = self._model(u, p)
-            _, f = self._constraints_and_cost(m, p, None)
-            self._cost_fn = ca.Function("mpc_cost", [u, p], [f])
         p_num = self._pack(x_veh, v_veh, pedestrians)
-        return float(self._cost_fn(np.asarray(accelerations, dtype=float), p_num))
+        return float(self._plan_cost_fn(np.asarray(accelerations, dtype=float), p_num))
 
 
 def _finite_scalar(name: str, value: Any) -> float:
@@ -1011,7 +926,7 @@ def _finite_scalar(name: str, value: Any) -> float:
 # ---------------------------------------------------------------------------
 # fast solver
 # ---------------------------------------------------------------------------
-class MpcProblem(_ProblemBase):
+class MpcProblem(ProblemBase):
     """Fast MPC: sqpmethod + daqp + Gauss-Newton, built once, solved with params.
 
     Args:
@@ -1044,31 +959,52 @@ class MpcProblem(_ProblemBase):
         self._buffers = {mode: _Buffered(fn) for mode, fn in self._solvers.items()}
         for mode, buf in self._buffers.items():
             for i, b in enumerate(self._bounds(mode)):
-                buf.args[2 + i][:] = b  # lbx, ubx, lbg, ubg never change
+                buf.args[2 + i][:] = b  # lbx, ubx, lbg, ubg (only the input floor changes)
+        self._set_input_floor(self._input_floor)
+
+    def _linear_hessian(self, select: FloatArray, lv: FloatArray) -> FloatArray:
+        """Gauss-Newton Hessian 2 (w1 S^T S + w2 (Lv S)^T (Lv S)) of a branch's linear terms."""
+        prm = self.params
+        speeds = lv @ select
+        return 2.0 * (prm.w_acc * select.T @ select + prm.w_speed * speeds.T @ speeds)
+
+    def _set_input_floor(self, floor: float) -> None:
+        """Lower bound of every input [m/s^2] in the following solves."""
+        self._input_floor = floor
+        for buf in getattr(self, "_buffers", {}).values():
+            buf.args[2][: self._nu] = self._floors()
 
     def _build_solver(self, mode: str) -> ca.Function:
         """Create the sqpmethod solver for slack layout ``mode``."""
         prm = self.params
-        n = self._n
+        nu = self._nu
         ns = self._n_slack[mode]
-        u = ca.SX.sym("u", n)
+        u = ca.SX.sym("u", nu)
         s = ca.SX.sym("s", ns) if ns else None
         p = ca.SX.sym("p", self._np)
         m = self._model(u, p)
         g, f = self._constraints_and_cost(m, p, s, mode)
         w = u if s is None else ca.vertcat(u, s)
         nw = w.numel()
-        # Gauss-Newton Hessian: 2 (w1 I + w2 Lv^T Lv) + 2 Jd^T Jd (+ 2 w_l2 I on s)
-        lv = prm.dt * np.tril(np.ones((n, n)))
-        h_const = 2.0 * (prm.w_acc * np.eye(n) + prm.w_speed * lv.T @ lv)
+        # Gauss-Newton Hessian of the sum of squares: 2 J^T J (+ 2 w_l2 I on s); the
+        # linear residuals' part is constant per branch, scaled by the branch weights (mixed)
         wm = ca.MX.sym("x", nw)
         pm = ca.MX.sym("p", self._np)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", g.numel())
-        h_uu: Any = ca.DM(h_const)
+        n = self._n
+        lv = prm.dt * np.tril(np.ones((n, n)))  # v(1..N) - v0 = Lv u
+        nominal = np.eye(n, nu)  # selects u(0..N-1) from the inputs
+        h_uu: Any = ca.DM(self._linear_hessian(nominal, lv))
+        if self.mixed:  # the branches' linear parts, weighted by the belief parameters
+            branch = np.zeros((n, nu))
+            for i in range(n):
+                branch[i, i if i < self._shared else n + i - self._shared] = 1.0
+            h_uu = pm[self._np - 2] * h_uu + pm[self._np - 1] * ca.DM(
+                self._linear_hessian(branch, lv))
         if m["r_dist"]:
             jd = ca.Function("mpc_jd", [u, p], [ca.jacobian(ca.vertcat(*m["r_dist"]), u)])
-            jdm = jd(wm[:n], pm)
+            jdm = jd(wm[:nu], pm)
             h_uu = h_uu + 2.0 * ca.mtimes(jdm.T, jdm)
         h = lf * h_uu
         if s is not None:
@@ -1105,9 +1041,9 @@ class MpcProblem(_ProblemBase):
             and np.all(g >= lbg - tol) and np.all(g <= ubg + tol)
         )
 
-    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
+    def _run(self, mode: str, guess: Guess, p: FloatArray) -> Attempt:
         """One sqpmethod solve from ``guess`` with slack layout ``mode``."""
-        n = self._n
+        n = self._nu
         buf = self._buffers[mode]
         x0, _, _, _, _, _, lam_x0, lam_g0 = buf.args
         x0[:n] = guess.u
@@ -1147,7 +1083,7 @@ class MpcProblem(_ProblemBase):
             status = "Maximum_Iterations_Exceeded:feasible"
         if self.fault_injection == "status":
             ok, status = False, "Injected_Failure"
-        return _Attempt(
+        return Attempt(
             name=guess.name,
             w=w,
             cost=cost,
@@ -1158,153 +1094,3 @@ class MpcProblem(_ProblemBase):
             lam_x=buf.res[3][:n].copy() if finite else None,
             lam_g=buf.res[4].copy() if finite else None,
         )
-
-
-# ---------------------------------------------------------------------------
-# reference: plain casadi.Opti + Ipopt
-# ---------------------------------------------------------------------------
-class ReferenceOptiProblem(_ProblemBase):
-    """Reference solver: the same problem as a plain ``casadi.Opti`` + Ipopt NLP.
-
-    Multiple shooting (states are decision variables, the dynamics equality
-    constraints), exact Hessian, Ipopt defaults (tol 1e-8), always with the
-    slacked distance constraint (same optimum as the hard one when feasible,
-    exact L1 penalty).  It uses the same initial guesses and plan selection as
-    :class:`MpcProblem`, with a primal warm start only.
-    """
-
-    def __init__(
-        self, params: MpcParams, kind: str = "explicit", n_pedestrians: int = 1, mixed: bool = False
-    ) -> None:
-        super().__init__(params, kind, n_pedestrians, mixed)
-        self._primary_mode = "step"
-        self._has_step_fallback = False
-        prm = self.params
-        n, k_n = self._n, self.n_pedestrians
-        opti = ca.Opti()
-        self._opti = opti
-        self._u = opti.variable(n)
-        self._xv = opti.variable(n + 1)
-        self._vv = opti.variable(n + 1)
-        self._p = opti.parameter(self._np)
-        self._s = opti.variable(self._n_slack["step"]) if self._n_slack["step"] else None
-        p = self._p
-        opti.subject_to(self._xv[0] == p[0])
-        opti.subject_to(self._vv[0] == p[1])
-        base = [2 + k * self._stride for k in range(k_n)]
-        self._yv: list[Any] = []
-        self._vyv: list[Any] = []
-        if kind == "explicit":
-            for b in base:
-                yk, vyk = opti.variable(n + 1), opti.variable(n + 1)
-                opti.subject_to(yk[0] == p[b + 1])
-                opti.subject_to(vyk[0] == p[b + 2])
-                self._yv.append(yk)
-                self._vyv.append(vyk)
-        cost: Any = 0
-        for i in range(n):
-            x1, v1 = _vehicle_step(self._xv[i], self._vv[i], self._u[i], prm.dt)
-            opti.subject_to(self._xv[i + 1] == x1)  # eq. (3): vehicle dynamics
-            opti.subject_to(self._vv[i + 1] == v1)
-            for k, b in enumerate(base if kind == "explicit" else []):
-                y1, vy1 = _ped_step(
-                    self._yv[k][i], self._vyv[k][i], self._xv[i], self._vv[i], p[b], p[b + 3],
-                    prm.ped_character, prm.ttc_speed_eps, prm.dt,
-                )
-                opti.subject_to(self._yv[k][i + 1] == y1)  # eq. (1)-(3): pedestrian model
-                opti.subject_to(self._vyv[k][i + 1] == vy1)
-            cost = cost + prm.w_acc * self._u[i] ** 2  # eq. (5a)
-            cost = cost + prm.w_speed * (self._vv[i + 1] - prm.v_ref) ** 2  # eq. (5b)
-            x = self._xv[i + 1]
-            for k, b in enumerate(base):
-                o = b + _PED_BASE
-                d2s = []
-                if kind == "explicit":
-                    d2s.append((x - p[b]) ** 2 + self._yv[k][i + 1] ** 2)  # eq. (6)
-                else:
-                    d2s.append((x - p[o + 2 * i]) ** 2 + p[o + 2 * i + 1] ** 2)  # eq. (9)-(10)
-                    o += 2 * n
-                if mixed:
-                    d2s.append((x - p[o + 2 * i]) ** 2 + p[o + 2 * i + 1] ** 2)  # const. velocity
-                for e in d2s:
-                    cost = cost + prm.w_dist * p[b + 4] / (e + prm.dist_sq_floor) ** 2  # eq. (5c)
-                    assert self._s is not None
-                    # eq. (6c), slacked: dx^2 + dy^2 + s >= d_min^2
-                    opti.subject_to(e + self._s[i] >= p[b + 5] ** 2)
-        opti.subject_to(opti.bounded(prm.v_min, self._vv[1:], prm.v_max))  # eq. (6d)
-        opti.subject_to(opti.bounded(prm.a_min, self._u, prm.a_max))  # eq. (6e)
-        if self._s is not None:
-            opti.subject_to(self._s >= 0)
-            cost = cost + prm.slack_l1_weight * ca.sum1(self._s)
-            cost = cost + prm.slack_l2_weight * ca.sumsqr(self._s)
-        opti.minimize(cost)
-        opti.solver(
-            "ipopt",
-            {"print_time": False},
-            {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter},
-        )
-
-    def _run(self, mode: str, guess: _Guess, p: FloatArray) -> _Attempt:
-        """One Ipopt solve from ``guess`` (primal guess only; ``mode`` unused)."""
-        opti = self._opti
-        xs, vs, yarr, vyarr = self._traj(guess.u, p)
-        opti.set_initial(self._u, guess.u)
-        opti.set_initial(self._xv, xs)
-        opti.set_initial(self._vv, vs)
-        if self.kind == "explicit" and self.n_pedestrians:
-            for k in range(self.n_pedestrians):
-                opti.set_initial(self._yv[k], yarr[k])
-                opti.set_initial(self._vyv[k], vyarr[k])
-        if self._s is not None:
-            opti.set_initial(self._s, 0.0)
-        sol = opti.solve_limited()
-        st = opti.stats()
-        u = np.atleast_1d(np.asarray(sol.value(self._u), dtype=float)).ravel()
-        s = (
-            np.atleast_1d(np.asarray(sol.value(self._s), dtype=float)).ravel()
-            if self._s is not None
-            else np.zeros(0)
-        )
-        cost = float(sol.value(opti.f))
-        status = str(st.get("return_status", "unknown"))
-        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(u)))
-        return _Attempt(
-            name=guess.name,
-            w=np.concatenate([u, s]),
-            cost=cost,
-            ok=ok and math.isfinite(cost),
-            status=status,
-            iterations=int(st.get("iter_count", 0)),
-            soft=bool(np.any(s > self._slack_tol)),
-        )
-
-    def _prepare(self, p: FloatArray) -> None:
-        """Set the Opti parameter vector."""
-        self._opti.set_value(self._p, p)
-
-
-def solve_reference_opti(
-    params: MpcParams,
-    kind: str,
-    x_veh: float,
-    v_veh: float,
-    pedestrians: PedestrianInputs | None,
-    n_pedestrians: int | None = None,
-    mixed: bool = False,
-) -> MpcSolution:
-    """One-shot reference solve (builds a :class:`ReferenceOptiProblem`; slow).
-
-    Args:
-        params: MPC parameters.
-        kind: ``"explicit"`` or ``"implicit"``.
-        x_veh: vehicle position [m].
-        v_veh: vehicle speed [m/s].
-        pedestrians: pedestrian inputs.
-        n_pedestrians: K; default ``len(pedestrians.x)``.
-        mixed: add the constant-velocity prediction.
-    """
-    k_n = n_pedestrians
-    if k_n is None:
-        k_n = 0 if pedestrians is None else len(np.atleast_1d(pedestrians.x))
-    return ReferenceOptiProblem(params, kind, k_n, mixed).solve(x_veh, v_veh, pedestrians)
-

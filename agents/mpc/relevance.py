@@ -165,7 +165,7 @@ class Relevance:
         p = self.params
         far_x, far_y = x0 - INERT_OFFSET, -INERT_OFFSET
         inert = {"x": far_x, "y": far_y, "vy": 0.0, "v_ref": p.ped_v_ref, "w3_scale": INERT_WEIGHT,
-                 "d_min": 0.0, "heading": 1.0, "vx": 0.0}
+                 "d_min": 0.0, "heading": 1.0, "vx": 0.0, "d_min_contingency": 0.0}
         defaults = {"w3_scale": 1.0, "d_min": p.d_min}  # fields an inert row must override
         picked: dict[str, FloatArray | None] = {}
         for name, fill in inert.items():
@@ -189,6 +189,8 @@ class Relevance:
             x=picked["x"], y=picked["y"], vy=picked["vy"], v_ref=picked["v_ref"],
             w3_scale=picked["w3_scale"], d_min=picked["d_min"], heading=picked["heading"],
             vx=picked["vx"], predicted=picked["predicted"], cv_predicted=picked["cv_predicted"],
+            d_min_contingency=picked["d_min_contingency"],
+            contingency_weight=inputs.contingency_weight,
         )
 
     def _padded(self, values: FloatArray, chosen: IntArray, inert: FloatArray) -> FloatArray:

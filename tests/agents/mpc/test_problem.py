@@ -1,4 +1,4 @@
-"""Tests of the pedestrian MPC solver core (fast SQP and the Opti reference)."""
+"""Tests of the pedestrian MPC solver core (fast SQP and the Ipopt reference)."""
 
 from __future__ import annotations
 
@@ -12,11 +12,10 @@ from negotiation.agents.mpc.problem import (
     MpcProblem,
     MpcSolution,
     PedestrianInputs,
-    ReferenceOptiProblem,
     shifted,
     simulate_pedestrian,
-    solve_reference_opti,
 )
+from negotiation.agents.mpc.reference import ReferenceOptiProblem, solve_reference_opti
 
 PRM = MpcParams()
 N = PRM.horizon_steps
