@@ -1,11 +1,12 @@
-"""The operational level's safety layer: it may override any plan, safety only.
+"""A controller's own on-path check, built on the framework's safety shield.
 
-A pedestrian inside the vehicle's swept band (``|y| <= W/2 + r + margin``) and
-ahead of its front is an obstacle on the path. If the planned acceleration for
-this step, followed by full braking, would not stop the vehicle short of that
-obstacle while braking now still would, the command becomes full braking. If
-even full braking cannot stop in time, the emergency flag is raised as well
-(the vehicle then brakes with its emergency deceleration).
+The env applies ``negotiation.shield`` to every vehicle controller on every step
+(predicted entries included). This module keeps the narrower check a controller may run
+on its own plan before sending it (the MPCs do, so their tactical plan already shows the
+braking): the shield restricted to pedestrians whose body is in the path band now. If
+the planned acceleration for this step, followed by full braking, would not stop the
+vehicle short of such a pedestrian, the command becomes full braking; if even full
+braking cannot stop in time, the emergency flag is raised as well.
 """
 
 from __future__ import annotations
@@ -16,12 +17,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from negotiation.scenarios.base import Scenario
+from negotiation.shield import ShieldParams, shield_command, stopping_distance
 from negotiation.validation import require_non_negative
+
+ON_PATH_ONLY_HORIZON = 1e-9  # [s] a shield horizon that admits only bodies in the band now
+
+__all__ = ["SafetyParams", "SafetyVerdict", "check_command", "stopping_distance"]
 
 
 @dataclass(frozen=True, slots=True)
 class SafetyParams:
-    """Margins of the operational safety layer."""
+    """Margins of the on-path check."""
 
     lateral_margin: float = 0.3  # [m] added to the swept band W/2 + r
     stopping_margin: float = 0.2  # [m] the vehicle must stop this far before the body
@@ -33,16 +39,11 @@ class SafetyParams:
 
 @dataclass(frozen=True, slots=True)
 class SafetyVerdict:
-    """What the safety layer made of a planned command."""
+    """What the check made of a planned command."""
 
     acceleration: float  # [m/s^2] the command to execute
     overridden: bool  # the plan was replaced by full braking
     emergency: bool  # even full braking is not enough: emergency flag
-
-
-def stopping_distance(speed: float, deceleration: float) -> float:
-    """Distance [m] to stop from ``speed`` [m/s] at ``deceleration`` [m/s^2] (> 0)."""
-    return speed * speed / (2.0 * deceleration)
 
 
 def check_command(
@@ -63,20 +64,11 @@ def check_command(
         scenario: geometry and limits.
         params: margins.
     """
-    v = scenario.vehicle
-    radius = scenario.pedestrian.radius
-    band = v.half_width + radius + params.lateral_margin
-    on_path = np.abs(pedestrians[:, 1]) <= band
-    gaps = pedestrians[:, 0] - radius - (x + v.half_length) - params.stopping_margin
-    ahead = on_path & (pedestrians[:, 0] + radius > x - v.half_length)
-    if not ahead.any():
-        return SafetyVerdict(planned, False, False)
-    gap = float(gaps[ahead].min())
-    braking = -v.min_acceleration
-    dt = scenario.dt
-    next_speed = max(speed + planned * dt, 0.0)
-    after_plan = speed * dt + 0.5 * planned * dt * dt + stopping_distance(next_speed, braking)
-    if after_plan <= gap:
-        return SafetyVerdict(planned, False, False)
-    emergency = stopping_distance(speed, braking) > gap
-    return SafetyVerdict(v.min_acceleration, True, emergency)
+    on_path = ShieldParams(
+        lateral_margin=params.lateral_margin,
+        stopping_margin=params.stopping_margin,
+        horizon=ON_PATH_ONLY_HORIZON,
+        worst_case_speed=0.0,
+    )
+    verdict = shield_command(x, speed, planned, False, pedestrians, scenario, on_path)
+    return SafetyVerdict(verdict.acceleration, verdict.overridden, verdict.emergency)

@@ -28,6 +28,7 @@ from negotiation.bus import Delivery, deliver
 from negotiation.metrics import EpisodeMetrics, MetricsTracker
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
+from negotiation.shield import PASS, REASON_NAMES, ShieldVerdict, apply_shield
 from negotiation.spaces import (
     pedestrian_action_space,
     pedestrian_observation_space,
@@ -54,6 +55,7 @@ class StepRecord:
     delivery: Delivery
     ttc: NDArray[np.float64]  # (N,) [s] after the step
     clearance: NDArray[np.float64]  # (N,) [m] after the step
+    shield: ShieldVerdict = PASS  # the safety shield's verdict on this step's command
 
 
 def _frozen(array: NDArray[Any]) -> NDArray[Any]:
@@ -191,6 +193,12 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         if missing:
             raise ValueError(f"actions lack the live agents {missing}")
         vehicle, pedestrians = check_actions(actions, self.scenario)
+        vehicle, shield = apply_shield(  # the safety shield, for every controller
+            vehicle, world.vehicle.x, world.vehicle.speed,
+            np.concatenate((world.positions, world.velocities), axis=1), self.scenario,
+        )
+        if shield.overridden:
+            self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
 
         delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
         sent_zones = world.zones
@@ -217,6 +225,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                     delivery=delivery,
                     ttc=touch.ttc,
                     clearance=touch.clearance,
+                    shield=shield,
                 )
             )
 

@@ -156,6 +156,10 @@ class EpisodeMetrics:
     fallbacks: int = 0  # steps on which a controller fell back to a safe plan
     compute_time: dict[str, tuple[float, float]] = field(default_factory=dict)
     """Per agent: (mean, p99) wall time of ``act`` [s]."""
+    shield_overrides: int = 0  # steps on which the safety shield overrode the command
+    shield_emergencies: int = 0  # of those, steps on which it raised the emergency flag
+    shield_reasons: dict[str, int] = field(default_factory=dict)
+    """Per reason (``negotiation.shield.REASON_NAMES``): overridden steps."""
 
     def as_dict(self) -> dict[str, object]:
         """Plain-data view for JSON and CSV."""
@@ -170,12 +174,19 @@ class MetricsTracker:
         self.ttc_min = params.ttc_cap
         self.max_abs_acceleration = 0.0
         self.min_clearance = math.inf
+        self.shield_emergencies = 0
+        self.shield_reasons: dict[str, int] = {}
 
     def update(self, soonest: float, vehicle_acceleration: float, closest: float) -> None:
         """Fold one step in: smallest TTC [s], vehicle acceleration [m/s^2], smallest gap [m]."""
         self.ttc_min = min(self.ttc_min, soonest)
         self.max_abs_acceleration = max(self.max_abs_acceleration, abs(vehicle_acceleration))
         self.min_clearance = min(self.min_clearance, closest)
+
+    def count_shield(self, reason: str, emergency: bool) -> None:
+        """Count one step the safety shield overrode, with its reason and emergency flag."""
+        self.shield_reasons[reason] = self.shield_reasons.get(reason, 0) + 1
+        self.shield_emergencies += int(emergency)
 
     def result(
         self, total_time: float, collided: bool, passed: bool, truncated: bool
@@ -192,4 +203,7 @@ class MetricsTracker:
             j_overall=score(
                 self.ttc_min, total_time, self.max_abs_acceleration, collided, self.params
             ),
+            shield_overrides=sum(self.shield_reasons.values()),
+            shield_emergencies=self.shield_emergencies,
+            shield_reasons=dict(self.shield_reasons),
         )

@@ -211,6 +211,7 @@ class Recorder:
         world = record.world
         log("series/vehicle/speed", rr.Scalars(world.vehicle.speed))
         log("series/vehicle/acceleration", rr.Scalars(world.vehicle.acceleration))
+        log("series/vehicle/shield", rr.Scalars(int(record.shield.reason)))  # ShieldReason
         speeds = np.hypot(world.velocities[:, 0], world.velocities[:, 1])
         for k in range(speeds.shape[0]):
             name = pedestrian_name(k)

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from negotiation.dynamics import PedestrianParams, VehicleParams, VehicleState
 from negotiation.levels.gating import GatingRule
 from negotiation.metrics import ScoreParams
+from negotiation.shield import ShieldParams
 from negotiation.validation import (
     require_finite,
     require_in_range,
@@ -108,6 +109,7 @@ class Scenario:
     initial: InitialStateDistribution = field(default_factory=InitialStateDistribution)
     gating: GatingRule = field(default_factory=GatingRule)
     scoring: ScoreParams = field(default_factory=ScoreParams)
+    shield: ShieldParams = field(default_factory=ShieldParams)  # the env's safety shield
     pedestrian_model: str = "constant-speed"  # registry name of the simulated pedestrians
     controller_overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     """Per vehicle-controller name, parameter values (e.g. tuned weights) replacing defaults."""

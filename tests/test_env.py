@@ -7,6 +7,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 from negotiation.env import SharedSpaceEnv
 from negotiation.levels import Level, PedestrianDecision, VehicleDecision
 from negotiation.scenarios import InitialStateDistribution, Scenario, get_scenario
+from negotiation.shield import ShieldParams
 from negotiation.zones import Zone
 from tests.conftest import cruise, walk
 
@@ -93,11 +94,26 @@ def run_fixed(env: SharedSpaceEnv, vehicle: dict, pedestrian: dict, seed: int = 
     return infos["vehicle"]["metrics"]
 
 
+def unshielded(name: str) -> Scenario:
+    """The scenario with the env's safety shield switched off (to test raw contact)."""
+    return dataclasses.replace(get_scenario(name), shield=ShieldParams(enabled=False))
+
+
 def test_vehicle_driving_into_a_crossing_pedestrian_collides() -> None:
-    metrics = run_fixed(SharedSpaceEnv("crossing-deterministic"), cruise(0.0), walk(vy=1.4))
+    env = SharedSpaceEnv(unshielded("crossing-deterministic"))
+    metrics = run_fixed(env, cruise(0.0), walk(vy=1.4))
     assert metrics["collided"] and not metrics["passed"]
     assert metrics["min_clearance"] == 0.0
     assert metrics["j_overall"] < -90.0
+    assert metrics["shield_overrides"] == 0
+
+
+def test_the_shield_stops_a_vehicle_that_would_drive_into_a_crossing_pedestrian() -> None:
+    metrics = run_fixed(SharedSpaceEnv("crossing-deterministic"), cruise(0.0), walk(vy=1.4))
+    assert not metrics["collided"]
+    assert metrics["shield_overrides"] > 0
+    assert metrics["shield_overrides"] == sum(metrics["shield_reasons"].values())
+    assert metrics["max_abs_acceleration"] == pytest.approx(6.0)  # full braking, no emergency
 
 
 def test_vehicle_passes_a_pedestrian_who_waits() -> None:

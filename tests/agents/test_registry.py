@@ -72,7 +72,8 @@ def test_registry_route(plugin: object, monkeypatch: pytest.MonkeyPatch,
 
 def test_shipped_example_plugin(capsys: pytest.CaptureFixture[str]) -> None:
     metrics = run_with("negotiation.scenarios.example_plugin:BoldPedestrian", capsys)
-    assert metrics["collided"]  # the cruise vehicle ignores the bold walker
+    # the cruise vehicle ignores the bold walker; the env's safety shield brakes for it
+    assert metrics["shield_overrides"] > 0 and not metrics["collided"]
 
 
 def test_unknown_name_lists_what_is_known() -> None:
