@@ -15,6 +15,7 @@ import importlib
 from collections.abc import Callable
 from importlib.metadata import entry_points
 
+from negotiation.agents.adversarial import ADVERSARIES, RandomAdversary
 from negotiation.agents.mpc.controller import MpcVehicle
 from negotiation.agents.protocol import AgentFactory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
@@ -84,8 +85,10 @@ PEDESTRIANS: dict[str, AgentFactory] = {
     "constant-speed": _constant_speed,
     "social-force": SocialForcePedestrian,
     "mixed": MixedPedestrian,
+    **ADVERSARIES,
+    "adversary": RandomAdversary,
 }
-"""Built-in pedestrian policies by name."""
+"""Built-in pedestrian policies by name (the adversarial ones: ``agents/adversarial.py``)."""
 
 
 def _scripted(path: str) -> AgentFactory:

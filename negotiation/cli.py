@@ -15,6 +15,10 @@ def _run(args: argparse.Namespace) -> int:
     from negotiation.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
+    if args.no_shield:
+        from negotiation.stress import unshielded
+
+        scenario = unshielded(scenario)
     pedestrian_name = args.pedestrian or scenario.pedestrian_model
     env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians)
     agents = build_agents(env, args.vehicle, pedestrian_name)
@@ -229,6 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     target.add_argument("--rrd", metavar="PATH", help="write a Rerun recording to PATH")
     target.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer")
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    run.add_argument("--no-shield", action="store_true",
+                     help="switch the env's safety shield off (for comparisons)")
     run.set_defaults(handler=_run)
 
     bench = commands.add_parser("bench", help="print benchmark figures",
@@ -318,7 +324,75 @@ def build_parser() -> argparse.ArgumentParser:
     tuning.add_argument("--quiet", action="store_true",
                         help="no per-trial log and no progress bar")
     tuning.set_defaults(handler=_tune)
+    _add_stress_parser(commands)
     return parser
+
+
+def _stress(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from negotiation.scenarios import get_scenario
+    from negotiation.stress import (
+        STRESS_CASES,
+        StressConfig,
+        stress,
+        totals_table,
+        unshielded,
+        write_stress_report,
+    )
+
+    scenario = get_scenario(args.scenario)
+    if args.no_shield:
+        scenario = unshielded(scenario)
+    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    cases = STRESS_CASES
+    if args.cases:
+        wanted = [name.strip() for name in args.cases.split(",") if name.strip()]
+        known = {case.name: case for case in STRESS_CASES}
+        unknown = [name for name in wanted if name not in known]
+        if unknown:
+            raise ValueError(f"unknown stress cases {unknown}; known: {', '.join(known)}")
+        cases = tuple(known[name] for name in wanted)
+    config = StressConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
+                          progress=not args.quiet)
+    result = stress(scenario, controllers, config, cases)
+    out = Path(args.out or Path("results") / "stress" / scenario.name)
+    csv_path, md_path = write_stress_report(result, out)
+    shield = "on" if scenario.shield.enabled else "OFF"
+    print(f"stress suite on {scenario.name} (shield {shield}): {args.runs} runs x "
+          f"{len(cases)} cases per controller")
+    for name in result.controllers:
+        avoidable, total = result.collisions(name)
+        print(f"  {name:<16} avoidable collisions {avoidable:>4}   total collisions "
+              f"{total:>4}   of {len(result.of(name))} episodes")
+    print()
+    print(totals_table(result), end="")
+    print(f"\nreport {md_path}; episodes {csv_path} ({result.wall_time:.1f} s)")
+    return 0
+
+
+def _add_stress_parser(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    stress = commands.add_parser(
+        "stress", help="controllers against adversarial pedestrians; collisions classified",
+        description="Play RUNS episodes of every adversarial case with every controller, "
+        "classify each collision (who hit whom, impact speed, avoidable by the stated rule) "
+        "and write report.md and episodes.csv into --out.")
+    stress.add_argument("--scenario", default="crossing", help="scenario (default: crossing)")
+    stress.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
+                        help="comma-separated vehicle controllers (default: the paper's three)")
+    stress.add_argument("--runs", type=int, default=100,
+                        help="runs per case and controller (default: 100)")
+    stress.add_argument("--seed", type=int, default=0, help="base seed (default: 0)")
+    stress.add_argument("--cases", default=None,
+                        help="comma-separated cases (default: all; e.g. 'liar,adversary x3')")
+    stress.add_argument("--jobs", type=int, default=2, metavar="J",
+                        help="worker processes (default: 2; 1: no workers)")
+    stress.add_argument("--out", metavar="DIR", default=None,
+                        help="output folder (default: results/stress/<scenario>)")
+    stress.add_argument("--no-shield", action="store_true",
+                        help="switch the env's safety shield off (for comparisons)")
+    stress.add_argument("--quiet", action="store_true", help="no progress bar")
+    stress.set_defaults(handler=_stress)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
