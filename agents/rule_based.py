@@ -59,9 +59,20 @@ class RuleBasedVehicle:
     def __init__(self, scenario: Scenario, params: RuleParams | None = None) -> None:
         self.scenario = scenario
         self.params = params or RuleParams()
+        self._start_side: np.ndarray | None = None  # (N,) sign of each pedestrian's first y
 
     def reset(self, seed: int | None = None) -> None:
-        """The rules have no state."""
+        """Forget the side each pedestrian started on (the rules' only state)."""
+        self._start_side = None
+
+    def crossed(self, pedestrians: np.ndarray) -> np.ndarray:
+        """Per pedestrian, whether it is off the road on the side opposite its start side."""
+        side = np.where(pedestrians[:, 1] > 0.0, 1.0, -1.0)
+        if self._start_side is None or self._start_side.shape != side.shape:
+            self._start_side = side
+        radius = self.scenario.pedestrian.radius
+        off_road = np.abs(pedestrians[:, 1]) - radius > self.scenario.zones.road_half_width
+        return off_road & (side != self._start_side)
 
     def must_stop(self, observation: Mapping[str, Any]) -> np.ndarray:
         """Per pedestrian, whether the rules say stop; shape ``(N,)``."""
@@ -77,7 +88,9 @@ class RuleBasedVehicle:
         ped_x, ped_y, _, ped_vy = pedestrians.T
         lateral_speed = np.abs(ped_vy)
         dx = ped_x - front  # [m] gap ahead of the vehicle's front
-        passed = (rear > ped_x + radius) | (ped_y - radius > half_road)
+        # a pedestrian is done once the rear is past it or it has crossed to the far side
+        # (from either side: one who starts on +y and walks to the road is not "passed")
+        passed = (rear > ped_x + radius) | self.crossed(pedestrians)
         far = np.abs(ped_x - x) > p.interaction_range
         on_road = zones == Zone.ROAD
         near = zones == Zone.NEAR

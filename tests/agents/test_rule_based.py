@@ -55,3 +55,20 @@ def test_no_collision_with_constant_speed_walkers_over_100_seeds() -> None:
 def test_bad_thresholds_are_rejected() -> None:
     with pytest.raises(ValueError, match=r"RuleParams.high_intention must lie in \[0, 1\]"):
         RuleParams(high_intention=1.5)
+
+
+def test_a_pedestrian_who_starts_on_the_plus_y_side_is_not_taken_for_passed() -> None:
+    env = SharedSpaceEnv("crossing-deterministic")
+    observations, _ = env.reset(seed=0)
+    observation = dict(observations[VEHICLE])
+    mirrored = observation["pedestrians"].copy()
+    mirrored[:, 1] *= -1.0  # the same walker, mirrored: starts at +3.5 m, walks towards -y
+    mirrored[:, 3] *= -1.0
+    observation["pedestrians"] = mirrored
+    vehicle = RuleBasedVehicle(env.scenario)
+    vehicle.reset(0)
+    assert vehicle.must_stop(observation).all()  # intention 0.9: stop, as on the -y side
+    crossed = mirrored.copy()
+    crossed[:, 1] = -2.5  # later: off the road on the far (-y) side
+    observation["pedestrians"] = crossed
+    assert not vehicle.must_stop(observation).any()
