@@ -147,7 +147,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from negotiation.evaluation import EvaluationConfig, evaluate
-    from negotiation.report import markdown_table, table_caption, write_report
+    from negotiation.report import markdown_table, paired_table, table_caption, write_report
     from negotiation.scenarios import get_scenario
 
     config = EvaluationConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
@@ -169,6 +169,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     print(table_caption(result))
     print()
     print(markdown_table(result), end="")
+    paired = paired_table(result)
+    if paired:
+        print()
+        print(paired, end="")
     print(f"\nreport {files.report_md}; runs {files.runs_csv}; summary {files.summary_json}; "
           f"plots {files.j_distribution_png.name}, {files.trajectories_png.name}, "
           f"{files.speed_profiles_png.name} ({result.wall_time:.1f} s)")

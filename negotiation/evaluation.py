@@ -50,6 +50,7 @@ from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
+from negotiation.shield import REASON_NAMES
 
 START_METHOD = "forkserver"
 """How worker processes start (see the module docstring)."""
@@ -131,9 +132,14 @@ class RunResult:
     act_time_p99: float  # [s] vehicle act time, 99th percentile over this run's steps
     step_times: NDArray[np.float64] = field(compare=False, repr=False)  # (steps,) [s]
     trajectory: Trajectory | None = field(default=None, compare=False, repr=False)
+    shield_overrides: int = 0  # [steps] on which the env's safety shield overrode the command
+    shield_emergencies: int = 0  # [steps] of those with the emergency flag raised
+    shield_reasons: Mapping[str, int] = field(default_factory=dict)  # per reason [steps]
 
     def row(self) -> dict[str, object]:
         """The plain-data fields, one CSV row (step times and trajectory left out)."""
+        shield = {f"shield_{reason}": int(self.shield_reasons.get(reason, 0))
+                  for reason in REASON_NAMES.values()}
         return {
             "controller": self.controller,
             "run": self.run,
@@ -149,6 +155,9 @@ class RunResult:
             "fallbacks": self.fallbacks,
             "act_time_mean": self.act_time_mean,
             "act_time_p99": self.act_time_p99,
+            "shield_overrides": self.shield_overrides,
+            "shield_emergencies": self.shield_emergencies,
+            **shield,
         }
 
     def outcome(self) -> tuple[object, ...]:
@@ -177,6 +186,8 @@ class ControllerSummary:
     passed: int  # [runs]
     fallbacks: int  # [steps] over all runs
     steps: int  # [-] vehicle decisions over all runs
+    shield_overrides: int  # [steps] over all runs on which the safety shield overrode
+    shield_emergencies: int  # [steps] of those with the emergency flag
     compute_time_mean: float  # [s] vehicle act time, mean over all steps of all runs
     compute_time_p99: float  # [s] vehicle act time, 99th percentile over all steps
 
@@ -333,9 +344,59 @@ def summarise(
         passed=sum(run.passed for run in runs),
         fallbacks=sum(run.fallbacks for run in runs),
         steps=int(step_times.size),
+        shield_overrides=sum(run.shield_overrides for run in runs),
+        shield_emergencies=sum(run.shield_emergencies for run in runs),
         compute_time_mean=float(step_times.mean()) if step_times.size else math.nan,
         compute_time_p99=float(np.percentile(step_times, 99)) if step_times.size else math.nan,
     )
+
+
+@dataclass(frozen=True, slots=True)
+class PairedDifference:
+    """Mean of ``J(first) - J(second)`` over the episodes both played, with its interval."""
+
+    first: str
+    second: str
+    runs: int  # [-] paired episodes
+    mean: float
+    ci_low: float  # NaN for one run
+    ci_high: float
+
+    @property
+    def excludes_zero(self) -> bool:
+        """The interval lies entirely above or below zero."""
+        return self.ci_low > 0.0 or self.ci_high < 0.0
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain data for JSON; NaN becomes ``None``."""
+        data: dict[str, object] = {}
+        for item in fields(self):
+            value = getattr(self, item.name)
+            data[item.name] = None if isinstance(value, float) and math.isnan(value) else value
+        data["excludes_zero"] = self.excludes_zero
+        return data
+
+
+def paired_differences(result: EvaluationResult) -> tuple[PairedDifference, ...]:
+    """For each pair of controllers (in the given order), the paired difference of J.
+
+    Every controller plays the same episode seeds, so run ``i`` of one and run ``i`` of the
+    other are the same episode: the interval is the Student-t interval of the per-episode
+    differences (``mean_confidence_interval``), narrower than comparing the two
+    per-controller intervals when the episodes' difficulty is shared.
+    """
+    pairs = []
+    for position, first in enumerate(result.controllers):
+        for second in result.controllers[position + 1 :]:
+            a = {run.seed: run.j_overall for run in result.runs_of(first)}
+            b = {run.seed: run.j_overall for run in result.runs_of(second)}
+            seeds = [seed for seed in a if seed in b]
+            if not seeds:
+                raise ValueError(f"controllers {first!r} and {second!r} share no episode")
+            differences = np.array([a[seed] - b[seed] for seed in seeds])
+            mean, low, high = mean_confidence_interval(differences, result.config.confidence)
+            pairs.append(PairedDifference(first, second, len(seeds), mean, low, high))
+    return tuple(pairs)
 
 
 # -- workers ---------------------------------------------------------------------------------
@@ -426,6 +487,9 @@ def _play_chunk(chunk: _Chunk) -> list[RunResult]:
                 act_time_p99=float(np.percentile(step_times, 99)),
                 step_times=step_times,
                 trajectory=_trajectory(vehicle, env) if vehicle.keep_trajectory else None,
+                shield_overrides=metrics.shield_overrides,
+                shield_emergencies=metrics.shield_emergencies,
+                shield_reasons=metrics.shield_reasons,
             )
         )
     return results

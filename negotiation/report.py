@@ -23,6 +23,7 @@ from negotiation.evaluation import (
     EvaluationResult,
     RunResult,
     Trajectory,
+    paired_differences,
 )
 
 RUNS_CSV = "runs.csv"
@@ -88,6 +89,7 @@ def summary_document(result: EvaluationResult) -> dict[str, object]:
         "compute_time": COMPUTE_TIME_DEFINITION,
         "wall_time_s": result.wall_time,
         "summaries": {summary.controller: summary.as_dict() for summary in result.summaries},
+        "paired_differences": [pair.as_dict() for pair in paired_differences(result)],
     }
 
 
@@ -127,6 +129,8 @@ def markdown_table(result: EvaluationResult) -> str:
         ("collisions", lambda s: f"{s.collisions} / {s.runs}"),
         ("truncations", lambda s: f"{s.truncations} / {s.runs}"),
         ("fallback steps", lambda s: str(s.fallbacks)),
+        ("shield overrides [steps] (emergency)",
+         lambda s: f"{s.shield_overrides} ({s.shield_emergencies})"),
     ]
     lines = [
         "| | " + " | ".join(result.controllers) + " |",
@@ -134,6 +138,25 @@ def markdown_table(result: EvaluationResult) -> str:
     ]
     for label, cell in rows:
         lines.append(f"| {label} | " + " | ".join(cell(s) for s in result.summaries) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def paired_table(result: EvaluationResult) -> str:
+    """Paired difference of mean J between each pair of controllers, with its interval.
+
+    Empty for fewer than two controllers.
+    """
+    pairs = paired_differences(result)
+    if not pairs:
+        return ""
+    level = f"{100 * result.config.confidence:g}%"
+    lines = [f"| paired difference of J (same episodes) | mean [{level} CI] | excludes 0 |",
+             "|---|---|---|"]
+    for pair in pairs:
+        interval = ("n/a" if math.isnan(pair.ci_low)
+                    else f"[{_number(pair.ci_low)}, {_number(pair.ci_high)}]")
+        lines.append(f"| {pair.first} - {pair.second} | {_number(pair.mean)} {interval} | "
+                     f"{'yes' if pair.excludes_zero else 'no'} |")
     return "\n".join(lines) + "\n"
 
 
@@ -286,6 +309,7 @@ def report_markdown(result: EvaluationResult) -> str:
         table_caption(result),
         "",
         markdown_table(result),
+        paired_table(result),
         f"![J per controller]({J_PNG})",
         "",
         f"![Trajectories of the first runs]({TRAJECTORIES_PNG})",
@@ -301,6 +325,8 @@ def report_markdown(result: EvaluationResult) -> str:
         "",
         f"- Seeds: {SEED_CONVENTION}.",
         f"- Interval around mean J ({100 * config.confidence:g}%): {INTERVAL_METHOD}.",
+        "- Paired difference: the same interval over the per-episode differences of J of "
+        "two controllers (they play the same episode seeds).",
         f"- Compute time: {COMPUTE_TIME_DEFINITION}.",
         f"- Wall time of the evaluation: {result.wall_time:.1f} s.",
     ]
@@ -326,7 +352,9 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> ReportFiles:
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
     table = folder / TABLE_MD
-    table.write_text(table_caption(result) + "\n\n" + markdown_table(result))
+    paired = paired_table(result)
+    table.write_text(table_caption(result) + "\n\n" + markdown_table(result)
+                     + (f"\n{paired}" if paired else ""))
     report = folder / REPORT_MD
     files = ReportFiles(
         runs_csv=write_runs_csv(result, folder / RUNS_CSV),

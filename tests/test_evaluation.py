@@ -12,15 +12,17 @@ from negotiation.agents.simple import CruiseParams, CruiseVehicle
 from negotiation.cli import main
 from negotiation.evaluation import (
     EvaluationConfig,
+    EvaluationResult,
     RunResult,
     episode_seed,
     evaluate,
     mean_confidence_interval,
+    paired_differences,
     student_t_cdf,
     student_t_quantile,
     summarise,
 )
-from negotiation.report import markdown_table, write_report
+from negotiation.report import markdown_table, paired_table, write_report
 from negotiation.scenarios import Scenario, get_scenario
 
 # A second controller for comparisons, reached as module:attribute from the worker processes.
@@ -99,6 +101,30 @@ def _run(index: int, j: float, step_times: list[float], collided: bool = False) 
     )
 
 
+def test_paired_difference_is_the_interval_of_per_episode_differences(
+    crossing: Scenario,
+) -> None:
+    # episode difficulty shared by both controllers: a wide spread per controller, a steady
+    # difference of 1.0 +- 0.1 between them on the same episodes
+    shared = [-1.0, -9.0, -3.0, -15.0, -6.0, -2.0]
+    noise = [0.1, -0.1, 0.05, -0.05, 0.0, 0.0]
+    a = [dataclasses.replace(_run(i, j, [1e-3]), controller="a") for i, j in enumerate(shared)]
+    b = [dataclasses.replace(_run(i, j - 1.0 + e, [1e-3]), controller="b")
+         for i, (j, e) in enumerate(zip(shared, noise, strict=True))]
+    result = EvaluationResult(
+        scenario=crossing, controllers=("a", "b"), config=EvaluationConfig(runs=6),
+        runs=tuple(a + b), summaries=(summarise("a", a), summarise("b", b)), wall_time=0.0)
+    (pair,) = paired_differences(result)
+    mean, low, high = mean_confidence_interval(
+        [1.0 - e for e in noise], result.config.confidence)
+    assert (pair.first, pair.second, pair.runs) == ("a", "b", 6)
+    assert (pair.mean, pair.ci_low, pair.ci_high) == pytest.approx((mean, low, high))
+    assert pair.excludes_zero
+    summary_a, summary_b = result.summaries
+    assert summary_a.j_ci_low < summary_b.j_ci_high  # the per-controller intervals overlap
+    assert paired_table(result).splitlines()[2].startswith(f"| a - b | {mean:.2f} [")
+
+
 def test_summary_pools_compute_time_over_all_steps() -> None:
     fast = [1e-3] * 99
     runs = [_run(0, -1.0, fast), _run(1, -3.0, [1e-3] * 98 + [1.0, 1.0], collided=True)]
@@ -127,12 +153,17 @@ def test_outputs_exist_and_the_table_has_the_paper_layout(
     assert len(rows) == 12
     assert {"controller", "run", "seed", "ttc_min", "total_time", "max_abs_acceleration",
             "min_clearance", "collided", "passed", "truncated", "j_overall", "fallbacks",
-            "act_time_mean", "act_time_p99"} == set(rows[0])
+            "act_time_mean", "act_time_p99", "shield_overrides", "shield_emergencies",
+            "shield_on_path", "shield_constant_velocity", "shield_worst_case"} == set(rows[0])
     summary = json.loads(files.summary_json.read_text())
     assert summary["scenario"] == "crossing" and summary["runs"] == 6
     assert set(summary["summaries"]) == {"cruise", GENTLE}
     assert {"j_mean", "j_ci_low", "j_ci_high", "compute_time_mean", "compute_time_p99",
             "collisions", "truncations"} <= set(summary["summaries"]["cruise"])
+    (pair,) = summary["paired_differences"]
+    assert (pair["first"], pair["second"], pair["runs"]) == ("cruise", GENTLE, 6)
+    assert paired_table(result) in files.table_md.read_text()
+    assert paired_table(result) in files.report_md.read_text()
 
     table = markdown_table(result).splitlines()
     assert table[0] == f"| | cruise | {GENTLE} |"
