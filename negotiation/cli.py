@@ -190,7 +190,7 @@ def _tune(args: argparse.Namespace) -> int:
                           holdout_runs=args.holdout_runs, seed=args.seed,
                           sampler_seed=args.sampler_seed, storage=args.storage,
                           study_name=args.study_name, timeout=args.timeout, jobs=args.jobs,
-                          progress=not args.quiet)
+                          progress=not args.quiet, stress_runs=args.stress_runs)
     scenario = get_scenario(args.scenario)
     command = tune_command(args.controller, scenario.name, config)
     optuna.logging.set_verbosity(optuna.logging.WARNING if args.quiet else optuna.logging.INFO)
@@ -327,6 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="worker processes per evaluation (default: CPU count)")
     tuning.add_argument("--quiet", action="store_true",
                         help="no per-trial log and no progress bar")
+    tuning.add_argument("--stress-runs", type=int, default=2, metavar="K",
+                        help="episodes per stress case per trial; a trial with an avoidable "
+                             "stress collision is infeasible (default: 2; 0: no constraint)")
     tuning.set_defaults(handler=_tune)
     _add_stress_parser(commands)
     return parser

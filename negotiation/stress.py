@@ -23,8 +23,8 @@ motion and the pedestrian's held constant):
   not run over).
 
 Who hit whom: ``pedestrian into standing vehicle`` (vehicle slower than the speed floor at
-contact), ``pedestrian into side`` (moving vehicle, the body beside the footprint, not in
-front of it), else ``vehicle into pedestrian``.
+contact), ``pedestrian into side`` (moving vehicle; before the contact step the body's
+centre was already behind the front face), else ``vehicle into pedestrian``.
 
 Episodes are played in chunks of consecutive runs of one controller and case, each chunk
 built inside the worker from names and the scenario (no solver is pickled), over the
@@ -40,6 +40,7 @@ import shlex
 import sys
 import time
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -234,7 +235,9 @@ def classify(
     k = int(np.argmin(np.hypot(outside[:, 0], outside[:, 1])))
     speed = world.vehicle.speed
     standing = speed <= scenario.scoring.speed_floor
-    beside = abs(offsets[k, 0]) < vehicle.half_length
+    # before the contact step (one step of driving may push the front past the body's centre)
+    _, x_before, _, pedestrians_before = watcher.states[-1]
+    beside = float(pedestrians_before[k, 0]) < x_before + vehicle.half_length
     hit = (PEDESTRIAN_INTO_STANDING if standing
            else PEDESTRIAN_INTO_SIDE if beside else VEHICLE_INTO_PEDESTRIAN)
     onset: tuple[float, float, float] | None = None
@@ -294,8 +297,14 @@ def stress(
     controllers: Sequence[str],
     config: StressConfig | None = None,
     cases: Sequence[StressCase] = STRESS_CASES,
+    *,
+    executor: Executor | None = None,
 ) -> StressResult:
-    """Play every controller against every case (see the module docstring)."""
+    """Play every controller against every case (see the module docstring).
+
+    ``executor``: a pool to reuse (e.g. the tuner's); ``None`` starts one for this call
+    unless ``config.jobs`` is 1.
+    """
     config = config or StressConfig()
     names = check_controllers(controllers)
     if not cases:
@@ -315,7 +324,11 @@ def stress(
                file=sys.stderr, disable=not config.progress or not sys.stderr.isatty())
     played: list[StressEpisode] = []
     with bar:
-        if config.jobs == 1:
+        if executor is not None:
+            for episodes in executor.map(play_stress_chunk, chunks):
+                played.extend(episodes)
+                bar.update(1)
+        elif config.jobs == 1:
             for chunk in chunks:
                 played.extend(play_stress_chunk(chunk))
                 bar.update(1)

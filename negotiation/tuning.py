@@ -4,6 +4,11 @@
   values reach the controller as ``scenario.controller_overrides[controller]``.
 - Objective: mean ``J_overall`` (maximised) over ``train_runs`` Monte-Carlo runs of base seed
   ``seed + 1000``; every trial plays the same training episodes (paired comparison).
+- Constraint (safety cannot buy score): each trial also plays ``stress_runs`` episodes of
+  every stress case (``negotiation.stress``, base seed ``seed + 1000``); a trial with any
+  avoidable stress collision is infeasible (``Trial.set_constraint``, Optuna's constraint
+  mechanism; its older ``constraints_func`` is deprecated since Optuna 5), and the best trial
+  is the best feasible one. ``stress_runs=0`` switches the constraint off.
 - Held-out: the best parameters are evaluated on ``holdout_runs`` runs of base seed ``seed``,
   the base seed ``negotiation evaluate --seed`` uses, so the reported figures never come from
   tuning episodes (``episode_seed`` of different base seeds are independent draws).
@@ -50,6 +55,10 @@ from negotiation.evaluation import (
     worker_pool,
 )
 from negotiation.scenarios.base import Scenario
+from negotiation.stress import StressConfig, stress
+
+AVOIDABLE_CONSTRAINT = "avoidable_stress_collisions"
+"""Name of the trial constraint: the avoidable stress collisions (feasible when 0)."""
 
 TRAIN_SEED_OFFSET = 1000
 """Training episodes use base seed ``seed + TRAIN_SEED_OFFSET``; held-out ones ``seed``."""
@@ -76,6 +85,7 @@ class TuningConfig:
     timeout: float | None = None  # [s] stop starting new trials after this long; None: never
     jobs: int | None = None  # [-] worker processes per evaluation; None: os.cpu_count()
     progress: bool = True  # progress bar of the held-out evaluation
+    stress_runs: int = 2  # [-] episodes per stress case per trial; 0: no safety constraint
 
     def __post_init__(self) -> None:
         for name in ("trials", "train_runs", "holdout_runs"):
@@ -92,6 +102,8 @@ class TuningConfig:
             raise ValueError(f"timeout must be a finite number > 0 [s], got {self.timeout!r}")
         if self.jobs is not None and (not isinstance(self.jobs, int) or self.jobs < 1):
             raise ValueError(f"jobs must be an integer >= 1, got {self.jobs!r}")
+        if not isinstance(self.stress_runs, int) or self.stress_runs < 0:
+            raise ValueError(f"stress_runs must be an integer >= 0, got {self.stress_runs!r}")
         if self.study_name is not None and not self.study_name.strip():
             raise ValueError("study_name must not be empty")
 
@@ -239,6 +251,7 @@ def open_study(
         "scenario": scenario.name,
         "train_seed": config.train_seed,
         "train_runs": config.train_runs,
+        "stress_runs": config.stress_runs,
         "search_space": {key: list(value) for key, value in search_space(controller).items()},
     }
     recorded = study.user_attrs
@@ -314,6 +327,16 @@ def tune(
             trial.set_user_attr("collisions", summary.collisions)
             trial.set_user_attr("truncations", summary.truncations)
             trial.set_user_attr("j_ci", [summary.j_ci_low, summary.j_ci_high])
+            if config.stress_runs:
+                avoidable, total = stress(
+                    with_overrides(scenario, controller, params), [controller],
+                    StressConfig(runs=config.stress_runs, seed=config.train_seed,
+                                 jobs=config.workers, progress=False),
+                    executor=pool,
+                ).collisions(controller)
+                trial.set_user_attr("stress_collisions", total)
+                trial.set_user_attr("avoidable_stress_collisions", avoidable)
+                trial.set_constraint(AVOIDABLE_CONSTRAINT, float(avoidable))  # > 0: infeasible
             ran.append(trial.number)
             return summary.j_mean
 
@@ -330,7 +353,13 @@ def tune(
             )
         if finished_trials(study) == 0:
             raise ValueError(f"study {study.study_name!r} has no finished trial to report")
-        best = study.best_trial
+        try:
+            best = study.best_trial  # the best feasible one in a constrained study
+        except ValueError:
+            raise ValueError(
+                f"study {study.study_name!r} has no feasible trial: every finished trial had "
+                "avoidable stress collisions"
+            ) from None
         holdout = evaluate(
             with_overrides(scenario, controller, best.params),
             [controller],
@@ -367,6 +396,7 @@ def tune_command(controller: str, scenario: str, config: TuningConfig) -> str:
         "--train-runs", str(config.train_runs),
         "--holdout-runs", str(config.holdout_runs),
         "--seed", str(config.seed),
+        "--stress-runs", str(config.stress_runs),
     ]
     if config.sampler_seed is not None:
         argv += ["--sampler-seed", str(config.sampler_seed)]
