@@ -6,7 +6,13 @@ import pytest
 from negotiation.agents.safety import SafetyParams, check_command
 from negotiation.env import SharedSpaceEnv
 from negotiation.scenarios import Scenario, get_scenario
-from negotiation.shield import ShieldParams, ShieldReason, shield_command, stopping_distance
+from negotiation.shield import (
+    ShieldParams,
+    ShieldReason,
+    ShieldVerdict,
+    shield_command,
+    stopping_distance,
+)
 
 
 @pytest.fixture(scope="module")
@@ -15,7 +21,7 @@ def scenario() -> Scenario:
 
 
 def verdict(scenario: Scenario, x: float, speed: float, pedestrian: tuple[float, ...],
-            planned: float = 0.0, **params: object):  # type: ignore[no-untyped-def]
+            planned: float = 0.0, **params: float) -> ShieldVerdict:
     return shield_command(x, speed, planned, False, np.array([pedestrian]), scenario,
                           ShieldParams(**params))  # type: ignore[arg-type]
 

@@ -14,7 +14,9 @@ from optuna.trial import TrialState
 from negotiation.cli import main
 from negotiation.evaluation import episode_seed
 from negotiation.scenarios import Scenario, get_scenario
+from negotiation.stress import unshielded
 from negotiation.tuning import (
+    AVOIDABLE_CONSTRAINT,
     TuningConfig,
     default_storage,
     finished_trials,
@@ -89,6 +91,26 @@ def test_interrupted_tuning_resumes_without_losing_trials(
     complete = study.get_trials(states=(TrialState.COMPLETE,))
     assert [trial.params for trial in complete[:2]] == first
     assert len({trial.params["gain"] for trial in complete}) == 5, "resume replayed a trial"
+
+
+def test_a_trial_with_an_avoidable_stress_collision_is_infeasible(
+    crossing: Scenario, tmp_path: Path
+) -> None:
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    # without the env's shield the cruise vehicle runs over adversaries it could have spared
+    with pytest.raises(ValueError, match="has no feasible trial: every finished trial had "
+                                         "avoidable stress collisions"):
+        tune(unshielded(crossing), "cruise",
+             small(trials=2, storage=storage, study_name="off", stress_runs=1))
+    for trial in optuna.load_study(study_name="off", storage=storage).get_trials(
+            states=(TrialState.COMPLETE,)):
+        avoidable = trial.user_attrs["avoidable_stress_collisions"]
+        assert avoidable > 0 and trial.constraints[AVOIDABLE_CONSTRAINT] == avoidable
+    result = tune(crossing, "cruise",
+                  small(trials=2, storage=storage, study_name="on", stress_runs=1))
+    best = optuna.load_study(study_name="on", storage=storage).trials[result.best_trial]
+    assert best.constraints[AVOIDABLE_CONSTRAINT] == 0.0
+    assert best.user_attrs["stress_collisions"] >= 0
 
 
 def test_a_study_of_other_training_seeds_is_refused(crossing: Scenario, tmp_path: Path) -> None:
