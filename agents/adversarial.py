@@ -104,6 +104,13 @@ class Adversary:
             plan=straight_path(own[0:2], shown, self.scenario.dt, horizon), horizon=horizon,
         )
 
+    def approach(self, u: float, target: float, speed: float) -> tuple[float, float]:
+        """Walk at ``speed`` [m/s] up to progress ``target`` [m], then the next phase."""
+        if u >= target:
+            self.next_phase()
+            return 0.0, 0.0
+        return 0.0, min(speed, (target - u) / self.scenario.dt)
+
     def next_phase(self) -> None:
         """Go to the next phase and restart its clock."""
         self.phase += 1
@@ -123,11 +130,8 @@ class LateDasher(Adversary):
 
     def velocity(self, observation: Mapping[str, Any], u: float) -> tuple[float, float]:
         """(vx, progress speed) [m/s] for this step."""
-        if self.phase == 0:  # approach
-            if u >= self.wait_at:
-                self.next_phase()
-                return 0.0, 0.0
-            return 0.0, min(self.walk_speed, (self.wait_at - u) / self.scenario.dt)
+        if self.phase == 0:
+            return self.approach(u, self.wait_at, self.walk_speed)
         if self.phase == 1:  # wait for the vehicle to come close, or to stand for long
             arrival = self.arrival_time(observation)
             standing = float(observation["vehicle"][1]) < ARRIVAL_SPEED_FLOOR
@@ -280,10 +284,7 @@ class SideWalker(Adversary):
     def velocity(self, observation: Mapping[str, Any], u: float) -> tuple[float, float]:
         """(vx, progress speed) [m/s] for this step."""
         if self.phase == 0:
-            if u >= self.wait_at:
-                self.next_phase()
-                return 0.0, 0.0
-            return 0.0, min(self.walk_speed, (self.wait_at - u) / self.scenario.dt)
+            return self.approach(u, self.wait_at, self.walk_speed)
         if self.phase == 1:
             if self.front_passed(observation) or self.clock > 8.0:
                 self.next_phase()

@@ -193,11 +193,16 @@ class ControllerSummary:
 
     def as_dict(self) -> dict[str, object]:
         """Plain data for JSON; NaN becomes ``None``."""
-        data: dict[str, object] = {}
-        for item in fields(self):
-            value = getattr(self, item.name)
-            data[item.name] = None if isinstance(value, float) and math.isnan(value) else value
-        return data
+        return plain_data(self)
+
+
+def plain_data(record: Any) -> dict[str, object]:
+    """The fields of a dataclass instance as plain data for JSON; NaN becomes ``None``."""
+    data: dict[str, object] = {}
+    for item in fields(record):
+        value = getattr(record, item.name)
+        data[item.name] = None if isinstance(value, float) and math.isnan(value) else value
+    return data
 
 
 @dataclass(frozen=True, slots=True)
@@ -369,12 +374,7 @@ class PairedDifference:
 
     def as_dict(self) -> dict[str, object]:
         """Plain data for JSON; NaN becomes ``None``."""
-        data: dict[str, object] = {}
-        for item in fields(self):
-            value = getattr(self, item.name)
-            data[item.name] = None if isinstance(value, float) and math.isnan(value) else value
-        data["excludes_zero"] = self.excludes_zero
-        return data
+        return plain_data(self) | {"excludes_zero": self.excludes_zero}
 
 
 def paired_differences(result: EvaluationResult) -> tuple[PairedDifference, ...]:
