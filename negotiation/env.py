@@ -193,10 +193,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         if missing:
             raise ValueError(f"actions lack the live agents {missing}")
         vehicle, pedestrians = check_actions(actions, self.scenario)
-        vehicle, shield = apply_shield(  # the safety shield, for every controller
-            vehicle, world.vehicle.x, world.vehicle.speed,
-            np.concatenate((world.positions, world.velocities), axis=1), self.scenario,
-        )
+        vehicle, shield = apply_shield(vehicle, world, self.scenario)  # for every controller
         if shield.overridden:
             self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
 

@@ -29,19 +29,23 @@ and hands the verdict to the recorder. ``ShieldParams`` sit on the scenario
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from negotiation.dynamics import PedestrianParams, VehicleParams
 from negotiation.validation import require_non_negative, require_positive
 
 if TYPE_CHECKING:
     from negotiation.actions import VehicleSignals
     from negotiation.scenarios.base import Scenario
+    from negotiation.world import WorldState
 
 
 class ShieldReason(IntEnum):
@@ -133,29 +137,66 @@ def pass_time(x_ped: float, x: float, speed: float, radius: float, half_length: 
     return max(x_ped + radius - (x - half_length), 0.0) / speed
 
 
+class ShieldGeometry(NamedTuple):
+    """The constants of one scenario and parameter set, derived once (see ``geometry``)."""
+
+    radius: float  # [m] body radius
+    half_length: float  # [m] of the vehicle
+    band: float  # [m] half-width of the path band of a body on the path
+    entry_band: float  # [m] half-width of the band of a predicted entry
+    braking: float  # [m/s^2] full braking, positive
+    min_acceleration: float  # [m/s^2]
+    max_speed: float  # [m/s]
+    dt: float  # [s]
+    speed_floor: float  # [m/s] slower vehicles do not pass
+    stopping_margin: float  # [m]
+
+
+@functools.lru_cache(maxsize=32)
+def _geometry(vehicle: VehicleParams, pedestrian: PedestrianParams, dt: float,
+              speed_floor: float, params: ShieldParams) -> ShieldGeometry:
+    return ShieldGeometry(
+        radius=pedestrian.radius,
+        half_length=vehicle.half_length,
+        band=vehicle.half_width + pedestrian.radius + params.lateral_margin,
+        entry_band=vehicle.half_width + pedestrian.radius + params.entry_margin,
+        braking=-vehicle.min_acceleration,
+        min_acceleration=vehicle.min_acceleration,
+        max_speed=vehicle.max_speed,
+        dt=dt,
+        speed_floor=speed_floor,
+        stopping_margin=params.stopping_margin,
+    )
+
+
+def geometry(scenario: Scenario, params: ShieldParams) -> ShieldGeometry:
+    """The shield's constants for ``scenario`` and ``params`` (cached)."""
+    return _geometry(scenario.vehicle, scenario.pedestrian, scenario.dt,
+                     scenario.scoring.speed_floor, params)
+
+
 def threat_gap(
-    px: float, py: float, vx: float, vy: float, x: float, speed: float, band: float,
-    entry_band: float, horizon: float, scenario: Scenario, params: ShieldParams,
+    px: float, py: float, vx: float, vy: float, x: float, speed: float, horizon: float,
+    g: ShieldGeometry,
 ) -> float | None:
     """Room [m] the vehicle has to stop short of a predicted entry, ``None`` for no threat.
 
     The body at ``(px, py)`` [m] moving at ``(vx, vy)`` [m/s] is a threat if it is in the
-    band (half-width ``band`` [m]) within ``params.horizon``, some of it ahead of the front,
-    before the vehicle at ``x`` [m] held at ``speed`` [m/s] has passed. The room is measured
-    from the front to the nearer of its current and entry x, less radius and stopping margin.
+    band ``g.band`` now or enters ``g.entry_band`` within ``horizon`` [s], some of it ahead
+    of the front, before the vehicle at ``x`` [m] held at ``speed`` [m/s] has passed. The
+    room is measured from the front to the nearer of its current and entry x, less radius
+    and stopping margin.
     """
-    t_in = 0.0 if abs(py) <= band else entry_time(py, vy, entry_band)
+    t_in = 0.0 if abs(py) <= g.band else entry_time(py, vy, g.entry_band)
     if t_in > horizon:
         return None
-    radius = scenario.pedestrian.radius
-    half_length = scenario.vehicle.half_length
-    front = x + half_length
+    front = x + g.half_length
     entry_x = min(px, px + vx * t_in)
-    if entry_x + radius <= front:
+    if entry_x + g.radius <= front:
         return None  # alongside: braking would keep the vehicle in its way
-    if t_in >= pass_time(entry_x, x, speed, radius, half_length, scenario.scoring.speed_floor):
+    if t_in >= pass_time(entry_x, x, speed, g.radius, g.half_length, g.speed_floor):
         return None  # the vehicle has passed before the body enters the band
-    return entry_x - radius - front - params.stopping_margin
+    return entry_x - g.radius - front - g.stopping_margin
 
 
 def shield_command(
@@ -163,7 +204,7 @@ def shield_command(
     speed: float,
     planned: float,
     emergency: bool,
-    pedestrians: NDArray[np.float64],
+    pedestrians: NDArray[np.float64] | Sequence[Sequence[float]],
     scenario: Scenario,
     params: ShieldParams,
 ) -> ShieldVerdict:
@@ -174,32 +215,26 @@ def shield_command(
         speed: vehicle speed [m/s].
         planned: acceleration the controller asks for [m/s^2].
         emergency: the controller's emergency flag.
-        pedestrians: ``(N, 4)`` rows (x, y, vx, vy) [m, m/s] as the vehicle observes them.
+        pedestrians: ``(N, 4)`` rows (x, y, vx, vy) [m, m/s] as the vehicle observes them
+            (an array or plain rows).
         scenario: geometry and limits.
         params: margins and predictions.
     """
-    vehicle = scenario.vehicle
-    radius = scenario.pedestrian.radius
-    rear = x - vehicle.half_length
-    band = vehicle.half_width + radius + params.lateral_margin
-    entry_band = vehicle.half_width + radius + params.entry_margin
-    braking = -vehicle.min_acceleration
-    dt = scenario.dt
-    next_speed = min(max(speed + planned * dt, 0.0), vehicle.max_speed)
-    after_plan = (0.5 * (speed + next_speed) * dt
-                  + stopping_distance(next_speed, braking))
-    full_stop = stopping_distance(speed, braking)
+    g = geometry(scenario, params)
+    rear = x - g.half_length
+    dt = g.dt
+    next_speed = min(max(speed + planned * dt, 0.0), g.max_speed)
+    after_plan = 0.5 * (speed + next_speed) * dt + stopping_distance(next_speed, g.braking)
     worst: tuple[float, ShieldReason, int] | None = None  # (gap, reason, index)
-    for k, (px, py, vx, vy) in enumerate(pedestrians.tolist()):
-        if px + radius <= rear:
+    rows = pedestrians.tolist() if isinstance(pedestrians, np.ndarray) else pedestrians
+    for k, (px, py, vx, vy) in enumerate(rows):
+        if px + g.radius <= rear:
             continue  # passed
-        gap = threat_gap(px, py, vx, vy, x, speed, band, entry_band, params.horizon,
-                         scenario, params)
-        reason = ShieldReason.ON_PATH if abs(py) <= band else ShieldReason.CONSTANT_VELOCITY
+        gap = threat_gap(px, py, vx, vy, x, speed, params.horizon, g)
+        reason = ShieldReason.ON_PATH if abs(py) <= g.band else ShieldReason.CONSTANT_VELOCITY
         if gap is None and -math.copysign(1.0, py) * vy >= params.heading_speed:
             fast = math.copysign(max(abs(vy), params.worst_case_speed), vy)
-            gap = threat_gap(px, py, vx, fast, x, speed, band, entry_band,
-                             params.worst_case_horizon, scenario, params)
+            gap = threat_gap(px, py, vx, fast, x, speed, params.worst_case_horizon, g)
             reason = ShieldReason.WORST_CASE
         if gap is None or after_plan <= gap:
             continue  # no threat, or the plan still leaves room to stop
@@ -208,29 +243,29 @@ def shield_command(
     if worst is None:
         return ShieldVerdict(planned, emergency, ShieldReason.NONE, -1)
     gap, reason, k = worst
-    emergency_now = emergency or full_stop > gap
-    if planned <= vehicle.min_acceleration and emergency_now == emergency:
+    emergency_now = emergency or stopping_distance(speed, g.braking) > gap
+    if planned <= g.min_acceleration and emergency_now == emergency:
         return ShieldVerdict(planned, emergency, ShieldReason.NONE, -1)  # already braking
-    return ShieldVerdict(vehicle.min_acceleration, emergency_now, reason, k)
+    return ShieldVerdict(g.min_acceleration, emergency_now, reason, k)
 
 
 def apply_shield(
-    signals: VehicleSignals,
-    x: float,
-    speed: float,
-    pedestrians: NDArray[np.float64],
-    scenario: Scenario,
+    signals: VehicleSignals, world: WorldState, scenario: Scenario
 ) -> tuple[VehicleSignals, ShieldVerdict]:
     """The env's shield stage: the vehicle's signals with the shielded command.
 
-    On an override the tactical plan becomes the braking plan, so what the pedestrians
-    receive matches what the vehicle does. Returns the signals and the verdict.
+    ``world`` is the state the vehicle observed before this step. On an override the
+    tactical plan becomes the braking plan, so what the pedestrians receive matches what the
+    vehicle does. Returns the signals and the verdict.
     """
     params = scenario.shield
     if not params.enabled:
         return signals, PASS
+    x, speed = world.vehicle.x, world.vehicle.speed
+    rows = [(*p, *v) for p, v in zip(world.positions.tolist(), world.velocities.tolist(),
+                                     strict=True)]
     verdict = shield_command(
-        x, speed, signals.acceleration, signals.emergency_brake, pedestrians, scenario, params
+        x, speed, signals.acceleration, signals.emergency_brake, rows, scenario, params
     )
     if not verdict.overridden:
         return signals, verdict

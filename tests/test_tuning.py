@@ -38,7 +38,8 @@ def crossing() -> Scenario:
 
 def small(**changes: object) -> TuningConfig:
     settings: dict[str, object] = {
-        "trials": 4, "train_runs": 4, "holdout_runs": 3, "jobs": 1, "progress": False
+        "trials": 4, "train_runs": 4, "holdout_runs": 3, "jobs": 1, "progress": False,
+        "stress_runs": 0,  # the safety constraint has its own test
     }
     return TuningConfig(**(settings | changes))  # type: ignore[arg-type]
 
