@@ -16,7 +16,8 @@ a planned acceleration), has passed it:
 
 For every such threat it asks whether the planned command for this step followed by full
 braking (``VehicleParams.min_acceleration``) stops the front ``stopping_margin`` short of
-the point of entry (the nearer of the body's current and predicted x, less its radius). If
+the point of entry (the nearest x the body reaches until it enters the band or the
+vehicle, braking fully, stands, less its radius). If
 not, the command becomes full braking; if even full braking from now cannot stop short, the
 emergency flag is raised (``VehicleParams.emergency_deceleration``). A pedestrian already
 alongside the vehicle (no part of its body ahead of the front) is left alone: braking
@@ -184,14 +185,15 @@ def threat_gap(
     The body at ``(px, py)`` [m] moving at ``(vx, vy)`` [m/s] is a threat if it is in the
     band ``g.band`` now or enters ``g.entry_band`` within ``horizon`` [s], some of it ahead
     of the front, before the vehicle at ``x`` [m] held at ``speed`` [m/s] has passed. The
-    room is measured from the front to the nearer of its current and entry x, less radius
-    and stopping margin.
+    room is measured from the front to the nearest x of the body until it enters or the
+    vehicle, braking fully, stands, less radius and stopping margin.
     """
     t_in = 0.0 if abs(py) <= g.band else entry_time(py, vy, g.entry_band)
     if t_in > horizon:
         return None
     front = x + g.half_length
-    entry_x = min(px, px + vx * t_in)
+    # a body walking towards the vehicle along x keeps closing in while the vehicle stops
+    entry_x = min(px, px + vx * max(t_in, speed / g.braking))
     if entry_x + g.radius <= front:
         return None  # alongside: braking would keep the vehicle in its way
     if t_in >= pass_time(entry_x, x, speed, g.radius, g.half_length, g.speed_floor):

@@ -19,12 +19,15 @@ motion and the pedestrian's held constant):
 - the collision was avoidable if at the onset the vehicle could still stop short of the
   body (front before the nearer of its current and entry x, less the radius) with its
   emergency deceleration after ``reaction_time``: ``v tau + v^2 / (2 a_emergency) <= gap``,
-  and the vehicle was moving at contact (a pedestrian who walks into a standing vehicle was
-  not run over).
+  and the vehicle hit the pedestrian or the pedestrian its side, not the pedestrian the
+  vehicle's front (a walker who walks into a standing car, or along the lane into the front
+  of a car slower than itself, would have walked into a car that stopped short as well).
 
 Who hit whom: ``pedestrian into standing vehicle`` (vehicle slower than the speed floor at
 contact), ``pedestrian into side`` (moving vehicle; before the contact step the body's
-centre was already behind the front face), else ``vehicle into pedestrian``.
+centre was already behind the front face), ``pedestrian into front of slower vehicle`` (the
+body walks towards the car along x at least as fast as the car drives), else ``vehicle
+into pedestrian``.
 
 Episodes are played in chunks of consecutive runs of one controller and case, each chunk
 built inside the worker from names and the scenario (no solver is pickled), over the
@@ -90,6 +93,7 @@ STRESS_CASES: tuple[StressCase, ...] = (
 VEHICLE_INTO_PEDESTRIAN = "vehicle into pedestrian"
 PEDESTRIAN_INTO_SIDE = "pedestrian into side"
 PEDESTRIAN_INTO_STANDING = "pedestrian into standing vehicle"
+PEDESTRIAN_INTO_FRONT = "pedestrian into front of slower vehicle"
 
 
 @dataclass(frozen=True, slots=True)
@@ -238,8 +242,10 @@ def classify(
     # before the contact step (one step of driving may push the front past the body's centre)
     _, x_before, _, pedestrians_before = watcher.states[-1]
     beside = float(pedestrians_before[k, 0]) < x_before + vehicle.half_length
+    walking_into_front = -float(world.velocities[k, 0]) >= speed  # along x, towards the car
     hit = (PEDESTRIAN_INTO_STANDING if standing
-           else PEDESTRIAN_INTO_SIDE if beside else VEHICLE_INTO_PEDESTRIAN)
+           else PEDESTRIAN_INTO_SIDE if beside
+           else PEDESTRIAN_INTO_FRONT if walking_into_front else VEHICLE_INTO_PEDESTRIAN)
     onset: tuple[float, float, float] | None = None
     for t, x, v, pedestrians in reversed(watcher.states):
         room = threat_room(x, v, pedestrians[k].tolist(), scenario)
@@ -250,7 +256,8 @@ def classify(
     if onset is None:
         return hit, speed, pedestrian_speed, False, math.nan, math.nan, math.nan
     t, room, need = onset
-    return hit, speed, pedestrian_speed, (not standing) and need <= room, t, room, need
+    spared = need <= room and hit not in (PEDESTRIAN_INTO_STANDING, PEDESTRIAN_INTO_FRONT)
+    return hit, speed, pedestrian_speed, spared, t, room, need
 
 
 @dataclass(frozen=True, slots=True)
@@ -361,19 +368,21 @@ def totals_table(result: StressResult) -> str:
     lines = [
         "| controller | avoidable collisions | total collisions | episodes | mean impact "
         "speed [m/s] | vehicle into pedestrian | pedestrian into side | pedestrian into "
-        "standing vehicle | shield overrides [steps] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "front of slower vehicle | pedestrian into standing vehicle | shield overrides "
+        "[steps] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in result.controllers:
         runs = result.of(name)
         hits = [e for e in runs if e.collided]
         avoidable, total = result.collisions(name)
         kinds = [sum(e.hit == kind for e in hits) for kind in
-                 (VEHICLE_INTO_PEDESTRIAN, PEDESTRIAN_INTO_SIDE, PEDESTRIAN_INTO_STANDING)]
+                 (VEHICLE_INTO_PEDESTRIAN, PEDESTRIAN_INTO_SIDE, PEDESTRIAN_INTO_FRONT,
+                  PEDESTRIAN_INTO_STANDING)]
         lines.append(
             f"| {name} | {avoidable} | {total} | {len(runs)} | "
             f"{_mean([e.impact_speed for e in hits])} | {kinds[0]} | {kinds[1]} | {kinds[2]} | "
-            f"{sum(e.shield_overrides for e in runs)} |")
+            f"{kinds[3]} | {sum(e.shield_overrides for e in runs)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -413,7 +422,8 @@ def write_stress_report(result: StressResult, out_dir: str | Path) -> tuple[Path
         f"{result.wall_time:.0f} s. Avoidable: at the onset of the threat that ended in the "
         "collision (observed motions held constant), the vehicle could have stopped short "
         f"with its emergency deceleration after a {result.config.reaction_time:g} s reaction "
-        "time, and it was moving at contact (rule: `negotiation/stress.py`).",
+        "time, and neither stood nor was walked into at its front by a faster walker (rule: "
+        "`negotiation/stress.py`).",
         "",
         "## Per controller",
         "",
