@@ -19,15 +19,16 @@ motion and the pedestrian's held constant):
 - the collision was avoidable if at the onset the vehicle could still stop short of the
   body (front before the nearer of its current and entry x, less the radius) with its
   emergency deceleration after ``reaction_time``: ``v tau + v^2 / (2 a_emergency) <= gap``,
-  and the vehicle hit the pedestrian or the pedestrian its side, not the pedestrian the
-  vehicle's front (a walker who walks into a standing car, or along the lane into the front
-  of a car slower than itself, would have walked into a car that stopped short as well).
+  and the contact was not a walker walking into the front of a car that stood short of it
+  or drove slower than the walker walked towards it along x (such a walker would have
+  walked into a car that stopped short as well). A car standing *across* the walker's
+  line is no excuse: a side contact is judged by the rule, standing or not.
 
-Who hit whom: ``pedestrian into standing vehicle`` (vehicle slower than the speed floor at
-contact), ``pedestrian into side`` (moving vehicle; before the contact step the body's
-centre was already behind the front face), ``pedestrian into front of slower vehicle`` (the
-body walks towards the car along x at least as fast as the car drives), else ``vehicle
-into pedestrian``.
+Who hit whom: ``pedestrian into side`` (before the contact step the body's centre was
+already behind the car's front face; the car moving or standing across its line),
+``pedestrian into standing vehicle`` (front contact, the car slower than the speed floor),
+``pedestrian into front of slower vehicle`` (front contact, the body walking towards the
+car along x at least as fast as the car drives), else ``vehicle into pedestrian``.
 
 Episodes are played in chunks of consecutive runs of one controller and case, each chunk
 built inside the worker from names and the scenario (no solver is pickled), over the
@@ -243,8 +244,8 @@ def classify(
     _, x_before, _, pedestrians_before = watcher.states[-1]
     beside = float(pedestrians_before[k, 0]) < x_before + vehicle.half_length
     walking_into_front = -float(world.velocities[k, 0]) >= speed  # along x, towards the car
-    hit = (PEDESTRIAN_INTO_STANDING if standing
-           else PEDESTRIAN_INTO_SIDE if beside
+    hit = (PEDESTRIAN_INTO_SIDE if beside  # moving or standing across the walker's line
+           else PEDESTRIAN_INTO_STANDING if standing
            else PEDESTRIAN_INTO_FRONT if walking_into_front else VEHICLE_INTO_PEDESTRIAN)
     onset: tuple[float, float, float] | None = None
     for t, x, v, pedestrians in reversed(watcher.states):
@@ -422,8 +423,8 @@ def write_stress_report(result: StressResult, out_dir: str | Path) -> tuple[Path
         f"{result.wall_time:.0f} s. Avoidable: at the onset of the threat that ended in the "
         "collision (observed motions held constant), the vehicle could have stopped short "
         f"with its emergency deceleration after a {result.config.reaction_time:g} s reaction "
-        "time, and neither stood nor was walked into at its front by a faster walker (rule: "
-        "`negotiation/stress.py`).",
+        "time, unless the walker walked into the front of a car standing short of it or "
+        "slower than the walker (rule: `negotiation/stress.py`).",
         "",
         "## Per controller",
         "",
