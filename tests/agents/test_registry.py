@@ -77,7 +77,9 @@ def test_shipped_example_plugin(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_unknown_name_lists_what_is_known() -> None:
-    with pytest.raises(ValueError, match="unknown agent 'nobody'; known: adversary, constant-speed, creeper, "):
+    with pytest.raises(
+        ValueError, match="unknown agent 'nobody'; known: adversary, constant-speed, creeper, "
+    ):
         registry.pedestrian_factory("nobody")
 
 
