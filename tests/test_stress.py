@@ -101,3 +101,15 @@ def test_cli_stress_prints_avoidable_beside_total(
     assert (tmp_path / "report.md").exists() and (tmp_path / "episodes.csv").exists()
     assert main(["stress", "--cases", "nobody", "--jobs", "1"]) == 2
     assert "unknown stress cases ['nobody']" in capsys.readouterr().err
+
+
+def test_a_car_standing_across_the_walkers_line_is_a_side_contact(crossing: Scenario) -> None:
+    # run 0: the rule set brakes late for a liar it would have passed at its speed and
+    # stands across the walker's line; the walker walks into its side
+    result = stress(crossing, ["rule-based"], StressConfig(runs=1, jobs=1, progress=False),
+                    [StressCase("liar")])
+    (episode,) = result.episodes
+    assert episode.collided and episode.hit == PEDESTRIAN_INTO_SIDE
+    assert episode.impact_speed == pytest.approx(0.0, abs=0.05)
+    # judged by the rule, not excused for standing: the threat began with the car alongside
+    assert episode.onset_gap < 0.0 and not episode.avoidable
