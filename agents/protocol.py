@@ -31,6 +31,15 @@ class Agent(Protocol):
         """The action for this step's observation."""
 
 
+@runtime_checkable
+class BeliefHolder(Protocol):
+    """A vehicle controller that keeps a belief over each pedestrian's behaviour."""
+
+    @property
+    def belief(self) -> tuple[tuple[str, ...], np.ndarray]:
+        """Hypothesis names and the ``(N, H)`` probabilities, one row per pedestrian."""
+
+
 AgentFactory = Callable[[str, Scenario], Agent]
 """Builds an agent for the seat ``agent_name`` of an env running ``scenario``."""
 

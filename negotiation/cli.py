@@ -17,6 +17,10 @@ def _run(args: argparse.Namespace) -> int:
     from negotiation.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
+    if args.no_shield:
+        from negotiation.stress import unshielded
+
+        scenario = unshielded(scenario)
     pedestrian_name = args.pedestrian or scenario.pedestrian_model
     _check_recording_target(args)
     env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians)
@@ -237,7 +241,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     from negotiation.evaluation import EvaluationConfig, evaluate
     from negotiation.executors import ray_executor
-    from negotiation.report import markdown_table, table_caption, write_report
+    from negotiation.report import markdown_table, paired_table, table_caption, write_report
     from negotiation.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
 
@@ -270,6 +274,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     print(table_caption(result))
     print()
     print(markdown_table(result), end="")
+    paired = paired_table(result)
+    if paired:
+        print()
+        print(paired, end="")
     print(f"\nreport {out / files.report_md.name}; runs {out / files.runs_csv.name}; summary "
           f"{out / files.summary_json.name}; plots {files.j_distribution_png.name}, "
           f"{files.trajectories_png.name}, {files.speed_profiles_png.name} "
@@ -288,7 +296,7 @@ def _tune(args: argparse.Namespace) -> int:
                           holdout_runs=args.holdout_runs, seed=args.seed,
                           sampler_seed=args.sampler_seed, storage=args.storage,
                           study_name=args.study_name, timeout=args.timeout, jobs=args.jobs,
-                          progress=not args.quiet)
+                          progress=not args.quiet, stress_runs=args.stress_runs)
     scenario = get_scenario(args.scenario)
     command = tune_command(args.controller, scenario.name, config)
     optuna.logging.set_verbosity(optuna.logging.WARNING if args.quiet else optuna.logging.INFO)
@@ -344,6 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
     target.add_argument("--rrd", metavar="PATH", help="write a Rerun recording to PATH")
     target.add_argument("--spawn", action="store_true", help="stream to a new Rerun viewer")
     run.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    run.add_argument("--no-shield", action="store_true",
+                     help="switch the env's safety shield off (for comparisons)")
     run.set_defaults(handler=_run)
 
     bench = commands.add_parser("bench", help="print benchmark figures",
@@ -444,8 +454,84 @@ def build_parser() -> argparse.ArgumentParser:
                         help="worker processes per evaluation (default: CPU count)")
     tuning.add_argument("--quiet", action="store_true",
                         help="no per-trial log and no progress bar")
+    tuning.add_argument("--stress-runs", type=int, default=2, metavar="K",
+                        help="episodes per stress case per trial; a trial with an avoidable "
+                             "stress collision is infeasible (default: 2; 0: no constraint)")
     tuning.set_defaults(handler=_tune)
+    _add_stress_parser(commands)
     return parser
+
+
+def _stress(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from negotiation.scenarios import get_scenario
+    from negotiation.stress import (
+        STRESS_CASES,
+        StressConfig,
+        stress,
+        totals_table,
+        unshielded,
+        write_stress_report,
+    )
+
+    scenario = get_scenario(args.scenario)
+    if args.no_shield:
+        scenario = unshielded(scenario)
+    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    cases = STRESS_CASES
+    if args.cases:
+        wanted = [name.strip() for name in args.cases.split(",") if name.strip()]
+        known = {case.name: case for case in STRESS_CASES}
+        unknown = [name for name in wanted if name not in known]
+        if unknown:
+            raise ValueError(f"unknown stress cases {unknown}; known: {', '.join(known)}")
+        cases = tuple(known[name] for name in wanted)
+    config = StressConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
+                          progress=not args.quiet)
+    from negotiation.executors import ray_executor
+
+    with ray_executor(args.ray, config.jobs) as executor:
+        result = stress(scenario, controllers, config, cases, executor=executor)
+    out = Path(args.out or Path("results") / "stress" / scenario.name)
+    csv_path, md_path = write_stress_report(result, out)
+    shield = "on" if scenario.shield.enabled else "OFF"
+    print(f"stress suite on {scenario.name} (shield {shield}): {args.runs} runs x "
+          f"{len(cases)} cases per controller")
+    for name in result.controllers:
+        avoidable, total = result.collisions(name)
+        print(f"  {name:<16} avoidable collisions {avoidable:>4}   total collisions "
+              f"{total:>4}   of {len(result.of(name))} episodes")
+    print()
+    print(totals_table(result), end="")
+    print(f"\nreport {md_path}; episodes {csv_path} ({result.wall_time:.1f} s)")
+    return 0
+
+
+def _add_stress_parser(commands: argparse._SubParsersAction[OneLineParser]) -> None:
+    stress = commands.add_parser(
+        "stress", help="controllers against adversarial pedestrians; collisions classified",
+        description="Play RUNS episodes of every adversarial case with every controller, "
+        "classify each collision (who hit whom, impact speed, avoidable by the stated rule) "
+        "and write report.md and episodes.csv into --out.")
+    stress.add_argument("--scenario", default="crossing", help="scenario (default: crossing)")
+    stress.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
+                        help="comma-separated vehicle controllers (default: the paper's three)")
+    stress.add_argument("--runs", type=integer_at_least(1), default=100,
+                        help="runs per case and controller (default: 100)")
+    stress.add_argument("--seed", type=integer_at_least(0), default=0,
+                        help="base seed (default: 0)")
+    stress.add_argument("--cases", default=None,
+                        help="comma-separated cases (default: all; e.g. 'liar,adversary x3')")
+    stress.add_argument("--jobs", type=integer_at_least(1), default=2, metavar="J",
+                        help="worker processes (default: 2; 1: no workers)")
+    _add_ray_option(stress)
+    stress.add_argument("--out", metavar="DIR", default=None,
+                        help="output folder (default: results/stress/<scenario>)")
+    stress.add_argument("--no-shield", action="store_true",
+                        help="switch the env's safety shield off (for comparisons)")
+    stress.add_argument("--quiet", action="store_true", help="no progress bar")
+    stress.set_defaults(handler=_stress)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -37,6 +37,7 @@ from negotiation.rewards import (
 )
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
+from negotiation.shield import PASS, REASON_NAMES, ShieldVerdict, apply_shield
 from negotiation.spaces import (
     pedestrian_action_space,
     pedestrian_observation_space,
@@ -66,6 +67,7 @@ class StepRecord:
     delivery: Delivery
     ttc: NDArray[np.float64]  # (N,) [s] after the step
     clearance: NDArray[np.float64]  # (N,) [m] after the step
+    shield: ShieldVerdict = PASS  # the safety shield's verdict on this step's command
 
 
 def _frozen(array: NDArray[Any]) -> NDArray[Any]:
@@ -240,6 +242,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
             )
         vehicle, pedestrians = check_actions(actions, self.scenario)
+        vehicle, shield = apply_shield(vehicle, world, self.scenario)  # for every controller
+        if shield.overridden:
+            self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
 
         delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
         sent_world = world
@@ -267,6 +272,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                     delivery=delivery,
                     ttc=touch.ttc,
                     clearance=touch.clearance,
+                    shield=shield,
                 )
             )
 

@@ -55,6 +55,9 @@ APPLICATION_ID = "negotiation"
 PLAN_RADIUS = 0.08  # [m] half width of a drawn plan line
 PLAN_ALPHA = 140  # opacity of a drawn plan (of 255): the bodies stay visible on top
 VEHICLE_OUTLINE_RADIUS = 0.08  # [m] half width of the footprint's outline
+BELIEF_COLOURS = ((70, 130, 230, 255), (230, 80, 60, 255), (150, 150, 150, 255))
+"""Colours of the belief's hypotheses, in the vehicle's order (interactive, non-reactive,
+waiting): blue, red, grey."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +99,7 @@ class Recorder:
         self._buffer = ColumnBuffer(stream, TIMELINE)
         self._last_text: dict[str, str] = {}
         self._steps = 0
+        self._belief_styled = False  # the belief's series names are set on its first row
         self._labels: dict[bytes, list[str]] = {}  # pedestrians' labels per zones
         self._names: dict[int, dict[Owners, list[str]]] = {}  # per number of pedestrians
         self._delivery_key = b""
@@ -169,8 +173,29 @@ class Recorder:
                   names=[f"{name} {series.quantity} [{series.unit}]" for name in names],
                   colors=colours)
         self._last_text.clear()
+        self._belief_styled = False
         self._log_bodies(scenario, world, None)
         self._end_step()
+
+    def log_belief(
+        self, time: float, hypotheses: tuple[str, ...], probabilities: np.ndarray
+    ) -> None:
+        """The vehicle's belief at ``time`` [s]: ``(N, H)`` probabilities over ``hypotheses``.
+
+        One series per pedestrian and hypothesis in ``series/belief``, each hypothesis in
+        its own colour; sent with the next flush.
+        """
+        probabilities = np.asarray(probabilities, dtype=np.float64)
+        n = probabilities.shape[0]
+        if not self._belief_styled:
+            names = [f"{pedestrian_name(k)} P({h}) [1]" for k in range(n) for h in hypotheses]
+            colours = [BELIEF_COLOURS[j % len(BELIEF_COLOURS)]
+                       for _ in range(n) for j in range(len(hypotheses))]
+            self._buffer.style("series/belief", rr.SeriesLines, len(names), names=names,
+                               colors=colours)
+            self._belief_styled = True
+        self._buffer.add("series/belief", rr.Scalars, time, probabilities.size,
+                         scalars=probabilities.reshape(-1))
 
     def log_step(self, record: StepRecord) -> None:
         """One step: bodies, plans, every level's messages that changed, the series."""
@@ -262,13 +287,14 @@ class Recorder:
                     known = self._statuses[(index, k)] = self._delivery(message, record, k)
                 status, delivered = known
                 text = f"{sender}: {content}{status}"
-                key = f"{message.level.label}/{sender}"
+                key = f"{index}/{sender}"  # a sender may send several messages per level
                 if self._last_text.get(key) == text:
                     continue
                 self._last_text[key] = text
+                alarm = message.alarm is not None and message.alarm(record, k)
                 self._buffer.add(f"levels/{message.level.label}", rr.TextLog, time, 1,
                                  text=[f"{time:5.1f} s  {text}"],
-                                 level=["INFO" if delivered else "WARN"])
+                                 level=["INFO" if delivered and not alarm else "WARN"])
 
     @staticmethod
     def _delivery(message: Message, record: StepRecord, k: int) -> tuple[str, bool]:

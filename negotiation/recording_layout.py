@@ -72,9 +72,11 @@ class SceneLayout:
         require_finite("SceneLayout.label_x", self.label_x, "m")
 
 
+BELIEF_VIEW = ("belief", "1")
+"""The view of the vehicle's belief (``Recorder.log_belief``; only controllers that keep one)."""
 SERIES_VIEWS: tuple[tuple[str, str], ...] = (
     ("speed", "m/s"), ("acceleration", "m/s²"), ("ttc", "s"), ("clearance", "m"),
-    ("intention", "1"),
+    ("intention", "1"), BELIEF_VIEW,
 )
 """The default time-series views: quantity (entity ``series/<quantity>``) and unit."""
 

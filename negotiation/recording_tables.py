@@ -20,6 +20,7 @@ import numpy as np
 from negotiation.actions import VEHICLE, pedestrian_name
 from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
 from negotiation.recording_layout import Rgba, pedestrian_colour, vehicle_colour
+from negotiation.shield import REASON_NAMES
 
 if TYPE_CHECKING:
     from negotiation.env import StepRecord
@@ -101,12 +102,15 @@ class Message:
         content: what sender ``k`` sent this step (without its name); ``None``: nothing.
         gated: whether the line says to whom it was delivered and where it was dropped;
             ``False`` for notes that are not signals (nothing to deliver).
+        alarm: whether this step's line is a warning even though it was delivered
+            (``None``: never).
     """
 
     level: Level
     senders: Owners
     content: Callable[[StepRecord, int], str | None]
     gated: bool = True
+    alarm: Callable[[StepRecord, int], bool] | None = None
 
 
 _VEHICLE_DECISIONS = {VehicleDecision.NONE: "no decision", VehicleDecision.YIELD: "YIELD (I yield)",
@@ -145,6 +149,21 @@ def _pedestrian_motion(record: StepRecord, k: int) -> str:
     return f"velocity ({_signed(vx)}, {_signed(vy)}) m/s"
 
 
+_SHIELD_REASONS = {"on_path": "a pedestrian is in the path band",
+                   "constant_velocity": "a pedestrian's observed velocity brings it into the band",
+                   "worst_case": "a pedestrian at worst-case speed would enter the band"}
+
+
+def _shield(record: StepRecord, k: int) -> str:
+    verdict = record.shield
+    if not verdict.overridden:
+        return "safety shield: command passed"
+    brake = "EMERGENCY BRAKE" if verdict.emergency else "full braking"
+    who = pedestrian_name(verdict.pedestrian) if verdict.pedestrian >= 0 else "a pedestrian"
+    reason = _SHIELD_REASONS[REASON_NAMES[verdict.reason]].replace("a pedestrian", who, 1)
+    return f"SAFETY SHIELD OVERRIDE: {brake}, {reason}"
+
+
 MESSAGES: tuple[Message, ...] = (
     Message(Level.COOPERATION, Owners.VEHICLES,
             lambda record, k: f"eHMI {Ehmi(record.vehicle.ehmi).name}"),
@@ -159,5 +178,7 @@ MESSAGES: tuple[Message, ...] = (
     Message(Level.TACTICAL, Owners.PEDESTRIANS, _pedestrian_plan),
     Message(Level.OPERATIONAL, Owners.VEHICLES, _vehicle_motion),
     Message(Level.OPERATIONAL, Owners.PEDESTRIANS, _pedestrian_motion),
+    Message(Level.OPERATIONAL, Owners.VEHICLES, _shield, gated=False,
+            alarm=lambda record, k: record.shield.overridden),
 )
 """The recorded level messages, one line per sender, logged when the line changes."""

@@ -18,6 +18,7 @@ from negotiation.evaluation import (
     ControllerSummary,
     EvaluationResult,
     RunResult,
+    paired_differences,
 )
 from negotiation.plots import plot_j_distribution, plot_speed_profiles, plot_trajectories
 from negotiation.result_folder import atomic_path
@@ -86,6 +87,7 @@ def summary_document(result: EvaluationResult) -> dict[str, object]:
         "compute_time": COMPUTE_TIME_DEFINITION,
         "wall_time_s": result.wall_time,
         "summaries": {summary.controller: summary.as_dict() for summary in result.summaries},
+        "paired_differences": [pair.as_dict() for pair in paired_differences(result)],
     }
 
 
@@ -130,6 +132,8 @@ def markdown_table(result: EvaluationResult) -> str:
         ("collisions", lambda s: f"{s.collisions} / {s.runs}"),
         ("truncations", lambda s: f"{s.truncations} / {s.runs}"),
         ("fallback steps", lambda s: str(s.fallbacks)),
+        ("shield overrides [steps] (emergency)",
+         lambda s: f"{s.shield_overrides} ({s.shield_emergencies})"),
     ]
     lines = [
         "| | " + " | ".join(result.controllers) + " |",
@@ -137,6 +141,25 @@ def markdown_table(result: EvaluationResult) -> str:
     ]
     for label, cell in rows:
         lines.append(f"| {label} | " + " | ".join(cell(s) for s in result.summaries) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def paired_table(result: EvaluationResult) -> str:
+    """Paired difference of mean J between each pair of controllers, with its interval.
+
+    Empty for fewer than two controllers.
+    """
+    pairs = paired_differences(result)
+    if not pairs:
+        return ""
+    level = f"{100 * result.config.confidence:g}%"
+    lines = [f"| paired difference of J (same episodes) | mean [{level} CI] | excludes 0 |",
+             "|---|---|---|"]
+    for pair in pairs:
+        interval = ("n/a" if math.isnan(pair.ci_low)
+                    else f"[{_number(pair.ci_low)}, {_number(pair.ci_high)}]")
+        lines.append(f"| {pair.first} - {pair.second} | {_number(pair.mean)} {interval} | "
+                     f"{'yes' if pair.excludes_zero else 'no'} |")
     return "\n".join(lines) + "\n"
 
 
@@ -175,6 +198,7 @@ def report_markdown(result: EvaluationResult) -> str:
         table_caption(result),
         "",
         markdown_table(result),
+        paired_table(result),
         f"![J per controller]({J_PNG})",
         "",
         f"![Trajectories of the first runs]({TRAJECTORIES_PNG})",
@@ -190,6 +214,8 @@ def report_markdown(result: EvaluationResult) -> str:
         "",
         f"- Seeds: {SEED_CONVENTION}.",
         f"- Interval around mean J ({100 * config.confidence:g}%): {INTERVAL_METHOD}.",
+        "- Paired difference: the same interval over the per-episode differences of J of "
+        "two controllers (they play the same episode seeds).",
         f"- Compute time: {COMPUTE_TIME_DEFINITION}; the longest warm-up act: "
         + ", ".join(f"{s.controller} {_seconds(s.warmup_time_max)} s" for s in result.summaries)
         + ".",
@@ -223,7 +249,9 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> ReportFiles:
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
     table = folder / TABLE_MD
-    _write_text(table, table_caption(result) + "\n\n" + markdown_table(result))
+    paired = paired_table(result)
+    _write_text(table, table_caption(result) + "\n\n" + markdown_table(result)
+                + (f"\n{paired}" if paired else ""))
     report = folder / REPORT_MD
     files = ReportFiles(
         runs_csv=write_runs_csv(result, folder / RUNS_CSV),

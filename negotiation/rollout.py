@@ -9,7 +9,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.protocol import Agent
+from negotiation.agents.protocol import Agent, BeliefHolder
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
@@ -44,7 +44,9 @@ def run_episode(
         seed: seeds the env and every agent (``None``: fresh entropy).
 
     A vehicle controller may count the steps on which it fell back to a safe
-    plan in an attribute ``fallbacks``; it is copied into the metrics.
+    plan in an attribute ``fallbacks``; it is copied into the metrics. A controller
+    that keeps a belief over the pedestrians' behaviour (``BeliefHolder``) has it
+    recorded every step, when the env records.
 
     """
     missing = [name for name in env.possible_agents if name not in agents]
@@ -55,12 +57,16 @@ def run_episode(
         agents[name].reset(None if seed is None else seed + offset)
     act_times: dict[str, list[float]] = {name: [] for name in env.possible_agents}
     clock = time.perf_counter
+    vehicle = agents[VEHICLE]
+    believer = vehicle if isinstance(vehicle, BeliefHolder) else None
     while env.agents:
         actions = {}
         for name in env.agents:
             start = clock()
             actions[name] = agents[name].act(observations[name])
             act_times[name].append(clock() - start)
+        if believer is not None and env.recorder is not None:
+            env.recorder.log_belief(env.world.time, *believer.belief)
         observations, *_ = env.step(actions)
     metrics = env.episode_metrics
     assert metrics is not None  # the loop ends only when the episode has ended

@@ -10,7 +10,7 @@ from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import LIVE, Recorder, RecorderParams
-from negotiation.recording_layout import SERIES_VIEWS, SceneLayout
+from negotiation.recording_layout import BELIEF_VIEW, SERIES_VIEWS, SceneLayout
 from negotiation.recording_tables import MESSAGES, SERIES, Owners
 from negotiation.rollout import run_episode
 
@@ -60,7 +60,7 @@ def test_recording_verifies_and_holds_every_level(tmp_path: Path) -> None:
     for level in ("cooperation", "strategic", "tactical", "operational"):
         assert f"/levels/{level}" in paths, (level, sorted(paths))
     for expected in ("/world/zones", "/world/vehicles", "/world/pedestrians", "/world/plans",
-                     *(f"/series/{quantity}" for quantity, _ in SERIES_VIEWS)):
+                     *(f"/series/{series.quantity}" for series in SERIES)):
         assert expected in paths, (expected, sorted(paths))
 
 
@@ -134,7 +134,7 @@ def test_live_recorders_send_every_step(params: RecorderParams, streams: bool) -
 
 
 def test_every_series_has_a_view_and_every_level_messages_from_both_sides() -> None:
-    assert [(s.quantity, s.unit) for s in SERIES] == list(SERIES_VIEWS)
+    assert [(s.quantity, s.unit) for s in SERIES] + [BELIEF_VIEW] == list(SERIES_VIEWS)
     for level in {m.level for m in MESSAGES}:
         senders = {m.senders for m in MESSAGES if m.level is level}
         assert senders == {Owners.VEHICLES, Owners.PEDESTRIANS}, level
@@ -152,3 +152,39 @@ def test_bad_parameters_are_rejected() -> None:
 @pytest.mark.parametrize("n_pedestrians", [1])
 def test_recording_off_is_the_default(n_pedestrians: int) -> None:
     assert SharedSpaceEnv(n_pedestrians=n_pedestrians).recorder is None
+
+
+def test_the_vehicles_belief_is_recorded_per_pedestrian_and_hypothesis(tmp_path: Path) -> None:
+    from negotiation.rollout import build_agents
+
+    path = tmp_path / "run.rrd"
+    recorder = Recorder.to_file(path)
+    env = SharedSpaceEnv("paper-mixed", recorder=recorder)
+    run_episode(env, build_agents(env, "explicit-mpc"), seed=3)
+    recorder.close()
+    steps = env.world.step
+    assert entity_rows(path)["/series/belief"] == steps  # one row per decision
+    contents = rrd_print(path, "-vvv")
+    for hypothesis in ("interactive", "non-reactive", "waiting"):
+        assert f"pedestrian_0 P({hypothesis}) [1]" in contents
+
+
+def test_a_controller_without_belief_records_none(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    record(path, n_pedestrians=1)
+    assert "/series/belief" not in entity_rows(path)
+
+
+def test_a_shield_override_is_a_warning_on_the_operational_level(tmp_path: Path) -> None:
+    path = tmp_path / "run.rrd"
+    recorder = Recorder.to_file(path)
+    env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
+    agents = {VEHICLE: CruiseVehicle(env.scenario)}  # ignores the pedestrian: the shield brakes
+    agents |= {name: ConstantSpeedPedestrian(env.scenario) for name in env.pedestrian_agents}
+    metrics = run_episode(env, agents, seed=0)
+    recorder.close()
+    assert metrics.shield_overrides > 0
+    contents = rrd_print(path, "-vvv")
+    assert re.search(r"vehicle: SAFETY SHIELD OVERRIDE: (full braking|EMERGENCY BRAKE), "
+                     r"pedestrian_0 ", contents)
+    assert "vehicle: safety shield: command passed" in contents  # before the override
