@@ -156,6 +156,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
         self._rng = np.random.default_rng()
+        # (N, 4) the pedestrians' (x, y, vx, vy) as the vehicle last observed them: the shield
+        # acts on what the vehicle's sensors see, noise included
+        self._seen: NDArray[np.float64] | None = None
         self._world: WorldState | None = None
         self._initial: InitialState | None = None
         self._metrics: EpisodeMetrics | None = None
@@ -242,7 +245,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
             )
         vehicle, pedestrians = check_actions(actions, self.scenario)
-        vehicle, shield = apply_shield(vehicle, world, self.scenario)  # for every controller
+        # the shield, for every controller, on what the vehicle saw
+        vehicle, shield = apply_shield(vehicle, world, self.scenario, self._seen)
         if shield.overridden:
             self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
 
@@ -419,10 +423,11 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         channel_open.flags.writeable = False
         observations: dict[str, Observation] = {}
         if VEHICLE in self.agents:
+            self._seen = self._sensed(states)
             observations[VEHICLE] = {
                 "time": time,
                 "vehicle": vehicle_state,
-                "pedestrians": self._sensed(states),
+                "pedestrians": self._seen,
                 "zones": zones,
                 "channel_open": channel_open,
                 "intention": delivery.intention,

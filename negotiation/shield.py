@@ -252,11 +252,16 @@ def shield_command(
 
 
 def apply_shield(
-    signals: VehicleSignals, world: WorldState, scenario: Scenario
+    signals: VehicleSignals,
+    world: WorldState,
+    scenario: Scenario,
+    seen: NDArray[np.float64] | None = None,
 ) -> tuple[VehicleSignals, ShieldVerdict]:
     """The env's shield stage: the vehicle's signals with the shielded command.
 
-    ``world`` is the state the vehicle observed before this step. On an override the
+    ``world`` is the state before this step; ``seen`` the ``(N, 4)`` pedestrian states
+    ``(x, y, vx, vy)`` as the vehicle observed them (sensor noise included; ``None``: the
+    world's own). On an override the
     tactical plan becomes the braking plan, so what the pedestrians receive matches what the
     vehicle does. Returns the signals and the verdict.
     """
@@ -264,8 +269,11 @@ def apply_shield(
     if not params.enabled:
         return signals, PASS
     x, speed = world.vehicle.x, world.vehicle.speed
-    rows = [(*p, *v) for p, v in zip(world.positions.tolist(), world.velocities.tolist(),
-                                     strict=True)]
+    if seen is None:
+        rows = [(*p, *v) for p, v in zip(world.positions.tolist(), world.velocities.tolist(),
+                                         strict=True)]
+    else:
+        rows = [tuple(row) for row in seen.tolist()]
     verdict = shield_command(
         x, speed, signals.acceleration, signals.emergency_brake, rows, scenario, params
     )

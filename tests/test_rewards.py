@@ -11,6 +11,7 @@ from negotiation.rewards import (
     reward_spec,
 )
 from negotiation.scenarios import get_scenario
+from negotiation.stress import unshielded
 from tests.conftest import cruise, walk
 
 
@@ -53,7 +54,8 @@ def test_dense_vehicle_reward_adds_up_progress_comfort_and_proximity() -> None:
 
 
 def test_dense_rewards_punish_a_collision() -> None:
-    env = SharedSpaceEnv("crossing-deterministic", rewards="dense")
+    # without the env's safety shield, which would brake for the walker
+    env = SharedSpaceEnv(unshielded(get_scenario("crossing-deterministic")), rewards="dense")
     trace = episode_rewards(env, cruise(0.0), walk(vy=1.4))
     assert env.episode_metrics is not None and env.episode_metrics.collided
     assert trace[-1]["vehicle"] < -99.0  # collision 100, less a little progress

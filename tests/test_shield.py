@@ -88,9 +88,10 @@ def test_the_env_raises_the_emergency_flag_for_the_pedestrians(scenario: Scenari
     world = env.world
     # the walker on the path 2.5 m (+ margins) ahead of the front: only the emergency flag
     # (8 m/s^2) stops short from 6 m/s
+    ahead = world.vehicle.x + 2.0 + 2.5 + 0.27 + 0.2
     env._world = world._replace(  # noqa: SLF001 - a test sets up the state
-        positions=np.array([[world.vehicle.x + 2.0 + 2.5 + 0.27 + 0.2, 0.0]]),
-        velocities=np.zeros((1, 2)))
+        positions=np.array([[ahead, 0.0]]), velocities=np.zeros((1, 2)))
+    env._seen = np.array([[ahead, 0.0, 0.0, 0.0]])  # noqa: SLF001 - and what the vehicle saw
     action = {"acceleration": np.array([0.0]), "emergency_brake": 0}
     walk = {"velocity": np.zeros(2), "intention": np.array([0.5])}
     observations, *_ = env.step({"vehicle": action, "pedestrian_0": walk})
@@ -118,3 +119,17 @@ def test_the_env_raises_the_emergency_flag_for_the_pedestrians(scenario: Scenari
 def test_bad_shield_parameters_are_rejected(field: str, value: object, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         ShieldParams(**{field: value})  # type: ignore[arg-type]
+
+
+def test_the_env_shield_acts_on_what_the_vehicle_saw() -> None:
+    env = SharedSpaceEnv(get_scenario("crossing-deterministic"))
+    env.reset(seed=0)
+    world = env.world
+    far = np.array([[world.vehicle.x + 40.0, -6.0]])  # truly far off the road
+    env._world = world._replace(positions=far, velocities=np.zeros((1, 2)))  # noqa: SLF001
+    ahead = world.vehicle.x + 2.0 + 2.5 + 0.27 + 0.2
+    env._seen = np.array([[ahead, 0.0, 0.0, 0.0]])  # noqa: SLF001 - a sensor sees it on the path
+    action = {"acceleration": np.array([0.0]), "emergency_brake": 0}
+    walk = {"velocity": np.zeros(2), "intention": np.array([0.5])}
+    observations, *_ = env.step({"vehicle": action, "pedestrian_0": walk})
+    assert observations["pedestrian_0"]["emergency_brake"] == 1

@@ -10,6 +10,8 @@ from pettingzoo.test import parallel_api_test
 
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
+from negotiation.scenarios import get_scenario
+from negotiation.stress import unshielded
 from negotiation.wrappers import (
     VEHICLE_ENV_ID,
     ClipActions,
@@ -201,8 +203,10 @@ def play(env: VehicleEnv, policy: LinearGaussianPolicy, seed: int,
 
 
 def test_policy_gradient_improves_the_vehicles_return() -> None:
-    # constant-speed walkers cross without looking: a cruising vehicle hits most of them
-    env = VehicleEnv(params=VehicleEnvParams(pedestrian="constant-speed",
+    # constant-speed walkers cross without looking: a cruising vehicle hits most of them (with
+    # the env's safety shield off, which would otherwise brake for them)
+    env = VehicleEnv(unshielded(get_scenario("crossing")),
+                     params=VehicleEnvParams(pedestrian="constant-speed",
                                              flat=FlatViewParams(out_of_box="clip")))
     policy = LinearGaussianPolicy(env)
     held_out = range(10_000, 10_032)  # evaluation episodes, never trained on
