@@ -43,7 +43,9 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy negotiation agents levels scenarios tests
 
+# The tests' system packages (PostgreSQL, Xvfb + software Vulkan; as root), then the suite.
 test: lint $(RAY_STAMP)
+	bash scripts/test_packages.sh
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -2,7 +2,7 @@
 # Install PostgreSQL (from Debian's packages) for the tuning tests, and on request start a
 # local server with a role and database "negotiation" (password "negotiation") on 127.0.0.1.
 #
-#   bash scripts/ci_postgres.sh --install-only   # what .ci/run does: the tests start and stop
+#   bash scripts/ci_postgres.sh --install-only   # what make test does: the tests start and stop
 #                                                # private servers of their own
 #   export NEGOTIATION_TEST_POSTGRES_URL="$(bash scripts/ci_postgres.sh)"   # a shared server
 #

@@ -1,11 +1,12 @@
 """A private PostgreSQL server for one test session: own data folder, own free port.
 
 The tests never install anything: ``scripts/ci_postgres.sh --install-only`` (run by
-``.ci/run``, as root) installs PostgreSQL. ``private_server()`` runs ``initdb`` into a fresh
-temporary folder, starts ``postgres`` on a free port of 127.0.0.1 with its socket in that
-folder, yields the URL, and stops the server and deletes the folder afterwards, so two test
-runs at once never share a server, a port or a lock file, and nothing is left running. As
-root the server runs as user ``postgres`` (PostgreSQL refuses to run as root).
+``make test`` as root, through ``scripts/test_packages.sh``) installs PostgreSQL.
+``private_server()`` runs ``initdb`` into a fresh temporary folder, starts ``postgres`` on a
+free port of 127.0.0.1 with its socket in that folder, yields the URL, and stops the server
+and deletes the folder afterwards, so two test runs at once never share a server, a port or
+a lock file, and nothing is left running. As root the server runs as user ``postgres``
+(PostgreSQL refuses to run as root).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-INSTALL_HINT = "`bash scripts/ci_postgres.sh --install-only` (as root; .ci/run does it)"
+INSTALL_HINT = "`bash scripts/ci_postgres.sh --install-only` (as root; `make test` does it)"
 START_ATTEMPTS = 5  # [-] a free port may be taken by another process before the server binds
 USER = "negotiation"
 

@@ -5,7 +5,7 @@ a lock names a process ID that a later boot has given to another process of user
 PostgreSQL refuses to start ("lock file ... already exists"). This test kills a throwaway
 cluster of its own (a unique name, a free port: two test runs at once do not meet), points its
 locks at such a process and runs the script again. The script runs with ``--no-install``: the
-tests never install anything (``.ci/run`` does, with ``--install-only``).
+tests never install anything (``make test`` does, with ``--install-only``).
 """
 
 from __future__ import annotations
