@@ -459,6 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "stress collision is infeasible (default: 2; 0: no constraint)")
     tuning.set_defaults(handler=_tune)
     _add_stress_parser(commands)
+    _add_sweep_parser(commands)
     return parser
 
 
@@ -532,6 +533,72 @@ def _add_stress_parser(commands: argparse._SubParsersAction[OneLineParser]) -> N
                         help="switch the env's safety shield off (for comparisons)")
     stress.add_argument("--quiet", action="store_true", help="no progress bar")
     stress.set_defaults(handler=_stress)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from negotiation.executors import ray_executor
+    from negotiation.result_folder import StagedFolder
+    from negotiation.scenarios import get_scenario
+    from negotiation.sweep import KNOBS, SweepConfig, parse_knob, sweep, sweep_command, write_sweep
+
+    scenario = get_scenario(args.scenario)
+    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    knobs = [parse_knob(text) for text in args.knob] if args.knob else list(KNOBS)
+    config = SweepConfig(runs=args.runs, seed=args.seed, jobs=args.jobs, progress=not args.quiet)
+    out = Path(args.out)
+    folder = StagedFolder.open(out, force=args.force)  # before any episode is played
+    command = sweep_command(scenario.name, controllers, knobs, config, args.ray, args.out)
+    try:
+        with ray_executor(args.ray, config.jobs) as executor:
+            result = sweep(scenario, controllers, knobs, config, executor=executor)
+        files = write_sweep(result, folder.staging, command)
+        folder.commit()
+    except KeyboardInterrupt:
+        folder.discard()
+        print(f"negotiation: interrupted; nothing written, {str(out)!r} is as it was",
+              file=sys.stderr)
+        return 130
+    except BaseException:
+        folder.discard()
+        raise
+    print(f"sweep on {scenario.name}: {result.evaluations} points x {len(result.controllers)} "
+          f"controllers x {config.runs} runs ({result.wall_time:.1f} s)")
+    print(f"report {out / files.report_md.name}; points {out / files.points_csv.name}; paired "
+          f"{out / files.paired_csv.name}; plots "
+          f"{', '.join(path.name for path in files.pngs)}")
+    return 0
+
+
+def _add_sweep_parser(commands: argparse._SubParsersAction[OneLineParser]) -> None:
+    sweep = commands.add_parser(
+        "sweep", help="sensitivity study: J per controller over the paper's open choices",
+        description="One at a time around the scenario: every level of every knob is an "
+        "evaluation with the same episode seeds; writes points.csv, paired.csv, report.md "
+        "and PNG plots into --out.")
+    sweep.add_argument("--scenario", default="paper-sfm", help="base scenario (default: "
+                       "paper-sfm)")
+    sweep.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
+                       help="comma-separated vehicle controllers (default: the paper's three)")
+    sweep.add_argument("--knob", action="append", default=None, metavar="NAME[=V1,V2,...]",
+                       help="a knob to sweep, over its default or the given levels; repeat "
+                            "for several (default: all six: ped_character, v_ped_ref, d_min, "
+                            "constant_speed_share, intention_noise, observation_noise)")
+    sweep.add_argument("--runs", type=integer_at_least(2), default=20,
+                       help="runs per point and controller (default: 20)")
+    sweep.add_argument("--seed", type=integer_at_least(0), default=0,
+                       help="base seed of every point (default: 0)")
+    sweep.add_argument("--jobs", type=integer_at_least(1), default=2, metavar="J",
+                       help="worker processes (default: 2; 1: no workers)")
+    _add_ray_option(sweep)
+    sweep.add_argument("--out", metavar="DIR", default="results/sweep",
+                       help="output folder (default: results/sweep)")
+    sweep.add_argument("--force", action="store_true",
+                       help="replace an earlier result in --out; without it such a folder is "
+                            "refused")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=_sweep)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -50,6 +50,10 @@ class InitialStateDistribution:
     # [m] per side, the j-th pedestrian starts j times this much farther from the road:
     # a flow queues up behind its first walker instead of standing in one row
     flow_depth_spacing: float = 0.0
+    # [-] std of zero-mean Gaussian noise on each pedestrian's signalled intention I_ped,
+    # drawn once per episode after every other draw (only when > 0: default runs unchanged)
+    # and clipped to [0, 1]; the pedestrian's crossing intent is not changed
+    intention_noise_std: float = 0.0
 
     def __post_init__(self) -> None:
         name = "InitialStateDistribution"
@@ -70,6 +74,7 @@ class InitialStateDistribution:
         )
         require_in_range(f"{name}.opposite_side_share", self.opposite_side_share, 0.0, 1.0, "-")
         require_non_negative(f"{name}.flow_depth_spacing", self.flow_depth_spacing, "m")
+        require_in_range(f"{name}.intention_noise_std", self.intention_noise_std, 0.0, 1.0, "-")
         for attr in ("intention_with_intent", "intention_without_intent"):
             low, high = getattr(self, attr)
             require_in_range(f"{name}.{attr}[0]", low, 0.0, 1.0, "-")
@@ -195,6 +200,9 @@ class Scenario:
         high = np.where(intent, d.intention_with_intent[1], d.intention_without_intent[1])
         intention = low + (high - low) * rng.random(n)
         constant_speed = rng.random(n) < d.constant_speed_probability  # drawn last: see README
+        if d.intention_noise_std > 0.0:  # after the others: noise-free episodes keep their draws
+            noise = d.intention_noise_std * rng.standard_normal(n)
+            intention = np.clip(intention + noise, 0.0, 1.0)
         heading = np.ones(n)  # +1: starts at y < 0 and crosses towards +y
         if d.opposite_side_share > 0.0 or d.flow_depth_spacing > 0.0:
             heading, distance = flows(n, distance, d)
