@@ -47,7 +47,8 @@ from negotiation.scenarios.base import ObservationNoise, Scenario
 MPC_CONTROLLERS = ("explicit-mpc", "implicit-mpc")
 """The controllers whose model the ``controller_overrides`` knobs change."""
 
-SIDES = ("controllers' model", "simulated pedestrians", "both", "vehicle's sensors and belief")
+BOTH = "simulated pedestrians and controllers' model"
+SIDES = ("controllers' model", "simulated pedestrians", BOTH, "vehicle's sensors and belief")
 
 
 def with_mpc_parameter(scenario: Scenario, name: str, value: float) -> Scenario:
@@ -127,7 +128,7 @@ KNOBS: tuple[Knob, ...] = (
     Knob("ped_character", "s", "controllers' model", (-1.0, 0.0, 1.0, 2.0, 3.0),
          _set_character, lambda s: _mpc_value(s, "ped_character"),
          "pedestrian character c [s] (MPC model)"),
-    Knob("v_ped_ref", "m/s", "both", (1.0, 1.2, 1.4, 1.6, 1.8),
+    Knob("v_ped_ref", "m/s", BOTH, (1.0, 1.2, 1.4, 1.6, 1.8),
          _set_pedestrian_speed, lambda s: s.initial.pedestrian_speed_mean,
          "v_ped_ref [m/s] (walkers' mean speed and MPC model)"),
     Knob("d_min", "m", "controllers' model", (2.0, 2.5, 3.0, 3.5, 4.0),
@@ -377,7 +378,7 @@ def report_markdown(result: SweepResult, command: str = "") -> str:
     if command:
         lines += ["", "Command:", "", f"    {command}"]
     for item in result.knobs:
-        lines += ["", f"## {item.name} [{item.unit}] — changes the {item.side}", "",
+        lines += ["", f"## {item.name} [{item.unit}] — changes: {item.side}", "",
                   knob_table(result, item.name).rstrip("\n")]
     return "\n".join(lines) + "\n"
 

@@ -19,6 +19,7 @@ from negotiation.sweep import SweepResult
 
 COLOURS = {"rule-based": "tab:grey", "implicit-mpc": "tab:blue", "explicit-mpc": "tab:orange"}
 FALLBACK_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:pink")
+DODGE = 0.015  # [share of the level range] horizontal offset between controllers' markers
 
 
 def _colour(result: SweepResult, controller: str) -> str:
@@ -31,17 +32,20 @@ def _colour(result: SweepResult, controller: str) -> str:
 def _draw_knob(axes: Axes, result: SweepResult, name: str) -> None:
     points = result.of(name)
     values = np.array([point.value for point in points])
-    for controller in result.controllers:
+    span = float(np.ptp(values)) or 1.0
+    for position, controller in enumerate(result.controllers):
+        # dodge: the controllers' bars side by side instead of on top of each other
+        shift = (position - 0.5 * (len(result.controllers) - 1)) * DODGE * span
         summaries = [point.result.summary(controller) for point in points]
         mean = np.array([s.j_mean for s in summaries])
         low = np.array([s.j_ci_low for s in summaries])
         high = np.array([s.j_ci_high for s in summaries])
         colour = _colour(result, controller)
-        axes.errorbar(values, mean, yerr=[mean - low, high - mean], color=colour, marker="o",
+        axes.errorbar(values + shift, mean, yerr=[mean - low, high - mean], color=colour, marker="o",
                       markersize=4, capsize=3, label=controller)
         collided = np.array([s.collisions > 0 for s in summaries])
         if collided.any():
-            axes.scatter(values[collided], mean[collided], s=90, facecolors="none",
+            axes.scatter(values[collided] + shift, mean[collided], s=90, facecolors="none",
                          edgecolors="red", linewidths=1.2, zorder=3)
     base = [point.value for point in points if point.is_base]
     for value in base:

@@ -91,7 +91,7 @@ def test_small_sweep_writes_its_outputs_and_a_point_changes_the_episodes(tmp_pat
         ("d_min", "2.5"), ("d_min", "4.0")]
     assert rows[0]["j_mean"] == rows[2]["j_mean"] and rows[0]["is_base"] == "True"
     report = files.report_md.read_text()
-    assert "## d_min [m] — changes the controllers' model" in report
+    assert "## d_min [m] — changes: controllers' model" in report
     assert "negotiation sweep ..." in report
     assert [path.name for path in files.pngs] == [
         "sweep-overview.png", "sweep-constant_speed_share.png", "sweep-d_min.png"]
