@@ -41,8 +41,8 @@ def _draw_knob(axes: Axes, result: SweepResult, name: str) -> None:
         low = np.array([s.j_ci_low for s in summaries])
         high = np.array([s.j_ci_high for s in summaries])
         colour = _colour(result, controller)
-        axes.errorbar(values + shift, mean, yerr=[mean - low, high - mean], color=colour, marker="o",
-                      markersize=4, capsize=3, label=controller)
+        axes.errorbar(values + shift, mean, yerr=[mean - low, high - mean], color=colour,
+                      marker="o", markersize=4, capsize=3, label=controller)
         collided = np.array([s.collisions > 0 for s in summaries])
         if collided.any():
             axes.scatter(values[collided] + shift, mean[collided], s=90, facecolors="none",
