@@ -349,8 +349,9 @@ def knob_table(result: SweepResult, name: str) -> str:
     for point in points:
         cells = [f"{point.value:g}" + (" (base)" if point.is_base else "")]
         for summary in point.result.summaries:
+            stuck = f", {summary.truncations} trunc." if summary.truncations else ""
             cells.append(f"{_interval(summary.j_mean, summary.j_ci_low, summary.j_ci_high)} "
-                         f"({summary.collisions} coll.)")
+                         f"({summary.collisions} coll.{stuck})")
         for pair in paired_differences(point.result):
             mark = " *" if pair.excludes_zero else ""
             cells.append(_interval(pair.mean, pair.ci_low, pair.ci_high) + mark)
@@ -371,9 +372,9 @@ def report_markdown(result: SweepResult, command: str = "") -> str:
         f"One at a time around the base scenario; {config.runs} runs per point and "
         f"controller, base seed {config.seed} at every point (the same episodes), "
         f"{result.evaluations} distinct points, {result.wall_time:.0f} s wall time.",
-        f"Cells: mean J_overall [{config.confidence:.0%} Student-t interval] (collisions of "
-        f"{config.runs}); pair columns: paired difference of J on the same episodes, `*` when "
-        "its interval excludes 0.",
+        f"Cells: mean J_overall [{config.confidence:.0%} Student-t interval] (collisions and, "
+        f"if any, truncations of {config.runs}); pair columns: paired difference of J on the "
+        "same episodes, `*` when its interval excludes 0.",
     ]
     if command:
         lines += ["", "Command:", "", f"    {command}"]
