@@ -11,8 +11,10 @@ import pytest
 
 from negotiation.cli import main
 from negotiation.env import SharedSpaceEnv
+from negotiation.executors import RayExecutor
 from negotiation.scenarios import InitialStateDistribution, get_scenario
 from negotiation.sweep import KNOBS, SweepConfig, knob, parse_knob, sweep, write_sweep
+from tests.test_executors import ray_address  # noqa: F401  (the CI cluster's address)
 
 
 def with_intention_noise(std: float) -> SharedSpaceEnv:
@@ -122,3 +124,15 @@ def test_bad_knobs_are_rejected(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
         main(["sweep", "--runs", "1"])
     assert "argument --runs: must be an integer >= 2, got 1" in capsys.readouterr().err
+
+
+def test_a_sweep_on_the_ray_cluster_equals_the_local_one(request: pytest.FixtureRequest) -> None:
+    address = request.getfixturevalue("ray_address")  # skipped without a cluster, fails on CI
+    knobs = [knob("intention_noise", [0.0, 0.5])]
+    config = SweepConfig(runs=4, jobs=1, progress=False)
+    local = sweep(get_scenario("paper-sfm"), ["rule-based"], knobs, config)
+    with RayExecutor(address) as executor:
+        remote = sweep(get_scenario("paper-sfm"), ["rule-based"], knobs, config,
+                       executor=executor)
+    assert [[run.outcome() for run in point.result.runs] for point in remote.points] == [
+        [run.outcome() for run in point.result.runs] for point in local.points]
