@@ -5,10 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
+from typing import TYPE_CHECKING, TypeVar
 
 from negotiation.cli_errors import OneLineParser, integer_at_least, run_guarded
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from negotiation.result_folder import StagedFolder
+
+T = TypeVar("T")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -239,9 +247,15 @@ def _verdict(value_us: float, target_us: float | None) -> str:
 def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from negotiation.evaluation import EvaluationConfig, evaluate
+    from negotiation.evaluation import EvaluationConfig, EvaluationResult, evaluate
     from negotiation.executors import ray_executor
-    from negotiation.report import markdown_table, paired_table, table_caption, write_report
+    from negotiation.report import (
+        ReportFiles,
+        markdown_table,
+        paired_table,
+        table_caption,
+        write_report,
+    )
     from negotiation.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
 
@@ -251,24 +265,22 @@ def _evaluate(args: argparse.Namespace) -> int:
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
     out = Path(args.out or Path("results") / scenario.name)
     folder = StagedFolder.open(out, force=args.force)  # before any episode is played
-    recordings: dict[str, Path] = {}
-    try:
+
+    def produce(staging: Path) -> tuple[EvaluationResult, ReportFiles, dict[str, Path]]:
         with ray_executor(args.ray, config.workers) as executor:
             result = evaluate(scenario, controllers, config, executor=executor)
-        files = write_report(result, folder.staging)
+        files = write_report(result, staging)
+        recordings: dict[str, Path] = {}
         if args.record:
             from negotiation.evaluation import record_representative_runs
 
-            recordings = record_representative_runs(result, scenario, folder.staging)
-        folder.commit()
-    except KeyboardInterrupt:
-        folder.discard()
-        print(f"negotiation: interrupted; nothing written, {str(out)!r} is as it was",
-              file=sys.stderr)
+            recordings = record_representative_runs(result, scenario, staging)
+        return result, files, recordings
+
+    made = _staged(folder, produce)
+    if made is None:
         return 130
-    except BaseException:
-        folder.discard()
-        raise
+    result, files, recordings = made
     for controller, path in recordings.items():
         print(f"recording of {controller}'s median-J run: {out / path.name}", file=sys.stderr)
     print(table_caption(result))
@@ -283,6 +295,25 @@ def _evaluate(args: argparse.Namespace) -> int:
           f"{files.trajectories_png.name}, {files.speed_profiles_png.name} "
           f"({result.wall_time:.1f} s)")
     return 0
+
+
+def _staged(folder: StagedFolder, produce: Callable[[Path], T]) -> T | None:
+    """``produce(folder.staging)``, then commit the folder; on any error discard it.
+
+    Returns ``None`` after Ctrl-C (said on stderr), leaving the target as it was.
+    """
+    try:
+        made = produce(folder.staging)
+        folder.commit()
+    except KeyboardInterrupt:
+        folder.discard()
+        print(f"negotiation: interrupted; nothing written, {str(folder.target)!r} is as it was",
+              file=sys.stderr)
+        return None
+    except BaseException:
+        folder.discard()
+        raise
+    return made
 
 
 def _tune(args: argparse.Namespace) -> int:
@@ -541,7 +572,16 @@ def _sweep(args: argparse.Namespace) -> int:
     from negotiation.executors import ray_executor
     from negotiation.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
-    from negotiation.sweep import KNOBS, SweepConfig, parse_knob, sweep, sweep_command, write_sweep
+    from negotiation.sweep import (
+        KNOBS,
+        SweepConfig,
+        SweepFiles,
+        SweepResult,
+        parse_knob,
+        sweep,
+        sweep_command,
+        write_sweep,
+    )
 
     scenario = get_scenario(args.scenario)
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
@@ -550,19 +590,16 @@ def _sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     folder = StagedFolder.open(out, force=args.force)  # before any episode is played
     command = sweep_command(scenario.name, controllers, knobs, config, args.ray, args.out)
-    try:
+
+    def produce(staging: Path) -> tuple[SweepResult, SweepFiles]:
         with ray_executor(args.ray, config.jobs) as executor:
             result = sweep(scenario, controllers, knobs, config, executor=executor)
-        files = write_sweep(result, folder.staging, command)
-        folder.commit()
-    except KeyboardInterrupt:
-        folder.discard()
-        print(f"negotiation: interrupted; nothing written, {str(out)!r} is as it was",
-              file=sys.stderr)
+        return result, write_sweep(result, staging, command)
+
+    made = _staged(folder, produce)
+    if made is None:
         return 130
-    except BaseException:
-        folder.discard()
-        raise
+    result, files = made
     print(f"sweep on {scenario.name}: {result.evaluations} points x {len(result.controllers)} "
           f"controllers x {config.runs} runs ({result.wall_time:.1f} s)")
     print(f"report {out / files.report_md.name}; points {out / files.points_csv.name}; paired "
