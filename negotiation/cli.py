@@ -5,10 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
+from typing import TYPE_CHECKING, TypeVar
 
 from negotiation.cli_errors import OneLineParser, integer_at_least, run_guarded
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from negotiation.result_folder import StagedFolder
+
+T = TypeVar("T")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -239,9 +247,15 @@ def _verdict(value_us: float, target_us: float | None) -> str:
 def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from negotiation.evaluation import EvaluationConfig, evaluate
+    from negotiation.evaluation import EvaluationConfig, EvaluationResult, evaluate
     from negotiation.executors import ray_executor
-    from negotiation.report import markdown_table, paired_table, table_caption, write_report
+    from negotiation.report import (
+        ReportFiles,
+        markdown_table,
+        paired_table,
+        table_caption,
+        write_report,
+    )
     from negotiation.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
 
@@ -251,24 +265,22 @@ def _evaluate(args: argparse.Namespace) -> int:
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
     out = Path(args.out or Path("results") / scenario.name)
     folder = StagedFolder.open(out, force=args.force)  # before any episode is played
-    recordings: dict[str, Path] = {}
-    try:
+
+    def produce(staging: Path) -> tuple[EvaluationResult, ReportFiles, dict[str, Path]]:
         with ray_executor(args.ray, config.workers) as executor:
             result = evaluate(scenario, controllers, config, executor=executor)
-        files = write_report(result, folder.staging)
+        files = write_report(result, staging)
+        recordings: dict[str, Path] = {}
         if args.record:
             from negotiation.evaluation import record_representative_runs
 
-            recordings = record_representative_runs(result, scenario, folder.staging)
-        folder.commit()
-    except KeyboardInterrupt:
-        folder.discard()
-        print(f"negotiation: interrupted; nothing written, {str(out)!r} is as it was",
-              file=sys.stderr)
+            recordings = record_representative_runs(result, scenario, staging)
+        return result, files, recordings
+
+    made = _staged(folder, produce)
+    if made is None:
         return 130
-    except BaseException:
-        folder.discard()
-        raise
+    result, files, recordings = made
     for controller, path in recordings.items():
         print(f"recording of {controller}'s median-J run: {out / path.name}", file=sys.stderr)
     print(table_caption(result))
@@ -283,6 +295,25 @@ def _evaluate(args: argparse.Namespace) -> int:
           f"{files.trajectories_png.name}, {files.speed_profiles_png.name} "
           f"({result.wall_time:.1f} s)")
     return 0
+
+
+def _staged(folder: StagedFolder, produce: Callable[[Path], T]) -> T | None:
+    """``produce(folder.staging)``, then commit the folder; on any error discard it.
+
+    Returns ``None`` after Ctrl-C (said on stderr), leaving the target as it was.
+    """
+    try:
+        made = produce(folder.staging)
+        folder.commit()
+    except KeyboardInterrupt:
+        folder.discard()
+        print(f"negotiation: interrupted; nothing written, {str(folder.target)!r} is as it was",
+              file=sys.stderr)
+        return None
+    except BaseException:
+        folder.discard()
+        raise
+    return made
 
 
 def _tune(args: argparse.Namespace) -> int:
@@ -459,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "stress collision is infeasible (default: 2; 0: no constraint)")
     tuning.set_defaults(handler=_tune)
     _add_stress_parser(commands)
+    _add_sweep_parser(commands)
     return parser
 
 
@@ -532,6 +564,78 @@ def _add_stress_parser(commands: argparse._SubParsersAction[OneLineParser]) -> N
                         help="switch the env's safety shield off (for comparisons)")
     stress.add_argument("--quiet", action="store_true", help="no progress bar")
     stress.set_defaults(handler=_stress)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from negotiation.executors import ray_executor
+    from negotiation.result_folder import StagedFolder
+    from negotiation.scenarios import get_scenario
+    from negotiation.sweep import (
+        KNOBS,
+        SweepConfig,
+        SweepFiles,
+        SweepResult,
+        parse_knob,
+        sweep,
+        sweep_command,
+        write_sweep,
+    )
+
+    scenario = get_scenario(args.scenario)
+    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    knobs = [parse_knob(text) for text in args.knob] if args.knob else list(KNOBS)
+    config = SweepConfig(runs=args.runs, seed=args.seed, jobs=args.jobs, progress=not args.quiet)
+    out = Path(args.out)
+    folder = StagedFolder.open(out, force=args.force)  # before any episode is played
+    command = sweep_command(scenario.name, controllers, knobs, config, args.ray, args.out)
+
+    def produce(staging: Path) -> tuple[SweepResult, SweepFiles]:
+        with ray_executor(args.ray, config.jobs) as executor:
+            result = sweep(scenario, controllers, knobs, config, executor=executor)
+        return result, write_sweep(result, staging, command)
+
+    made = _staged(folder, produce)
+    if made is None:
+        return 130
+    result, files = made
+    print(f"sweep on {scenario.name}: {result.evaluations} points x {len(result.controllers)} "
+          f"controllers x {config.runs} runs ({result.wall_time:.1f} s)")
+    print(f"report {out / files.report_md.name}; points {out / files.points_csv.name}; paired "
+          f"{out / files.paired_csv.name}; plots "
+          f"{', '.join(path.name for path in files.pngs)}")
+    return 0
+
+
+def _add_sweep_parser(commands: argparse._SubParsersAction[OneLineParser]) -> None:
+    sweep = commands.add_parser(
+        "sweep", help="sensitivity study: J per controller over the paper's open choices",
+        description="One at a time around the scenario: every level of every knob is an "
+        "evaluation with the same episode seeds; writes points.csv, paired.csv, report.md "
+        "and PNG plots into --out.")
+    sweep.add_argument("--scenario", default="paper-sfm", help="base scenario (default: "
+                       "paper-sfm)")
+    sweep.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
+                       help="comma-separated vehicle controllers (default: the paper's three)")
+    sweep.add_argument("--knob", action="append", default=None, metavar="NAME[=V1,V2,...]",
+                       help="a knob to sweep, over its default or the given levels; repeat "
+                            "for several (default: all six: ped_character, v_ped_ref, d_min, "
+                            "constant_speed_share, intention_noise, observation_noise)")
+    sweep.add_argument("--runs", type=integer_at_least(2), default=20,
+                       help="runs per point and controller (default: 20)")
+    sweep.add_argument("--seed", type=integer_at_least(0), default=0,
+                       help="base seed of every point (default: 0)")
+    sweep.add_argument("--jobs", type=integer_at_least(1), default=2, metavar="J",
+                       help="worker processes (default: 2; 1: no workers)")
+    _add_ray_option(sweep)
+    sweep.add_argument("--out", metavar="DIR", default="results/sweep",
+                       help="output folder (default: results/sweep)")
+    sweep.add_argument("--force", action="store_true",
+                       help="replace an earlier result in --out; without it such a folder is "
+                            "refused")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(handler=_sweep)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
