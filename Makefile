@@ -22,7 +22,7 @@ install: $(STAMP)
 
 # The optional Ray extra (`negotiation evaluate --ray`): the tests run through a real cluster.
 $(RAY_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'
+	PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet -e '.[dev,ray]'
 	touch $(RAY_STAMP)
 
 install-ray: $(RAY_STAMP)
