@@ -36,6 +36,19 @@ from negotiation.env import Observation, SharedSpaceEnv, StepRecord
 from negotiation.fig4 import Fig4Trace, plot_fig4
 from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
 from negotiation.recording import Recorder
+from negotiation.render import (
+    EMERGENCY,
+    LANE_MARKING,
+    NEAR_ZONE,
+    PEDESTRIAN_NEAR,
+    PEDESTRIAN_ROAD,
+    PEDESTRIAN_SAFE,
+    PLAN,
+    ROAD,
+    SAFE_ZONE,
+    Colour,
+)
+from negotiation.render import VEHICLE as VEHICLE_COLOUR
 from negotiation.scenarios import get_scenario
 from negotiation.validation import require_positive, require_rgb_fields
 from negotiation.zones import Zone
@@ -46,7 +59,6 @@ import pygame  # noqa: E402 -- after the banner switch
 PEDESTRIAN = pedestrian_name(0)
 DEFAULT_OUT_ROOT = Path("results") / "play"
 
-Colour = tuple[int, int, int]
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,17 +81,17 @@ class PlayParams:
     trail_steps: int = 60  # [steps] past pedestrian positions drawn as a trail
     arrow_time: float = 1.0  # [s] the velocity arrow shows where the pedestrian is after this
     background: Colour = (28, 30, 34)
-    safe_zone: Colour = (52, 92, 62)
-    near_zone: Colour = (150, 118, 46)
-    road: Colour = (84, 84, 88)
-    lane_marking: Colour = (225, 225, 225)
-    vehicle: Colour = (40, 110, 220)
-    emergency: Colour = (235, 40, 40)
+    safe_zone: Colour = SAFE_ZONE
+    near_zone: Colour = NEAR_ZONE
+    road: Colour = ROAD
+    lane_marking: Colour = LANE_MARKING
+    vehicle: Colour = VEHICLE_COLOUR
+    emergency: Colour = EMERGENCY
     ehmi_ready: Colour = (60, 230, 230)
-    plan: Colour = (130, 200, 255)
-    pedestrian_road: Colour = (230, 60, 60)
-    pedestrian_near: Colour = (245, 165, 40)
-    pedestrian_safe: Colour = (90, 210, 110)
+    plan: Colour = PLAN
+    pedestrian_road: Colour = PEDESTRIAN_ROAD
+    pedestrian_near: Colour = PEDESTRIAN_NEAR
+    pedestrian_safe: Colour = PEDESTRIAN_SAFE
     text: Colour = (235, 235, 235)
     dim_text: Colour = (150, 150, 160)
     warning: Colour = (255, 110, 90)

@@ -25,6 +25,19 @@ from negotiation.zones import Zone
 Colour = tuple[int, int, int]
 Image = NDArray[np.uint8]
 
+# The palette shared by the rendered image and the play window: zones, vehicle, plan and
+# pedestrians (by zone) look the same in both.
+SAFE_ZONE: Colour = (52, 92, 62)
+NEAR_ZONE: Colour = (150, 118, 46)
+ROAD: Colour = (84, 84, 88)
+LANE_MARKING: Colour = (225, 225, 225)
+VEHICLE: Colour = (40, 110, 220)
+EMERGENCY: Colour = (235, 40, 40)
+PLAN: Colour = (130, 200, 255)
+PEDESTRIAN_ROAD: Colour = (230, 60, 60)
+PEDESTRIAN_NEAR: Colour = (245, 165, 40)
+PEDESTRIAN_SAFE: Colour = (90, 210, 110)
+
 
 @dataclass(frozen=True, slots=True)
 class RenderParams:
@@ -36,16 +49,16 @@ class RenderParams:
     y_min: float = -7.0  # [m] bottom edge (pedestrians start at about -3.5 m)
     y_max: float = 7.0  # [m] top edge
     arrow_time: float = 1.0  # [s] the velocity line ends where the pedestrian is after this
-    safe_zone: Colour = (52, 92, 62)
-    near_zone: Colour = (150, 118, 46)
-    road: Colour = (84, 84, 88)
-    lane_marking: Colour = (225, 225, 225)
-    vehicle: Colour = (40, 110, 220)
-    emergency: Colour = (235, 40, 40)
-    plan: Colour = (130, 200, 255)
-    pedestrian_road: Colour = (230, 60, 60)
-    pedestrian_near: Colour = (245, 165, 40)
-    pedestrian_safe: Colour = (90, 210, 110)
+    safe_zone: Colour = SAFE_ZONE
+    near_zone: Colour = NEAR_ZONE
+    road: Colour = ROAD
+    lane_marking: Colour = LANE_MARKING
+    vehicle: Colour = VEHICLE
+    emergency: Colour = EMERGENCY
+    plan: Colour = PLAN
+    pedestrian_road: Colour = PEDESTRIAN_ROAD
+    pedestrian_near: Colour = PEDESTRIAN_NEAR
+    pedestrian_safe: Colour = PEDESTRIAN_SAFE
     arrow: Colour = (235, 235, 235)
 
     def __post_init__(self) -> None:
