@@ -408,7 +408,7 @@ def paired_differences(result: EvaluationResult) -> tuple[PairedDifference, ...]
 # -- workers ---------------------------------------------------------------------------------
 
 
-class _TimedVehicle:
+class TimedVehicle:
     """Wraps a vehicle controller: times each ``act`` and, if asked, keeps the states seen."""
 
     def __init__(self, controller: Agent) -> None:
@@ -452,7 +452,7 @@ class _Chunk:
     trajectory_runs: int
 
 
-def _trajectory(vehicle: _TimedVehicle, env: SharedSpaceEnv) -> Trajectory:
+def _trajectory(vehicle: TimedVehicle, env: SharedSpaceEnv) -> Trajectory:
     world = env.world
     times = [sample[0] for sample in vehicle.observed] + [world.time]
     states = [sample[1] for sample in vehicle.observed]
@@ -492,7 +492,7 @@ def _play_chunk(chunk: _Chunk) -> list[RunResult]:
     env = SharedSpaceEnv(chunk.scenario)
     agents = build_agents(env, chunk.controller)
     warmup = warm_up(env, agents, chunk.runs[0][1])
-    vehicle = _TimedVehicle(agents[VEHICLE])
+    vehicle = TimedVehicle(agents[VEHICLE])
     agents[VEHICLE] = vehicle
     results = []
     for run, seed in chunk.runs:

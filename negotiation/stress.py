@@ -43,21 +43,18 @@ import math
 import shlex
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from tqdm import tqdm
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.protocol import Action, Agent
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
-from negotiation.evaluation import check_controllers, episode_seed, worker_pool
+from negotiation.evaluation import TimedVehicle, check_controllers, episode_seed, worker_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
 from negotiation.shield import ShieldParams, entry_time, pass_time, stopping_distance
@@ -180,31 +177,6 @@ class StressResult:
         return sum(e.avoidable for e in runs), sum(e.collided for e in runs)
 
 
-class _Watcher:
-    """Wraps the vehicle controller: keeps the state it observed before every step."""
-
-    def __init__(self, controller: Agent) -> None:
-        self.controller = controller
-        self.states: list[tuple[float, float, float, NDArray[np.float64]]] = []
-
-    @property
-    def fallbacks(self) -> int:
-        """The wrapped controller's fallback count (read by ``run_episode``)."""
-        return int(getattr(self.controller, "fallbacks", 0))
-
-    def reset(self, seed: int | None = None) -> None:
-        """Reset the controller and forget the last episode."""
-        self.controller.reset(seed)
-        self.states = []
-
-    def act(self, observation: Mapping[str, Any]) -> Action:
-        """The controller's action, unchanged."""
-        x, speed, _ = observation["vehicle"].tolist()
-        self.states.append((float(observation["time"][0]), x, speed,
-                            np.array(observation["pedestrians"], dtype=np.float64)))
-        return self.controller.act(observation)
-
-
 def threat_room(
     x: float, speed: float, pedestrian: Sequence[float], scenario: Scenario
 ) -> float | None:
@@ -229,7 +201,7 @@ def threat_room(
 
 
 def classify(
-    watcher: _Watcher, env: SharedSpaceEnv, reaction_time: float
+    watcher: TimedVehicle, env: SharedSpaceEnv, reaction_time: float
 ) -> tuple[str, float, float, bool, float, float, float]:
     """(hit, impact speed, pedestrian speed, avoidable, onset time, gap, stopping distance)."""
     scenario = env.scenario
@@ -241,14 +213,15 @@ def classify(
     speed = world.vehicle.speed
     standing = speed <= scenario.scoring.speed_floor
     # before the contact step (one step of driving may push the front past the body's centre)
-    _, x_before, _, pedestrians_before = watcher.states[-1]
-    beside = float(pedestrians_before[k, 0]) < x_before + vehicle.half_length
+    _, vehicle_before, pedestrians_before = watcher.observed[-1]
+    beside = float(pedestrians_before[k, 0]) < float(vehicle_before[0]) + vehicle.half_length
     walking_into_front = -float(world.velocities[k, 0]) >= speed  # along x, towards the car
     hit = (PEDESTRIAN_INTO_SIDE if beside  # moving or standing across the walker's line
            else PEDESTRIAN_INTO_STANDING if standing
            else PEDESTRIAN_INTO_FRONT if walking_into_front else VEHICLE_INTO_PEDESTRIAN)
     onset: tuple[float, float, float] | None = None
-    for t, x, v, pedestrians in reversed(watcher.states):
+    for t, observed_vehicle, pedestrians in reversed(watcher.observed):
+        x, v, _ = observed_vehicle.tolist()
         room = threat_room(x, v, pedestrians[k].tolist(), scenario)
         if room is None:
             break
@@ -276,7 +249,8 @@ def play_stress_chunk(chunk: StressChunk) -> list[StressEpisode]:
     """Play a chunk's episodes in order (the function a pool maps)."""
     env = SharedSpaceEnv(chunk.scenario, n_pedestrians=chunk.case.n_pedestrians)
     agents = build_agents(env, chunk.controller, chunk.case.pedestrian)
-    watcher = _Watcher(agents[VEHICLE])
+    watcher = TimedVehicle(agents[VEHICLE])  # keeps the states it observed before every step
+    watcher.keep_trajectory = True
     agents[VEHICLE] = watcher
     episodes = []
     for run, seed in chunk.runs:
