@@ -1,6 +1,6 @@
 """A pedestrian driven by a person at a keyboard: key presses set speed, heading and signals.
 
-Pure logic, no window: the play app (``negotiation.play``) feeds the agent the
+Pure logic, no window: the play app (``negotiation.apps.play``) feeds the agent the
 names of the pressed keys as ``pygame.key.name`` spells them, and the env asks
 it for an action through the ordinary ``Agent`` protocol, so env, levels and
 recording see a pedestrian like any other.

@@ -4,7 +4,7 @@
 # plus the X libraries the viewer's window toolkit loads at run time.
 #
 # Idempotent: installs only what is missing. Starts nothing: the viewer test starts Xvfb
-# itself and stops it (tests/test_viewer.py). Needs root to install (CI runs as root,
+# itself and stops it (tests/apps/test_viewer.py). Needs root to install (CI runs as root,
 # without stdin); with everything present it needs nothing.
 set -euo pipefail
 

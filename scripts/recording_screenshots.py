@@ -15,10 +15,10 @@ from pathlib import Path
 
 from PIL import Image
 
+from negotiation.apps.viewer import screenshots, virtual_display
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import Recorder
 from negotiation.rollout import build_agents, run_episode
-from negotiation.viewer import screenshots, virtual_display
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 SEED = 20

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from negotiation.env import SharedSpaceEnv
+from negotiation.experiments.stress import unshielded
 from negotiation.rewards import (
     DensePedestrianReward,
     DenseVehicleReward,
@@ -11,7 +12,6 @@ from negotiation.rewards import (
     reward_spec,
 )
 from negotiation.scenarios import get_scenario
-from negotiation.stress import unshielded
 from tests.conftest import cruise, walk
 
 

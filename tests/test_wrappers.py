@@ -10,8 +10,8 @@ from pettingzoo.test import parallel_api_test
 
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
+from negotiation.experiments.stress import unshielded
 from negotiation.scenarios import get_scenario
-from negotiation.stress import unshielded
 from negotiation.wrappers import (
     VEHICLE_ENV_ID,
     ClipActions,

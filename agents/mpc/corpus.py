@@ -93,7 +93,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
     from negotiation.actions import VEHICLE
     from negotiation.agents.registry import pedestrian_factory
     from negotiation.env import SharedSpaceEnv
-    from negotiation.evaluation import episode_seed
+    from negotiation.experiments.evaluation import episode_seed
     from negotiation.scenarios import get_scenario
 
     cfg = config or CorpusConfig()

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from negotiation.agents import registry
-from negotiation.cli import main
+from negotiation.apps.cli import main
 
 PLUGIN = textwrap.dedent(
     """

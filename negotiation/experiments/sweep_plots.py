@@ -13,9 +13,9 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from negotiation.evaluation import paired_differences
-from negotiation.plots import save_figure
-from negotiation.sweep import SweepResult
+from negotiation.experiments.evaluation import paired_differences
+from negotiation.experiments.plots import save_figure
+from negotiation.experiments.sweep import SweepResult
 
 COLOURS = {"rule-based": "tab:grey", "implicit-mpc": "tab:blue", "explicit-mpc": "tab:orange"}
 FALLBACK_COLOURS = ("tab:green", "tab:purple", "tab:brown", "tab:pink")

@@ -13,11 +13,10 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
-from negotiation.cli import main
-from negotiation.evaluation import episode_seed
-from negotiation.scenarios import Scenario, get_scenario
-from negotiation.stress import unshielded
-from negotiation.tuning import (
+from negotiation.apps.cli import main
+from negotiation.experiments.evaluation import episode_seed
+from negotiation.experiments.stress import unshielded
+from negotiation.experiments.tuning import (
     AVOIDABLE_CONSTRAINT,
     TuningConfig,
     default_storage,
@@ -26,6 +25,7 @@ from negotiation.tuning import (
     open_storage,
     tune,
 )
+from negotiation.scenarios import Scenario, get_scenario
 from tests.postgres_server import PostgresUnavailable, private_server
 
 POSTGRES_ENV = "NEGOTIATION_TEST_POSTGRES_URL"
@@ -147,8 +147,8 @@ def test_cli_tune_prints_the_overrides_and_the_command(
         (["--train-runs", "-1"], "train_runs must be an integer >= 1, got -1"),
         (["--controller", "tank"], "unknown agent 'tank'; known: cruise"),
         (["--scenario", "nowhere"], "unknown scenario 'nowhere'"),
-        (["--controller", "tests.test_evaluation:gentle_cruise"],
-         "controller 'tests.test_evaluation:gentle_cruise' has no search space in "
+        (["--controller", "tests.experiments.test_evaluation:gentle_cruise"],
+         "controller 'tests.experiments.test_evaluation:gentle_cruise' has no search space in "
          "TUNING_SPACES; controllers with one: "),
         (["--storage", "postgresql://nobody:secret@127.0.0.1:1/none"],
          "cannot open the Optuna storage 'postgresql://nobody:***@127.0.0.1:1/none'"),
@@ -198,7 +198,7 @@ def test_two_processes_share_one_postgres_study(postgres_url: str, tmp_path: Pat
     study_name = f"test-shared-{uuid.uuid4().hex[:10]}"
 
     def worker(sampler_seed: int) -> subprocess.Popen[str]:
-        argv = [sys.executable, "-m", "negotiation.cli", "tune", "--controller", "cruise",
+        argv = [sys.executable, "-m", "negotiation.apps.cli", "tune", "--controller", "cruise",
                 "--scenario", "crossing", "--trials", "100000", "--timeout", "3",
                 "--train-runs", "4", "--holdout-runs", "2", "--jobs", "1", "--quiet",
                 "--storage", postgres_url, "--study-name", study_name,

@@ -24,7 +24,7 @@ import pytest
 
 from tests.postgres_server import INSTALL_HINT, free_port
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "ci_postgres.sh"
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "ci_postgres.sh"
 CLUSTER = f"negotiation_stale_lock_{os.getpid()}_{uuid.uuid4().hex[:8]}"
 PORT = str(free_port())
 

@@ -3,9 +3,9 @@ from concurrent.futures import Executor
 
 import pytest
 
-from negotiation.cli import main
-from negotiation.evaluation import EvaluationConfig, EvaluationResult, evaluate
-from negotiation.executors import RayExecutor, open_executor, process_pool
+from negotiation.apps.cli import main
+from negotiation.experiments.evaluation import EvaluationConfig, EvaluationResult, evaluate
+from negotiation.experiments.executors import RayExecutor, open_executor, process_pool
 from negotiation.scenarios import get_scenario
 
 RAY_ENV = "NEGOTIATION_TEST_RAY_ADDRESS"
@@ -68,7 +68,7 @@ def test_evaluate_cli_runs_through_the_ray_cluster(
 
 
 def test_local_pool_equals_one_process(local_result: EvaluationResult) -> None:
-    with process_pool(2, preload=["negotiation.evaluation"]) as pool:
+    with process_pool(2, preload=["negotiation.experiments.evaluation"]) as pool:
         assert _outcomes(_evaluate(pool)) == _outcomes(local_result)
 
 

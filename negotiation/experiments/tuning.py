@@ -5,8 +5,8 @@
 - Objective: mean ``J_overall`` (maximised) over ``train_runs`` Monte-Carlo runs of base seed
   ``seed + 1000``; every trial plays the same training episodes (paired comparison).
 - Constraint (safety cannot buy score): each trial also plays ``stress_runs`` episodes of
-  every stress case (``negotiation.stress``, base seed ``seed + 1000``); a trial with any
-  avoidable stress collision is infeasible (``Trial.set_constraint``, Optuna's constraint
+  every stress case (``negotiation.experiments.stress``, base seed ``seed + 1000``); a trial
+  with any avoidable stress collision is infeasible (``Trial.set_constraint``, Optuna's constraint
   mechanism; its older ``constraints_func`` is deprecated since Optuna 5), and the best trial
   is the best feasible one. ``stress_runs=0`` switches the constraint off.
 - Held-out: the best parameters are evaluated on ``holdout_runs`` runs of base seed ``seed``,
@@ -47,15 +47,15 @@ from optuna.study import MaxTrialsCallback
 from optuna.trial import FrozenTrial, TrialState
 
 from negotiation.agents.registry import TUNING_SPACES
-from negotiation.evaluation import (
+from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
     check_controllers,
     evaluate,
     worker_pool,
 )
+from negotiation.experiments.stress import StressConfig, stress
 from negotiation.scenarios.base import Scenario
-from negotiation.stress import StressConfig, stress
 
 AVOIDABLE_CONSTRAINT = "avoidable_stress_collisions"
 """Name of the trial constraint: the avoidable stress collisions (feasible when 0)."""

@@ -47,7 +47,7 @@ from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import Action, Agent
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
-from negotiation.executors import process_pool
+from negotiation.experiments.executors import process_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
 from negotiation.shield import REASON_NAMES

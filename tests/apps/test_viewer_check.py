@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from negotiation.viewer_check import check_recording_path, spawn_problem
+from negotiation.apps.viewer_check import check_recording_path, spawn_problem
 
 
 @pytest.fixture

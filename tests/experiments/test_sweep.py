@@ -9,12 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from negotiation.cli import main
+from negotiation.apps.cli import main
 from negotiation.env import SharedSpaceEnv
-from negotiation.executors import RayExecutor
+from negotiation.experiments.executors import RayExecutor
+from negotiation.experiments.sweep import KNOBS, SweepConfig, knob, parse_knob, sweep, write_sweep
 from negotiation.scenarios import InitialStateDistribution, get_scenario
-from negotiation.sweep import KNOBS, SweepConfig, knob, parse_knob, sweep, write_sweep
-from tests.test_executors import ray_address  # noqa: F401  (the CI cluster's address)
+from tests.experiments.test_executors import ray_address  # noqa: F401  (the CI cluster's address)
 
 
 def with_intention_noise(std: float) -> SharedSpaceEnv:

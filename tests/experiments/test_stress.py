@@ -6,9 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from negotiation.cli import main
-from negotiation.scenarios import Scenario, get_scenario
-from negotiation.stress import (
+from negotiation.apps.cli import main
+from negotiation.experiments.stress import (
     PEDESTRIAN_INTO_SIDE,
     PEDESTRIAN_INTO_STANDING,
     VEHICLE_INTO_PEDESTRIAN,
@@ -19,6 +18,7 @@ from negotiation.stress import (
     unshielded,
     write_stress_report,
 )
+from negotiation.scenarios import Scenario, get_scenario
 
 
 @pytest.fixture(scope="module")

@@ -32,8 +32,8 @@ car along x at least as fast as the car drives), else ``vehicle into pedestrian`
 
 Episodes are played in chunks of consecutive runs of one controller and case, each chunk
 built inside the worker from names and the scenario (no solver is pickled), over the
-evaluation's forkserver pool (``negotiation.evaluation.worker_pool``); ``play_stress_chunk``
-is the function a pool maps.
+evaluation's forkserver pool (``negotiation.experiments.evaluation.worker_pool``);
+``play_stress_chunk`` is the function a pool maps.
 """
 
 from __future__ import annotations
@@ -54,7 +54,12 @@ from tqdm import tqdm
 from negotiation.actions import VEHICLE
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
-from negotiation.evaluation import TimedVehicle, check_controllers, episode_seed, worker_pool
+from negotiation.experiments.evaluation import (
+    TimedVehicle,
+    check_controllers,
+    episode_seed,
+    worker_pool,
+)
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
 from negotiation.shield import ShieldParams, entry_time, pass_time, stopping_distance
@@ -398,7 +403,7 @@ def write_stress_report(result: StressResult, out_dir: str | Path) -> tuple[Path
         "collision (observed motions held constant), the vehicle could have stopped short "
         f"with its emergency deceleration after a {result.config.reaction_time:g} s reaction "
         "time, unless the walker walked into the front of a car standing short of it or "
-        "slower than the walker (rule: `negotiation/stress.py`).",
+        "slower than the walker (rule: `negotiation/experiments/stress.py`).",
         "",
         "## Per controller",
         "",

@@ -9,7 +9,7 @@ the first into ``out``, each restart into ``out/attempt-<k>`` — as
 - ``run.rrd``: the Rerun recording of the env;
 - ``inputs.toml``: what the pedestrian sent, one timeline entry per step, which
   ``negotiation run --pedestrian replay:PATH`` replays exactly;
-- ``fig4.png``: the Fig. 4-style plot of the run (``negotiation.fig4``).
+- ``fig4.png``: the Fig. 4-style plot of the run (``negotiation.apps.fig4``).
 
 A test drives the app without a screen or sleeping: set ``SDL_VIDEODRIVER=dummy``,
 build ``PlayApp(..., realtime=False)``, post key events and call
@@ -32,8 +32,8 @@ from negotiation.agents.keyboard import KeyboardPedestrian
 from negotiation.agents.protocol import Agent
 from negotiation.agents.registry import vehicle_factory
 from negotiation.agents.scripted import save_script
+from negotiation.apps.fig4 import Fig4Trace, plot_fig4
 from negotiation.env import Observation, SharedSpaceEnv, StepRecord
-from negotiation.fig4 import Fig4Trace, plot_fig4
 from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
 from negotiation.recording import Recorder
 from negotiation.render import (

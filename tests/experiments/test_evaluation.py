@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from negotiation.agents.simple import CruiseParams, CruiseVehicle
-from negotiation.cli import main
-from negotiation.evaluation import (
+from negotiation.apps.cli import main
+from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
     RunResult,
@@ -22,11 +22,11 @@ from negotiation.evaluation import (
     student_t_quantile,
     summarise,
 )
-from negotiation.report import markdown_table, paired_table, write_report
+from negotiation.experiments.report import markdown_table, paired_table, write_report
 from negotiation.scenarios import Scenario, get_scenario
 
 # A second controller for comparisons, reached as module:attribute from the worker processes.
-GENTLE = "tests.test_evaluation:gentle_cruise"
+GENTLE = "tests.experiments.test_evaluation:gentle_cruise"
 
 
 def gentle_cruise(agent_name: str, scenario: Scenario) -> CruiseVehicle:

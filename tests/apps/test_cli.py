@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from negotiation.cli import main
+from negotiation.apps.cli import main
 
 
 def test_help_lists_the_commands(capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,14 +1,14 @@
 import numpy as np
 import pytest
 
-from negotiation.evaluation import (
+from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
     RunResult,
     Trajectory,
     summarise,
 )
-from negotiation.plots import (
+from negotiation.experiments.plots import (
     crossing_positions,
     interacts,
     j_distribution_figure,
@@ -118,7 +118,7 @@ def test_without_collisions_one_axis(mixed: Scenario) -> None:
 
 @pytest.mark.parametrize("field", ["dpi", "plotted_runs"])
 def test_bad_plot_params_are_rejected(field: str) -> None:
-    from negotiation.plots import PlotParams
+    from negotiation.experiments.plots import PlotParams
 
     with pytest.raises(ValueError, match=f"PlotParams.{field} must be an integer >= 1, got 0"):
         PlotParams(**{field: 0})

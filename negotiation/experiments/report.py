@@ -2,7 +2,7 @@
 
 The Markdown table is laid out like the paper's Tables I and II: one column per controller,
 rows ``mean J_overall [95% CI]`` and ``average compute time per step [s]``, then extras.
-The plots are drawn by ``negotiation.plots``.
+The plots are drawn by ``negotiation.experiments.plots``.
 """
 
 from __future__ import annotations
@@ -14,14 +14,18 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from negotiation.evaluation import (
+from negotiation.experiments.evaluation import (
     ControllerSummary,
     EvaluationResult,
     RunResult,
     paired_differences,
 )
-from negotiation.plots import plot_j_distribution, plot_speed_profiles, plot_trajectories
-from negotiation.result_folder import atomic_path
+from negotiation.experiments.plots import (
+    plot_j_distribution,
+    plot_speed_profiles,
+    plot_trajectories,
+)
+from negotiation.experiments.result_folder import atomic_path
 
 RUNS_CSV = "runs.csv"
 SUMMARY_JSON = "summary.json"
@@ -244,7 +248,7 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> ReportFiles:
 
     Each file is written under a temporary name and renamed into place when complete
     (``atomic_path``), ``report.md`` last; ``negotiation evaluate`` in addition stages the
-    whole folder (``negotiation.result_folder``).
+    whole folder (``negotiation.experiments.result_folder``).
     """
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)

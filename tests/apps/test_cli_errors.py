@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from negotiation.cli_errors import BROKEN_PIPE, USAGE_ERROR
+from negotiation.apps.cli_errors import BROKEN_PIPE, USAGE_ERROR
 
 NO_DISPLAY = {key: value for key, value in os.environ.items()
               if key not in ("DISPLAY", "WAYLAND_DISPLAY")}
@@ -21,7 +21,7 @@ NO_DISPLAY = {key: value for key, value in os.environ.items()
 
 def negotiation(*argv: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess[str]:
     """``negotiation ARGV`` in ``cwd`` without a display and without standard input."""
-    return subprocess.run([sys.executable, "-m", "negotiation.cli", *argv], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "negotiation.apps.cli", *argv], cwd=cwd,
                           env=NO_DISPLAY, capture_output=True, text=True, timeout=timeout,
                           stdin=subprocess.DEVNULL)
 
@@ -97,7 +97,7 @@ def test_spawn_without_a_display_fails_within_seconds_and_suggests_rrd(tmp_path:
 
 def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
     # like `negotiation run | head -n 0`: the reader is gone before anything is written
-    process = subprocess.Popen([sys.executable, "-m", "negotiation.cli", "run", "--seed", "0"],
+    process = subprocess.Popen([sys.executable, "-m", "negotiation.apps.cli", "run", "--seed", "0"],
                                cwd=tmp_path, env=NO_DISPLAY, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)
     assert process.stdout is not None and process.stderr is not None
@@ -109,7 +109,7 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
 
 
 def test_output_piped_into_head(tmp_path: Path) -> None:
-    command = f"{sys.executable} -m negotiation.cli bench env --steps 10 | head -n 1"
+    command = f"{sys.executable} -m negotiation.apps.cli bench env --steps 10 | head -n 1"
     process = subprocess.run(["bash", "-c", command], cwd=tmp_path, env=NO_DISPLAY,
                              capture_output=True, text=True, timeout=120)
     assert process.returncode == 0
@@ -169,7 +169,7 @@ def test_evaluate_refuses_a_folder_with_other_content_even_with_force(tmp_path: 
 
 
 def test_evaluate_python_api_rejects_a_string_of_controllers() -> None:
-    from negotiation.evaluation import evaluate
+    from negotiation.experiments.evaluation import evaluate
     from negotiation.scenarios import get_scenario
 
     with pytest.raises(TypeError, match=r"controllers must be a list of names, e.g. "
@@ -182,7 +182,7 @@ def test_evaluate_python_api_rejects_a_string_of_controllers() -> None:
 
 def test_ctrl_c_during_evaluate_leaves_no_partial_output(tmp_path: Path) -> None:
     process = subprocess.Popen(
-        [sys.executable, "-m", "negotiation.cli", *EVALUATE, "--runs", "100000", "--out",
+        [sys.executable, "-m", "negotiation.apps.cli", *EVALUATE, "--runs", "100000", "--out",
          "results"], cwd=tmp_path, env=NO_DISPLAY, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
     try:
@@ -208,7 +208,7 @@ def test_play_that_plays_nothing_leaves_no_folder(tmp_path: Path) -> None:
     env = {**NO_DISPLAY, "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
     # the CLI starts paused, so a session with a time limit plays nothing
     process = subprocess.run(
-        [sys.executable, "-m", "negotiation.cli", "play", "--controller", "cruise", "--out",
+        [sys.executable, "-m", "negotiation.apps.cli", "play", "--controller", "cruise", "--out",
          "runs/mine", "--max-seconds", "0.3", "--speed-factor", "30"], cwd=tmp_path, env=env,
         capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
     assert process.returncode == 0, process.stderr

@@ -5,7 +5,7 @@ picklable, module-level functions of picklable arguments to a
 ``concurrent.futures.Executor``, so the same code runs on either backend:
 
 - ``process_pool(jobs, preload)``: ``jobs`` worker processes started from a forkserver
-  that has imported the ``preload`` modules once (see ``negotiation.evaluation``);
+  that has imported the ``preload`` modules once (see ``negotiation.experiments.evaluation``);
 - ``RayExecutor(address)``: each ``submit`` is one Ray task on the cluster at ``address``
   (``"local"`` starts a single-node cluster inside this process). Ray is the optional extra
   ``negotiation[ray]``; it is imported only here and only when asked for.

@@ -9,12 +9,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from typing import TYPE_CHECKING, TypeVar
 
-from negotiation.cli_errors import OneLineParser, integer_at_least, run_guarded
+from negotiation.apps.cli_errors import OneLineParser, integer_at_least, run_guarded
 
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from negotiation.result_folder import StagedFolder
+    from negotiation.experiments.result_folder import StagedFolder
 
 T = TypeVar("T")
 
@@ -26,7 +26,7 @@ def _run(args: argparse.Namespace) -> int:
 
     scenario = get_scenario(args.scenario)
     if args.no_shield:
-        from negotiation.stress import unshielded
+        from negotiation.experiments.stress import unshielded
 
         scenario = unshielded(scenario)
     pedestrian_name = args.pedestrian or scenario.pedestrian_model
@@ -64,7 +64,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _check_recording_target(args: argparse.Namespace) -> None:
     """Fail now, not after the episode or a hung viewer: a usable --rrd path or display."""
-    from negotiation.viewer_check import check_recording_path, require_spawnable
+    from negotiation.apps.viewer_check import check_recording_path, require_spawnable
 
     if args.rrd is not None:
         check_recording_path(args.rrd)
@@ -73,7 +73,7 @@ def _check_recording_target(args: argparse.Namespace) -> None:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from negotiation import bench
+    from negotiation.apps import bench
 
     if args.target == "env":
         targets_us = {1: 50.0, 20: 200.0}
@@ -108,7 +108,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 def _play(args: argparse.Namespace) -> int:
     try:
-        from negotiation.play import play
+        from negotiation.apps.play import play
     except ImportError as error:
         raise ValueError(f"negotiation play needs pygame-ce and matplotlib: {error}") from None
     saved = play(args.controller, scenario=args.scenario, seed=args.seed, out=args.out,
@@ -121,7 +121,7 @@ def _play(args: argparse.Namespace) -> int:
 
 
 def _bench_recording(args: argparse.Namespace) -> int:
-    from negotiation.bench import bench_recording
+    from negotiation.apps.bench import bench_recording
 
     rows = bench_recording(episodes=args.seeds)
     if args.json:
@@ -143,7 +143,7 @@ def _bench_recording(args: argparse.Namespace) -> int:
 
 
 def _bench_mpc(args: argparse.Namespace) -> int:
-    from negotiation.bench import bench_mpc
+    from negotiation.apps.bench import bench_mpc
 
     rows = bench_mpc(seeds=args.seeds, reference=not args.no_reference, tuned=args.tuned)
     by = {(row.variant, row.solver): row for row in rows}
@@ -194,7 +194,7 @@ def _add_scaling_options(bench: argparse.ArgumentParser) -> None:
 
 
 def _bench_scaling(args: argparse.Namespace) -> int:
-    from negotiation import scaling
+    from negotiation.apps import scaling
 
     if args.target == "ray":
         if args.ray is None:
@@ -247,16 +247,16 @@ def _verdict(value_us: float, target_us: float | None) -> str:
 def _evaluate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from negotiation.evaluation import EvaluationConfig, EvaluationResult, evaluate
-    from negotiation.executors import ray_executor
-    from negotiation.report import (
+    from negotiation.experiments.evaluation import EvaluationConfig, EvaluationResult, evaluate
+    from negotiation.experiments.executors import ray_executor
+    from negotiation.experiments.report import (
         ReportFiles,
         markdown_table,
         paired_table,
         table_caption,
         write_report,
     )
-    from negotiation.result_folder import StagedFolder
+    from negotiation.experiments.result_folder import StagedFolder
     from negotiation.scenarios import get_scenario
 
     config = EvaluationConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
@@ -272,7 +272,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         files = write_report(result, staging)
         recordings: dict[str, Path] = {}
         if args.record:
-            from negotiation.evaluation import record_representative_runs
+            from negotiation.experiments.evaluation import record_representative_runs
 
             recordings = record_representative_runs(result, scenario, staging)
         return result, files, recordings
@@ -319,9 +319,9 @@ def _staged(folder: StagedFolder, produce: Callable[[Path], T]) -> T | None:
 def _tune(args: argparse.Namespace) -> int:
     import optuna
 
-    from negotiation.report import markdown_table, table_caption
+    from negotiation.experiments.report import markdown_table, table_caption
+    from negotiation.experiments.tuning import TuningConfig, tune, tune_command
     from negotiation.scenarios import get_scenario
-    from negotiation.tuning import TuningConfig, tune, tune_command
 
     config = TuningConfig(trials=args.trials, train_runs=args.train_runs,
                           holdout_runs=args.holdout_runs, seed=args.seed,
@@ -352,7 +352,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _add_ray_option(parser: argparse.ArgumentParser) -> None:
-    """``--ray ADDRESS``: run the episodes as Ray tasks (``negotiation.executors``)."""
+    """``--ray ADDRESS``: run the episodes as Ray tasks (``negotiation.experiments.executors``)."""
     parser.add_argument("--ray", default=None, metavar="ADDRESS",
                         help="run the episodes as tasks on the Ray cluster at ADDRESS (e.g. "
                              "auto, HOST:6379, ray://HOST:10001; 'local' starts one in this "
@@ -497,8 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _stress(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from negotiation.scenarios import get_scenario
-    from negotiation.stress import (
+    from negotiation.experiments.stress import (
         STRESS_CASES,
         StressConfig,
         stress,
@@ -506,6 +505,7 @@ def _stress(args: argparse.Namespace) -> int:
         unshielded,
         write_stress_report,
     )
+    from negotiation.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
     if args.no_shield:
@@ -521,7 +521,7 @@ def _stress(args: argparse.Namespace) -> int:
         cases = tuple(known[name] for name in wanted)
     config = StressConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
                           progress=not args.quiet)
-    from negotiation.executors import ray_executor
+    from negotiation.experiments.executors import ray_executor
 
     with ray_executor(args.ray, config.jobs) as executor:
         result = stress(scenario, controllers, config, cases, executor=executor)
@@ -569,10 +569,9 @@ def _add_stress_parser(commands: argparse._SubParsersAction[OneLineParser]) -> N
 def _sweep(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from negotiation.executors import ray_executor
-    from negotiation.result_folder import StagedFolder
-    from negotiation.scenarios import get_scenario
-    from negotiation.sweep import (
+    from negotiation.experiments.executors import ray_executor
+    from negotiation.experiments.result_folder import StagedFolder
+    from negotiation.experiments.sweep import (
         KNOBS,
         SweepConfig,
         SweepFiles,
@@ -582,6 +581,7 @@ def _sweep(args: argparse.Namespace) -> int:
         sweep_command,
         write_sweep,
     )
+    from negotiation.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]

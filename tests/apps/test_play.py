@@ -11,15 +11,15 @@ import pytest
 
 from negotiation.agents.protocol import Action, vehicle_action
 from negotiation.agents.scripted import load_script
-from negotiation.cli import main
+from negotiation.apps.cli import main
 from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
 from negotiation.scenarios import Scenario
 from negotiation.zones import Zone
 
 pygame = pytest.importorskip("pygame")
-play = pytest.importorskip("negotiation.play")
+play = pytest.importorskip("negotiation.apps.play")
 
-CONTROLLER = "tests.test_play:BrakingVehicle"  # resolved like any module:attribute controller
+CONTROLLER = "tests.apps.test_play:BrakingVehicle"  # resolved like any module:attribute controller
 
 
 class BrakingVehicle:

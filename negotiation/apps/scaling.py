@@ -218,8 +218,8 @@ def bench_ray(
     A Ray evaluation's time counts from connecting to the cluster at ``address`` (already
     running) to the last result; a local one's from starting the pool to the last result.
     """
-    from negotiation.evaluation import EvaluationConfig, evaluate
-    from negotiation.executors import RayExecutor
+    from negotiation.experiments.evaluation import EvaluationConfig, evaluate
+    from negotiation.experiments.executors import RayExecutor
 
     if not isinstance(rounds, int) or rounds < 1:
         raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")

@@ -25,8 +25,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from negotiation.evaluation import EvaluationResult, RunResult, Trajectory
-from negotiation.result_folder import atomic_path
+from negotiation.experiments.evaluation import EvaluationResult, RunResult, Trajectory
+from negotiation.experiments.result_folder import atomic_path
 
 
 @dataclass(frozen=True, slots=True)

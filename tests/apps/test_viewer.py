@@ -13,11 +13,11 @@ import pytest
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
+from negotiation.apps.viewer import colour_share, lit_share, screenshots, virtual_display
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import Recorder
 from negotiation.recording_layout import SAFE_COLOUR, vehicle_colour
 from negotiation.rollout import run_episode
-from negotiation.viewer import colour_share, lit_share, screenshots, virtual_display
 
 IN_CI = os.environ.get("CI", "").lower() == "true"
 BACKGROUND = (13, 13, 13)  # the viewer's dark panel colour

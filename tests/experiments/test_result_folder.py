@@ -2,9 +2,9 @@ from pathlib import Path
 
 import pytest
 
-import negotiation.report
-from negotiation.cli import main
-from negotiation.result_folder import StagedFolder, atomic_path
+import negotiation.experiments.report
+from negotiation.apps.cli import main
+from negotiation.experiments.result_folder import StagedFolder, atomic_path
 
 EVALUATE = ["evaluate", "--scenario", "crossing", "--controllers", "cruise", "--runs", "2",
             "--jobs", "1", "--trajectories", "1", "--quiet"]
@@ -71,7 +71,7 @@ def test_a_failure_while_writing_the_report_leaves_no_partial_output(
         raise RuntimeError("the plot failed")
 
     # runs.csv, summary.json and table.md are written before the plots
-    monkeypatch.setattr(negotiation.report, "plot_trajectories", broken_plot)
+    monkeypatch.setattr(negotiation.experiments.report, "plot_trajectories", broken_plot)
     with pytest.raises(RuntimeError, match="the plot failed"):
         main([*EVALUATE, "--out", str(tmp_path / "results")])
     assert list(tmp_path.iterdir()) == []
@@ -87,7 +87,7 @@ def test_an_earlier_result_survives_a_failed_forced_run(
     def interrupted(*args: object, **kwargs: object) -> object:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("negotiation.evaluation.evaluate", interrupted)
+    monkeypatch.setattr("negotiation.experiments.evaluation.evaluate", interrupted)
     assert main([*EVALUATE, "--out", str(out), "--force"]) == 130
     assert "nothing written" in capsys.readouterr().err
     assert {path.name: path.read_bytes() for path in out.iterdir()} == before

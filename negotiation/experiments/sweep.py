@@ -6,7 +6,7 @@ effect with its interval (6 knobs x 5 levels: 25 distinct points, where a full g
 need 5^6 = 15625 and a low-discrepancy design attributes effects only through a fitted
 model that 2 cores and minutes of budget cannot feed). Interactions are not measured.
 
-Every point is one :func:`negotiation.evaluation.evaluate` call with the same base seed:
+Every point is one :func:`negotiation.experiments.evaluation.evaluate` call with the same base seed:
 every point and every controller play the same episode seeds (common random numbers), so
 differences between points come from the knob, and the explicit-vs-implicit difference at
 a point is a paired interval. A level equal to the base value reuses the base evaluation.
@@ -34,7 +34,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from negotiation.agents.mpc.params import MpcParams
-from negotiation.evaluation import (
+from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
     check_controllers,
@@ -396,7 +396,7 @@ class SweepFiles:
 
 def write_sweep(result: SweepResult, folder: str | Path, command: str = "") -> SweepFiles:
     """Write ``points.csv``, ``paired.csv``, ``report.md`` and the PNGs into ``folder``."""
-    from negotiation.sweep_plots import plot_advantage, plot_knob, plot_overview
+    from negotiation.experiments.sweep_plots import plot_advantage, plot_knob, plot_overview
 
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,1 @@
+"""Applications: the command line, benchmarks, keyboard play, the viewer checks."""

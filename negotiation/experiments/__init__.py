@@ -1,0 +1,1 @@
+"""Experiments on top of the core: evaluation, statistics, reports, tuning, stress, sweeps."""
