@@ -1,7 +1,7 @@
 """Pure dynamics of the vehicle and the pedestrians.
 
-The vehicle is a double integrator along +x on ``y = 0`` (paper eq. (3), first
-two rows); the same model serves the simulator and the MPC's prediction.
+A vehicle is a double integrator along its path (paper eq. (3), first two rows);
+the same model serves the simulator and the MPC's prediction.
 Pedestrians are point masses that follow a commanded velocity up to a speed cap.
 """
 
@@ -74,14 +74,28 @@ class PedestrianParams:
 
 
 class VehicleState(NamedTuple):
-    """State of the vehicle: position [m], speed [m/s], applied acceleration [m/s^2].
+    """State of a vehicle: position along its path [m], speed [m/s], applied acceleration [m/s^2].
 
-    A named tuple (immutable, typed): a new one is built on every step.
+    ``x`` is the arc length ``s`` along the vehicle's path (``negotiation.paths``; on today's
+    path, the world x). The world keeps the vehicles as rows ``(x, speed, acceleration)`` of
+    one ``(M, 3)`` array. A named tuple (immutable, typed): a new one is built on every step.
     """
 
     x: float
     speed: float
     acceleration: float = 0.0
+
+
+
+def single_vehicle(vehicles: NDArray[np.float64]) -> VehicleState:
+    """The state of the only row of ``vehicles`` ``(1, 3)``; a ``ValueError`` for several."""
+    if vehicles.shape[0] != 1:
+        raise ValueError(
+            f"this scene has {vehicles.shape[0]} vehicles, so there is no single vehicle: "
+            "use the rows of `vehicles` (one per path)"
+        )
+    x, speed, acceleration = vehicles[0].tolist()
+    return VehicleState(x, speed, acceleration)
 
 
 def vehicle_step(

@@ -246,7 +246,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             )
         vehicle, pedestrians = check_actions(actions, self.scenario)
         # the shield, for every controller, on what the vehicle saw
-        vehicle, shield = apply_shield(vehicle, world, self.scenario, self._seen)
+        assert self._seen is not None  # observed in reset
+        vehicle, shield = apply_shield(vehicle, world.vehicle, self._seen, self.scenario)
         if shield.overridden:
             self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
 
@@ -255,8 +256,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         sent_zones = world.zones
         world = world_step(
             world,
-            vehicle.acceleration,
-            vehicle.emergency_brake,
+            (vehicle.acceleration,),
+            (vehicle.emergency_brake,),
             pedestrians.velocity,
             self.scenario,
         )

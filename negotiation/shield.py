@@ -1,8 +1,9 @@
 """The safety shield: one stage of every env step, for every vehicle controller.
 
-Between checking the actions and advancing the dynamics, the env passes the vehicle's
-command through ``shield_command``. The shield predicts, for each pedestrian ahead of the
-vehicle's rear, whether its body is in the vehicle's path band
+Between checking the actions and advancing the dynamics, the env passes each vehicle's
+command through ``shield_command``, in that vehicle's path frame (``x`` along its path,
+``y`` to its left) on the pedestrians as that vehicle observed them. The shield predicts,
+for each pedestrian ahead of the vehicle's rear, whether its body is in the vehicle's path band
 ``|y| <= W/2 + r + lateral_margin`` or enters the band ``|y| <= W/2 + r + entry_margin``
 within ``horizon`` seconds, before the vehicle, held at its current speed (no credit for
 a planned acceleration), has passed it:
@@ -45,8 +46,8 @@ from negotiation.validation import require_non_negative, require_positive
 
 if TYPE_CHECKING:
     from negotiation.actions import VehicleSignals
+    from negotiation.dynamics import VehicleState
     from negotiation.scenarios.base import Scenario
-    from negotiation.world import WorldState
 
 
 class ShieldReason(IntEnum):
@@ -253,27 +254,22 @@ def shield_command(
 
 def apply_shield(
     signals: VehicleSignals,
-    world: WorldState,
+    vehicle: VehicleState,
+    seen: NDArray[np.float64],
     scenario: Scenario,
-    seen: NDArray[np.float64] | None = None,
 ) -> tuple[VehicleSignals, ShieldVerdict]:
-    """The env's shield stage: the vehicle's signals with the shielded command.
+    """The env's shield stage for one vehicle: its signals with the shielded command.
 
-    ``world`` is the state before this step; ``seen`` the ``(N, 4)`` pedestrian states
-    ``(x, y, vx, vy)`` as the vehicle observed them (sensor noise included; ``None``: the
-    world's own). On an override the
-    tactical plan becomes the braking plan, so what the pedestrians receive matches what the
-    vehicle does. Returns the signals and the verdict.
+    ``vehicle`` is its state before this step (along its path); ``seen`` the ``(N, 4)``
+    pedestrian states ``(s, d, v_s, v_d)`` in its path frame as it observed them (sensor
+    noise included). On an override the tactical plan becomes the braking plan, so what the
+    pedestrians receive matches what the vehicle does. Returns the signals and the verdict.
     """
     params = scenario.shield
     if not params.enabled:
         return signals, PASS
-    x, speed = world.vehicle.x, world.vehicle.speed
-    if seen is None:
-        rows = [(*p, *v) for p, v in zip(world.positions.tolist(), world.velocities.tolist(),
-                                         strict=True)]
-    else:
-        rows = [tuple(row) for row in seen.tolist()]
+    x, speed = vehicle.x, vehicle.speed
+    rows = [tuple(row) for row in seen.tolist()]
     verdict = shield_command(
         x, speed, signals.acceleration, signals.emergency_brake, rows, scenario, params
     )

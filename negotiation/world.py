@@ -1,8 +1,15 @@
-"""The world: the state of every body and one step of pure dynamics."""
+"""The world: the state of every body and one step of pure dynamics.
+
+Vehicles are the rows ``(s, speed, acceleration)`` of one ``(M, 3)`` array, row ``m``
+along the scenario's ``paths[m]``; pedestrians are in the world frame. Contact is computed
+per vehicle in its own path frame (the pedestrians transformed into it), so the
+vehicle-frame functions below apply to a vehicle on any straight path.
+"""
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -13,6 +20,7 @@ from negotiation.dynamics import (
     clearance_of,
     footprint_clearance,
     pedestrian_step,
+    single_vehicle,
     vehicle_step,
 )
 from negotiation.metrics import time_to_collision, time_to_collision_of
@@ -25,23 +33,29 @@ class WorldState(NamedTuple):
     Attributes:
         step: steps since the start.
         time: simulation time [s], ``step * dt`` (no accumulated rounding).
-        vehicle: the vehicle's state.
-        positions: ``(N, 2)`` pedestrian positions [m].
-        velocities: ``(N, 2)`` pedestrian velocities [m/s].
-        zones: ``(N,)`` pedestrian zones (``Zone`` codes).
+        vehicles: ``(M, 3)`` rows ``(s [m], speed [m/s], applied acceleration [m/s^2])``,
+            each along its own path.
+        positions: ``(N, 2)`` pedestrian positions [m] (world frame).
+        velocities: ``(N, 2)`` pedestrian velocities [m/s] (world frame).
+        zones: ``(N,)`` pedestrian zones (``Zone`` codes) on the zone map.
 
     """
 
     step: int
     time: float
-    vehicle: VehicleState
+    vehicles: NDArray[np.float64]
     positions: NDArray[np.float64]
     velocities: NDArray[np.float64]
     zones: NDArray[np.int64]
 
+    @property
+    def vehicle(self) -> VehicleState:
+        """The single vehicle's state (a ``ValueError`` in a scene with several)."""
+        return single_vehicle(self.vehicles)
+
 
 class Contact(NamedTuple):
-    """How the vehicle and the pedestrians stand relative to each other.
+    """How a vehicle (or every vehicle, see ``combined``) and the pedestrians stand.
 
     A named tuple (immutable, typed): it is built on every step.
 
@@ -49,7 +63,7 @@ class Contact(NamedTuple):
         clearance: ``(N,)`` gap between footprint and each pedestrian's body [m].
         closest: the smallest of those gaps [m].
         collided: the footprint touches a pedestrian.
-        passed: the vehicle's rear is past every pedestrian.
+        passed: the vehicle's rear is past every pedestrian (every vehicle's, combined).
         ttc: ``(N,)`` time-to-collision with each pedestrian [s] (see ``negotiation.metrics``).
         soonest: the smallest of those times [s].
 
@@ -76,33 +90,48 @@ def initial_world(initial: InitialState, scenario: Scenario) -> WorldState:
     return WorldState(
         step=0,
         time=0.0,
-        vehicle=initial.vehicle,
+        vehicles=initial.vehicles.copy(),
         positions=initial.positions.copy(),
         velocities=initial.velocities.copy(),
-        zones=scenario.zones.zones_of(initial.positions[:, 1]),
+        zones=scenario.zones.zones_at(initial.positions),
     )
 
 
 def world_step(
     world: WorldState,
-    acceleration: float,
-    emergency_brake: bool,
+    accelerations: Sequence[float],
+    emergency_brakes: Sequence[bool],
     pedestrian_velocities: NDArray[np.float64],
     scenario: Scenario,
 ) -> WorldState:
-    """Advance every body by ``scenario.dt``: vehicle, pedestrians, then zones."""
+    """Advance every body by ``scenario.dt``: vehicles, pedestrians, then zones.
+
+    Args:
+        world: the state before the step.
+        accelerations: ``M`` commanded accelerations [m/s^2], one per vehicle.
+        emergency_brakes: ``M`` emergency flags.
+        pedestrian_velocities: ``(N, 2)`` commanded velocities [m/s].
+        scenario: limits, step and zone map.
+
+    """
     dt = scenario.dt
-    vehicle = vehicle_step(world.vehicle, acceleration, emergency_brake, scenario.vehicle, dt)
+    params = scenario.vehicle
+    rows = [
+        vehicle_step(VehicleState(x, speed, applied), acceleration, emergency, params, dt)
+        for (x, speed, applied), acceleration, emergency in zip(
+            world.vehicles.tolist(), accelerations, emergency_brakes, strict=True
+        )
+    ]
     positions, velocities = pedestrian_step(
         world.positions, pedestrian_velocities, scenario.pedestrian, dt
     )
     return WorldState(
         step=world.step + 1,
         time=(world.step + 1) * dt,
-        vehicle=vehicle,
+        vehicles=np.array(rows, dtype=np.float64),
         positions=positions,
         velocities=velocities,
-        zones=scenario.zones.zones_of(positions[:, 1]),
+        zones=scenario.zones.zones_at(positions),
     )
 
 
@@ -113,10 +142,64 @@ SCALAR_CONTACT_MAX = 12
 
 
 def contact(world: WorldState, scenario: Scenario) -> Contact:
-    """Clearances, collision, passing and open conflicts of a world state."""
-    if world.positions.shape[0] <= SCALAR_CONTACT_MAX:
-        return contact_scalar(world, scenario)
-    return contact_vectorised(world, scenario)
+    """Clearances, collision, passing and open conflicts of every vehicle at once."""
+    return combined(contacts(world, scenario))
+
+
+def contacts(world: WorldState, scenario: Scenario) -> tuple[Contact, ...]:
+    """Each vehicle's contact with the pedestrians, in its own path frame (one per vehicle)."""
+    result = []
+    for path, (x, speed, acceleration) in zip(
+        scenario.paths, world.vehicles.tolist(), strict=True
+    ):
+        result.append(
+            vehicle_contact(
+                VehicleState(x, speed, acceleration),
+                path.local_coordinates(world.positions),
+                path.local_velocities(world.velocities),
+                scenario,
+            )
+        )
+    return tuple(result)
+
+
+def combined(per_vehicle: Sequence[Contact]) -> Contact:
+    """The contact of every vehicle at once: any collision, every vehicle passed.
+
+    Clearances and TTCs ``(N,)`` are each pedestrian's smallest over the vehicles.
+    """
+    if len(per_vehicle) == 1:
+        return per_vehicle[0]
+    clearance = np.minimum.reduce([touch.clearance for touch in per_vehicle])
+    ttc = np.minimum.reduce([touch.ttc for touch in per_vehicle])
+    return Contact(
+        clearance=clearance,
+        closest=min(touch.closest for touch in per_vehicle),
+        collided=any(touch.collided for touch in per_vehicle),
+        passed=all(touch.passed for touch in per_vehicle),
+        ttc=ttc,
+        soonest=min(touch.soonest for touch in per_vehicle),
+    )
+
+
+def vehicle_contact(
+    vehicle: VehicleState,
+    positions: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    scenario: Scenario,
+) -> Contact:
+    """Clearances, collision, passing and open conflicts of one vehicle.
+
+    Args:
+        vehicle: its state along its path.
+        positions: ``(N, 2)`` pedestrian positions ``(s, d)`` in its path frame [m].
+        velocities: ``(N, 2)`` pedestrian velocities ``(v_s, v_d)`` in that frame [m/s].
+        scenario: bodies and metric constants.
+
+    """
+    if positions.shape[0] <= SCALAR_CONTACT_MAX:
+        return contact_scalar(vehicle, positions, velocities, scenario)
+    return contact_vectorised(vehicle, positions, velocities, scenario)
 
 
 def _contact(
@@ -141,16 +224,21 @@ def _contact(
     )
 
 
-def contact_vectorised(world: WorldState, scenario: Scenario) -> Contact:
-    """``contact`` in numpy, for many pedestrians."""
+def contact_vectorised(
+    vehicle: VehicleState,
+    positions: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    scenario: Scenario,
+) -> Contact:
+    """``vehicle_contact`` in numpy, for many pedestrians (same arguments)."""
     radius = scenario.pedestrian.radius
-    vehicle = scenario.vehicle
-    offsets = world.positions - (world.vehicle.x, 0.0)  # in the vehicle's frame
-    gap = footprint_clearance(offsets, vehicle)
+    body = scenario.vehicle
+    offsets = positions - (vehicle.x, 0.0)  # relative to the footprint's centre
+    gap = footprint_clearance(offsets, body)
     gap -= radius  # in place: the clearance array is ours
     ttc = time_to_collision(
-        offsets, world.velocities, world.vehicle.speed,
-        _reach(vehicle.half_length, vehicle.half_width, radius), scenario.scoring,
+        offsets, velocities, vehicle.speed,
+        _reach(body.half_length, body.half_width, radius), scenario.scoring,
     )
     return _contact(
         gap, float(np.minimum.reduce(gap)), float(np.maximum.reduce(offsets[:, 0])), ttc,
@@ -158,19 +246,24 @@ def contact_vectorised(world: WorldState, scenario: Scenario) -> Contact:
     )
 
 
-def contact_scalar(world: WorldState, scenario: Scenario) -> Contact:
-    """``contact`` in plain floats, one pedestrian at a time, for a few pedestrians."""
+def contact_scalar(
+    vehicle: VehicleState,
+    positions: NDArray[np.float64],
+    velocities: NDArray[np.float64],
+    scenario: Scenario,
+) -> Contact:
+    """``vehicle_contact`` in plain floats, one pedestrian at a time (same arguments)."""
     radius = scenario.pedestrian.radius
     half_length = scenario.vehicle.half_length
     half_width = scenario.vehicle.half_width
-    vehicle_x = world.vehicle.x
-    speed = world.vehicle.speed
+    vehicle_x = vehicle.x
+    speed = vehicle.speed
     reach = (half_length + radius, half_width + radius)
     scoring = scenario.scoring
     gaps = []
     ttcs = []
     offsets_x = []
-    for (x, y), (_, vy) in zip(world.positions.tolist(), world.velocities.tolist(), strict=True):
+    for (x, y), (_, vy) in zip(positions.tolist(), velocities.tolist(), strict=True):
         dx = x - vehicle_x
         offsets_x.append(dx)
         gaps.append(clearance_of(dx, y, half_length, half_width) - radius)

@@ -1,18 +1,22 @@
 """Zones of the shared space: the road, the near zone beside it, the safe zone beyond.
 
-The vehicle drives along +x on ``y = 0``. Zones are bands parallel to the road,
-symmetric about it, so a pedestrian's zone depends on ``|y|`` only.
+The zone map is one road around its centreline (a ``StraightPath``; today's crossing: the
+x-axis). Zones are bands parallel to the road, symmetric about the centreline, so a
+pedestrian's zone depends on its distance ``|d|`` from the centreline only. The vehicles'
+paths are lanes of that road; the zones do not depend on them.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from negotiation.paths import StraightPath
 
 
 class Zone(IntEnum):
@@ -25,16 +29,19 @@ class Zone(IntEnum):
 
 @dataclass(frozen=True, slots=True)
 class ZoneGeometry:
-    """Sizes of the road and of the near zone.
+    """The zone map of one road: its centreline, its width and the near zone's depth.
 
     Attributes:
-        road_width: width of the road, centred on ``y = 0`` [m].
+        road_width: width of the road, centred on the centreline [m].
         near_zone_depth: depth of the near-zone band on each side of the road [m].
+        centreline: the road's centre line; ``s`` along it places the crossing, ``d``
+            across it decides the zone.
 
     """
 
     road_width: float = 3.0  # [m] Varga's public crossing simulator
     near_zone_depth: float = 2.0  # [m] a pedestrian at the paper's 3.5 m starts at its edge
+    centreline: StraightPath = field(default_factory=StraightPath)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.road_width) and self.road_width > 0.0):
@@ -43,6 +50,10 @@ class ZoneGeometry:
             raise ValueError(
                 "near_zone_depth must be a finite number > 0 m (the near zone may not "
                 f"overlap or vanish into the road), got {self.near_zone_depth!r}"
+            )
+        if not isinstance(self.centreline, StraightPath):
+            raise ValueError(
+                f"ZoneGeometry.centreline must be a StraightPath, got {self.centreline!r}"
             )
 
     @property
@@ -56,19 +67,32 @@ class ZoneGeometry:
         return self.road_half_width + self.near_zone_depth
 
     def zone_of(self, position: ArrayLike) -> Zone:
-        """Zone of one position ``(x, y)`` [m]; the boundaries belong to the inner zone."""
-        y = abs(float(np.asarray(position, dtype=float).reshape(-1)[1]))
+        """Zone of one world position ``(x, y)`` [m]; the boundaries belong to the inner zone."""
+        point = np.asarray(position, dtype=float).reshape(1, 2)
+        y = abs(float(self.centreline.local_coordinates(point)[0, 1]))
         if y <= self.road_half_width:
             return Zone.ROAD
         if y <= self.near_zone_edge:
             return Zone.NEAR
         return Zone.SAFE
 
-    def zones_of(self, y: NDArray[np.float64]) -> NDArray[np.int64]:
-        """Zones of many lateral positions.
+    def zones_at(self, positions: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Zones of many world positions.
 
         Args:
-            y: lateral positions, shape ``(N,)`` [m].
+            positions: ``(N, 2)`` world positions [m].
+
+        Returns:
+            zone codes (``Zone`` values), shape ``(N,)``.
+
+        """
+        return self.zones_of(self.centreline.local_coordinates(positions)[:, 1])
+
+    def zones_of(self, y: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Zones of many lateral offsets from the centreline.
+
+        Args:
+            y: offsets ``d`` from the centreline, shape ``(N,)`` [m].
 
         Returns:
             zone codes (``Zone`` values), shape ``(N,)``.

@@ -8,9 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from negotiation.dynamics import PedestrianParams, VehicleParams, VehicleState
+from negotiation.dynamics import PedestrianParams, VehicleParams, VehicleState, single_vehicle
 from negotiation.levels.gating import GatingRule
 from negotiation.metrics import ScoreParams
+from negotiation.paths import StraightPath
 from negotiation.shield import ShieldParams
 from negotiation.validation import (
     require_finite,
@@ -27,9 +28,11 @@ class InitialStateDistribution:
 
     The pedestrian's distance to the vehicle's path is the paper's
     ``y_ped_init``; the pedestrian starts at ``y = -distance`` and walks along +y.
+    Pedestrian positions are drawn in the frame of the zone map's centreline (``x`` along
+    it, ``y`` across), vehicle positions along each vehicle's own path.
     """
 
-    vehicle_x: float = -12.5  # [m] paper: vehicle starts at (-12.5, 0)
+    vehicle_x: float = -12.5  # [m] along its path; paper: vehicle starts at (-12.5, 0)
     vehicle_speed_mean: float = 6.0  # [m/s] paper: 6.0 + N(0, 0.5)
     vehicle_speed_std: float = 0.5  # [m/s]
     pedestrian_x_mean: float = 0.0  # [m] paper: 0.0 + N(0, 1)
@@ -107,9 +110,10 @@ class InitialState:
     """One sampled initial state.
 
     Attributes:
-        vehicle: the vehicle's state.
-        positions: ``(N, 2)`` pedestrian positions [m].
-        velocities: ``(N, 2)`` pedestrian velocities [m/s].
+        vehicles: ``(M, 3)`` rows ``(s [m], speed [m/s], acceleration [m/s^2])``, row ``m``
+            along the scenario's ``paths[m]``.
+        positions: ``(N, 2)`` pedestrian positions [m] (world frame).
+        velocities: ``(N, 2)`` pedestrian velocities [m/s] (world frame).
         desired_speeds: ``(N,)`` speeds the pedestrians want to walk at [m/s].
         crossing_intent: ``(N,)`` whether each pedestrian intends to cross.
         intentions: ``(N,)`` intention ``I_ped`` in [0, 1] each pedestrian shows.
@@ -117,7 +121,7 @@ class InitialState:
 
     """
 
-    vehicle: VehicleState
+    vehicles: NDArray[np.float64]
     positions: NDArray[np.float64]
     velocities: NDArray[np.float64]
     desired_speeds: NDArray[np.float64]
@@ -125,6 +129,12 @@ class InitialState:
     intentions: NDArray[np.float64]
     goals: NDArray[np.float64]
     constant_speed: NDArray[np.bool_]
+
+    @property
+    def vehicle(self) -> VehicleState:
+        """The single vehicle's state (a scene with one vehicle only)."""
+        return single_vehicle(self.vehicles)
+
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,7 +147,9 @@ class Scenario:
     dt: float = 0.1  # [s] simulation step, the paper's MPC step
     time_limit: float = 20.0  # [s] truncation; the paper's runs pass in well under 10 s
     plan_horizon: int = 30  # [steps] rows of a tactical plan, the MPC horizon
-    zones: ZoneGeometry = field(default_factory=ZoneGeometry)
+    zones: ZoneGeometry = field(default_factory=ZoneGeometry)  # the zone map
+    # one path per vehicle, in agent order; the number of vehicles is len(paths)
+    paths: tuple[StraightPath, ...] = (StraightPath(),)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     pedestrian: PedestrianParams = field(default_factory=PedestrianParams)
     initial: InitialStateDistribution = field(default_factory=InitialStateDistribution)
@@ -163,6 +175,19 @@ class Scenario:
             raise ValueError(
                 f"Scenario.plan_horizon must be an integer >= 1, got {self.plan_horizon!r}"
             )
+        if (
+            not isinstance(self.paths, tuple) or not self.paths
+            or not all(isinstance(path, StraightPath) for path in self.paths)
+        ):
+            raise ValueError(
+                "Scenario.paths must be a non-empty tuple of StraightPath (one per vehicle), "
+                f"got {self.paths!r}"
+            )
+
+    @property
+    def n_vehicles(self) -> int:
+        """Number of vehicles: one per path."""
+        return len(self.paths)
 
     def overrides_for(self, controller: str) -> dict[str, float]:
         """Parameter overrides of ``controller`` in this scenario (empty if none)."""
@@ -177,12 +202,13 @@ class Scenario:
         """Draw an initial state from the scenario's distribution, using only ``rng``."""
         d = self.initial
         n = self.n_pedestrians
-        vehicle_speed = float(
-            np.clip(
-                d.vehicle_speed_mean + d.vehicle_speed_std * rng.standard_normal(),
-                self.vehicle.min_speed,
-                self.vehicle.max_speed,
-            )
+        m = self.n_vehicles
+        # one vehicle: one scalar draw, as before paths existed (the same stream position)
+        draws = rng.standard_normal() if m == 1 else rng.standard_normal(m)
+        vehicle_speeds = np.clip(
+            d.vehicle_speed_mean + d.vehicle_speed_std * np.asarray(draws, dtype=np.float64),
+            self.vehicle.min_speed,
+            self.vehicle.max_speed,
         )
         offsets = (np.arange(n) - 0.5 * (n - 1)) * d.pedestrian_spacing
         x = d.pedestrian_x_mean + offsets + d.pedestrian_x_std * rng.standard_normal(n)
@@ -206,14 +232,20 @@ class Scenario:
         heading = np.ones(n)  # +1: starts at y < 0 and crosses towards +y
         if d.opposite_side_share > 0.0 or d.flow_depth_spacing > 0.0:
             heading, distance = flows(n, distance, d)
+        vehicles = np.zeros((m, 3))
+        vehicles[:, 0] = d.vehicle_x
+        vehicles[:, 1] = vehicle_speeds
+        centreline = self.zones.centreline  # the crossing's frame: identity in today's scene
         return InitialState(
-            vehicle=VehicleState(x=d.vehicle_x, speed=vehicle_speed),
-            positions=np.column_stack([x, -heading * distance]),
-            velocities=np.column_stack([np.zeros(n), heading * speed]),
+            vehicles=vehicles,
+            positions=centreline.world_coordinates(np.column_stack([x, -heading * distance])),
+            velocities=centreline.world_velocities(
+                np.column_stack([np.zeros(n), heading * speed])
+            ),
             desired_speeds=speed,
             crossing_intent=intent,
             intentions=intention,
-            goals=np.column_stack([x, heading * distance]),
+            goals=centreline.world_coordinates(np.column_stack([x, heading * distance])),
             constant_speed=constant_speed,
         )
 

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from negotiation.dynamics import VehicleState
 from negotiation.scenarios import get_scenario
 from negotiation.world import WorldState, contact_scalar, contact_vectorised
 from negotiation.zones import Zone
@@ -14,12 +13,13 @@ SCENARIO = get_scenario("crossing")
 def world(vehicle_x: float, speed: float, positions: np.ndarray, velocities: np.ndarray
           ) -> WorldState:
     zones = np.full(len(positions), int(Zone.SAFE), dtype=np.int64)
-    return WorldState(0, 0.0, VehicleState(vehicle_x, speed), positions, velocities, zones)
+    return WorldState(0, 0.0, np.array([[vehicle_x, speed, 0.0]]), positions, velocities, zones)
 
 
 def assert_same_contact(state: WorldState) -> None:
-    scalar = contact_scalar(state, SCENARIO)
-    vectorised = contact_vectorised(state, SCENARIO)
+    vehicle = state.vehicle
+    scalar = contact_scalar(vehicle, state.positions, state.velocities, SCENARIO)
+    vectorised = contact_vectorised(vehicle, state.positions, state.velocities, SCENARIO)
     assert scalar.collided == vectorised.collided
     assert scalar.passed == vectorised.passed
     assert scalar.closest == pytest.approx(vectorised.closest, abs=1e-12)

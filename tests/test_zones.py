@@ -1,6 +1,9 @@
+import math
+
 import numpy as np
 import pytest
 
+from negotiation.paths import StraightPath
 from negotiation.zones import Zone, ZoneGeometry
 
 
@@ -33,3 +36,23 @@ def test_vectorised_zones_match_the_scalar_rule() -> None:
 def test_bad_geometry_is_rejected(kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         ZoneGeometry(**kwargs)
+
+
+def test_zones_follow_the_centreline() -> None:
+    # a road along world y through x = 4: the zone depends on |x - 4| only
+    zones = ZoneGeometry(centreline=StraightPath(origin=(4.0, 0.0), heading=0.5 * math.pi))
+    positions = np.array([[4.0, -30.0], [5.5, 2.0], [2.4, 7.0], [7.6, 0.0], [8.0, 0.0]])
+    assert zones.zones_at(positions).tolist() == [Zone.ROAD, Zone.ROAD, Zone.NEAR, Zone.SAFE,
+                                                 Zone.SAFE]
+    assert zones.zone_of((7.5, 1.0)) is Zone.NEAR
+
+
+def test_zones_at_on_todays_centreline_equal_zones_of_y() -> None:
+    zones = ZoneGeometry()
+    positions = np.random.default_rng(1).uniform(-6.0, 6.0, (50, 2))
+    np.testing.assert_array_equal(zones.zones_at(positions), zones.zones_of(positions[:, 1]))
+
+
+def test_the_centreline_must_be_a_path() -> None:
+    with pytest.raises(ValueError, match="ZoneGeometry.centreline must be a StraightPath, got 0"):
+        ZoneGeometry(centreline=0)  # type: ignore[arg-type]
