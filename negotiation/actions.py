@@ -37,9 +37,17 @@ def pedestrian_name(index: int) -> str:
 
 
 @functools.cache
-def _seat_names(n: int) -> tuple[str, ...]:
-    """The vehicle, then pedestrians ``0 … n-1`` (cached: built once, not on every step)."""
-    return (VEHICLE, *(pedestrian_name(k) for k in range(n)))
+def vehicle_names(count: int) -> tuple[str, ...]:
+    """Agent names of ``count`` vehicles: ``vehicle`` for one, ``vehicle_0`` … for several."""
+    if not isinstance(count, int) or count < 1:
+        raise ValueError(f"the number of vehicles must be an integer >= 1, got {count!r}")
+    return (VEHICLE,) if count == 1 else tuple(f"{VEHICLE}_{m}" for m in range(count))
+
+
+@functools.cache
+def _seat_names(n: int, vehicles: tuple[str, ...] = (VEHICLE,)) -> tuple[str, ...]:
+    """The vehicles, then pedestrians ``0 … n-1`` (cached: built once, not on every step)."""
+    return (*vehicles, *(pedestrian_name(k) for k in range(n)))
 
 
 class VehicleSignals(NamedTuple):
@@ -187,6 +195,22 @@ def _bad_plan(
     raise AssertionError("no bad plan among the plans")  # pragma: no cover
 
 
+def _vehicle_scalars(
+    name: str, vehicle: Any, scenario: Scenario
+) -> tuple[float, bool, int, int]:
+    """The checked acceleration, emergency flag, eHMI and decision of one vehicle's action."""
+    v = scenario.vehicle
+    _check_fields(name, vehicle, VEHICLE_FIELDS, "acceleration")
+    get = vehicle.get
+    acceleration = _number(
+        name, "acceleration", vehicle["acceleration"], v.min_acceleration, v.max_acceleration
+    )
+    emergency_brake = bool(_choice(name, "emergency_brake", get("emergency_brake", 0), 2))
+    ehmi = _choice(name, "ehmi", get("ehmi", 0), _N_EHMI)
+    decision = _choice(name, "decision", get("decision", 0), _N_VEHICLE_DECISIONS)
+    return acceleration, emergency_brake, ehmi, decision
+
+
 def check_actions(
     actions: Mapping[str, Mapping[str, Any]], scenario: Scenario
 ) -> tuple[VehicleSignals, PedestrianSignals]:
@@ -195,23 +219,24 @@ def check_actions(
     Every scalar is checked before any plan, so a bad scalar is reported first;
     the plans of all seats are stacked and checked in one go.
     """
+    (vehicle,), pedestrians = check_fleet_actions(actions, scenario)
+    return vehicle, pedestrians
+
+
+def check_fleet_actions(
+    actions: Mapping[str, Mapping[str, Any]], scenario: Scenario
+) -> tuple[tuple[VehicleSignals, ...], PedestrianSignals]:
+    """``check_actions`` for every vehicle of the scenario: one ``VehicleSignals`` each."""
     horizon = scenario.plan_horizon
-    v = scenario.vehicle
-    vehicle = actions[VEHICLE]
-    _check_fields(VEHICLE, vehicle, VEHICLE_FIELDS, "acceleration")
-    get = vehicle.get
-    acceleration = _number(
-        VEHICLE, "acceleration", vehicle["acceleration"], v.min_acceleration, v.max_acceleration
-    )
-    emergency_brake = bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2))
-    ehmi = _choice(VEHICLE, "ehmi", get("ehmi", 0), _N_EHMI)
-    decision = _choice(VEHICLE, "decision", get("decision", 0), _N_VEHICLE_DECISIONS)
+    vehicles = vehicle_names(scenario.n_vehicles)
+    m = len(vehicles)
+    scalars = [_vehicle_scalars(name, actions[name], scenario) for name in vehicles]
     v_max = scenario.pedestrian.max_speed
-    names = _seat_names(scenario.n_pedestrians)
+    names = _seat_names(scenario.n_pedestrians, vehicles)
     given = [actions[name] for name in names]
     motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
     decisions = []
-    for name, action in zip(names[1:], given[1:], strict=True):
+    for name, action in zip(names[m:], given[m:], strict=True):
         _check_fields(name, action, PEDESTRIAN_FIELDS, "velocity")
         vx, vy = _velocity(name, action["velocity"], v_max)
         motions.append(
@@ -224,8 +249,10 @@ def check_actions(
     ]
     plans = _plans(names, given, horizon, lengths)
     motion = np.array(motions)
-    codes = np.array((decisions, lengths[1:]), dtype=np.int64)
+    codes = np.array((decisions, lengths[m:]), dtype=np.int64)
     return (
-        VehicleSignals(acceleration, emergency_brake, ehmi, decision, plans[0], lengths[0]),
-        PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[1:], codes[1]),
+        tuple(
+            VehicleSignals(*scalar, plans[i], lengths[i]) for i, scalar in enumerate(scalars)
+        ),
+        PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[m:], codes[1]),
     )

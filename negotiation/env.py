@@ -1,8 +1,10 @@
-"""The shared-space env: one vehicle and N pedestrians as a PettingZoo parallel env.
+"""The shared-space env: M vehicles and N pedestrians as a PettingZoo parallel env.
 
-A step reads as a pipeline: check the actions, route the signals through the
-bus (gated by each pedestrian's zone), advance the dynamics, detect contact,
-update the metrics, record, observe.
+A step reads as a pipeline: check the actions, shield each vehicle's command, route the
+signals through the bus (one channel per (vehicle, pedestrian) pair, gated by the
+pedestrian's zone), advance the dynamics, detect contact per vehicle in its path frame,
+update the metrics, record, observe. Each vehicle observes itself and the pedestrians in
+its own path frame, so a controller written for today's crossing drives on any path.
 """
 
 from __future__ import annotations
@@ -18,14 +20,16 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
 from negotiation.actions import (
-    VEHICLE,
     PedestrianSignals,
     VehicleSignals,
-    check_actions,
+    check_fleet_actions,
     pedestrian_name,
+    vehicle_names,
 )
 from negotiation.bus import Delivery, deliver
-from negotiation.metrics import EpisodeMetrics, MetricsTracker
+from negotiation.dynamics import VehicleState
+from negotiation.metrics import EpisodeMetrics, MetricsTracker, combined_metrics
+from negotiation.paths import StraightPath, vehicle_poses
 from negotiation.render import HumanWindow, Image, RenderParams, SceneRenderer
 from negotiation.rewards import (
     DensePedestrianReward,
@@ -45,7 +49,8 @@ from negotiation.spaces import (
     vehicle_action_space,
     vehicle_observation_space,
 )
-from negotiation.world import Contact, WorldState, contact, initial_world, world_step
+from negotiation.vehicles import fleet_pedestrian_space, fleet_vehicle_space
+from negotiation.world import Contact, WorldState, combined, contacts, initial_world, world_step
 
 if TYPE_CHECKING:
     from negotiation.recording import Recorder
@@ -65,9 +70,15 @@ class StepRecord:
     vehicle: VehicleSignals
     pedestrians: PedestrianSignals
     delivery: Delivery
-    ttc: NDArray[np.float64]  # (N,) [s] after the step
-    clearance: NDArray[np.float64]  # (N,) [m] after the step
+    ttc: NDArray[np.float64]  # (N,) [s] after the step, each pedestrian's least over vehicles
+    clearance: NDArray[np.float64]  # (N,) [m] after the step, the same
     shield: ShieldVerdict = PASS  # the safety shield's verdict on this step's command
+    # every vehicle's signals, delivery, shield verdict and contact, in agent order (the
+    # single fields above are the first vehicle's)
+    vehicle_signals: tuple[VehicleSignals, ...] = ()
+    deliveries: tuple[Delivery, ...] = ()
+    shields: tuple[ShieldVerdict, ...] = ()
+    contacts: tuple[Contact, ...] = ()
 
 
 def _frozen(array: NDArray[Any]) -> NDArray[Any]:
@@ -78,13 +89,15 @@ def _frozen(array: NDArray[Any]) -> NDArray[Any]:
 class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     """An automated vehicle and pedestrians negotiating an unsignalized crossing.
 
-    Agents: ``vehicle`` and ``pedestrian_0`` … ``pedestrian_{N-1}``. The episode
-    ends for all of them when the vehicle has passed every pedestrian or hit
-    one (termination) or at the scenario's time limit (truncation). Rewards follow
-    ``rewards`` (``negotiation.rewards``); by default the vehicle's is ``J_overall``
-    on the last step (a truncated episode included) and 0 before, the pedestrians'
-    is 0. The last step's infos carry the episode metrics under ``"metrics"``.
-    ``state()`` is the global state for centralised critics (``state_space``).
+    Agents: ``vehicle`` (``vehicle_0`` … ``vehicle_{M-1}`` when the scenario has several
+    paths) and ``pedestrian_0`` … ``pedestrian_{N-1}``. The episode ends for all of them
+    when every vehicle has passed every pedestrian or one hit one (termination) or at the
+    scenario's time limit (truncation). Rewards follow ``rewards``
+    (``negotiation.rewards``); by default each vehicle's is its ``J_overall`` on the last
+    step (a truncated episode included) and 0 before, the pedestrians' is 0. The last
+    step's infos carry the episode metrics under ``"metrics"`` (and, with several
+    vehicles, each vehicle's under ``"vehicle_metrics"``). ``state()`` is the global state
+    for centralised critics (``state_space``).
 
     Observations share read-only arrays between agents; copy before mutating.
     """
@@ -128,19 +141,24 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             scenario = dataclasses.replace(scenario, n_pedestrians=n_pedestrians)
         self.scenario = scenario
         self.recorder = recorder
+        self.vehicle_agents = list(vehicle_names(scenario.n_vehicles))
         self.pedestrian_agents = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
-        self.possible_agents = [VEHICLE, *self.pedestrian_agents]
+        self.possible_agents = [*self.vehicle_agents, *self.pedestrian_agents]
         self.agents: list[str] = []
+        m = scenario.n_vehicles
         # every agent its own space objects: seeding one must not re-seed another
-        self._action_spaces: dict[str, spaces.Space[Any]] = {
-            VEHICLE: vehicle_action_space(scenario)
-        }
-        self._observation_spaces: dict[str, spaces.Space[Any]] = {
-            VEHICLE: vehicle_observation_space(scenario)
-        }
+        self._action_spaces: dict[str, spaces.Space[Any]] = {}
+        self._observation_spaces: dict[str, spaces.Space[Any]] = {}
+        for name in self.vehicle_agents:
+            self._action_spaces[name] = vehicle_action_space(scenario)
+            single = vehicle_observation_space(scenario)
+            self._observation_spaces[name] = single if m == 1 else fleet_vehicle_space(single, m)
         for name in self.pedestrian_agents:
             self._action_spaces[name] = pedestrian_action_space(scenario)
-            self._observation_spaces[name] = pedestrian_observation_space(scenario)
+            single = pedestrian_observation_space(scenario)
+            self._observation_spaces[name] = (
+                single if m == 1 else fleet_pedestrian_space(single, m)
+            )
         self.state_space = state_space(scenario)
         self.render_mode = render_mode
         self.render_params = render_params or RenderParams()
@@ -150,18 +168,22 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             HumanWindow(1.0 / scenario.dt, "negotiation: shared space")
             if render_mode == "human" else None
         )
-        self._shown_plan: NDArray[np.float64] = np.zeros((0, 2))
-        self._shown_emergency = False
+        self._shown_plans: tuple[NDArray[np.float64], ...] = (np.zeros((0, 2)),) * m
+        self._shown_emergencies: tuple[bool, ...] = (False,) * m
         self._gating_table = _frozen(scenario.gating.table)
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
         self._rng = np.random.default_rng()
-        # (N, 4) the pedestrians' (x, y, vx, vy) as the vehicle last observed them: the shield
-        # acts on what the vehicle's sensors see, noise included
-        self._seen: NDArray[np.float64] | None = None
+        # per vehicle, (N, 4) the pedestrians' (s, d, v_s, v_d) in its path frame as it last
+        # observed them: the shield acts on what the vehicle's sensors see, noise included
+        self._seen: list[NDArray[np.float64]] = []
         self._world: WorldState | None = None
         self._initial: InitialState | None = None
         self._metrics: EpisodeMetrics | None = None
+        self._vehicle_metrics: dict[str, EpisodeMetrics] | None = None
+        self._trackers: list[MetricsTracker] = []
+        self._passed_at: list[float | None] = []  # [s] when each vehicle passed everybody
+        self._collided: list[bool] = []
 
     # -- PettingZoo API -------------------------------------------------------------------
 
@@ -182,11 +204,16 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         initial = self.scenario.sample(self._rng)
         self._initial = initial
         self._world = initial_world(initial, self.scenario)
-        self._tracker = MetricsTracker(self.scenario.scoring)
+        m = self.scenario.n_vehicles
+        self._trackers = [MetricsTracker(self.scenario.scoring) for _ in range(m)]
+        self._passed_at = [None] * m
+        self._collided = [False] * m
+        self._seen = [np.zeros((self.scenario.n_pedestrians, 4))] * m  # set by _observe
         self._metrics = None
+        self._vehicle_metrics = None
         self.agents = self.possible_agents[:]
-        self._shown_plan = np.zeros((0, 2))
-        self._shown_emergency = False
+        self._shown_plans = (np.zeros((0, 2)),) * m
+        self._shown_emergencies = (False,) * m
         self._personas = [
             _frozen(
                 np.array(
@@ -217,7 +244,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         if self.recorder is not None:
             self.recorder.log_scenario(self.scenario, self._world)
-        observations = self._observe(self._world, silent, self._silent_plan, False)
+        observations = self._observe(
+            self._world, (silent,) * m, (self._silent_plan,) * m, (False,) * m
+        )
         if self._window is not None:
             self._window.show(self._draw())
         return observations, {agent: {} for agent in self.agents}
@@ -244,27 +273,27 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             raise ValueError(
                 f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
             )
-        vehicle, pedestrians = check_actions(actions, self.scenario)
-        # the shield, for every controller, on what the vehicle saw
-        assert self._seen is not None  # observed in reset
-        vehicle, shield = apply_shield(vehicle, world.vehicle, self._seen, self.scenario)
-        if shield.overridden:
-            self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
-
-        delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
+        sent, pedestrians = check_fleet_actions(actions, self.scenario)
+        # the shield, for every controller, on what its vehicle saw
+        vehicles, shields = self._shield(world, sent)
+        deliveries = tuple(
+            deliver(self._gating_table, world.zones, vehicle, pedestrians)
+            for vehicle in vehicles
+        )
         sent_world = world
         sent_zones = world.zones
         world = world_step(
             world,
-            (vehicle.acceleration,),
-            (vehicle.emergency_brake,),
+            [vehicle.acceleration for vehicle in vehicles],
+            [vehicle.emergency_brake for vehicle in vehicles],
             pedestrians.velocity,
             self.scenario,
         )
-        touch = contact(world, self.scenario)
-        self._tracker.update(touch.soonest, world.vehicle.acceleration, touch.closest)
+        per_vehicle = contacts(world, self.scenario)
+        touch = combined(per_vehicle)
+        self._track(world, per_vehicle)
         self._world = world
-        terminated = touch.collided or touch.passed
+        terminated = touch.collided or None not in self._passed_at
         truncated = not terminated and world.step >= self._max_steps
         if self.recorder is not None:
             self.recorder.log_step(
@@ -272,36 +301,49 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                     scenario=self.scenario,
                     world=world,
                     zones_at_send=sent_zones,
-                    vehicle=vehicle,
+                    vehicle=vehicles[0],
                     pedestrians=pedestrians,
-                    delivery=delivery,
+                    delivery=deliveries[0],
                     ttc=touch.ttc,
                     clearance=touch.clearance,
-                    shield=shield,
+                    shield=shields[0],
+                    vehicle_signals=vehicles,
+                    deliveries=deliveries,
+                    shields=shields,
+                    contacts=per_vehicle,
                 )
             )
 
         agents = self.agents
-        plan = vehicle.plan
-        plan.flags.writeable = False
-        observations = self._observe(world, delivery, plan, vehicle.emergency_brake)
+        plans = tuple(vehicle.plan for vehicle in vehicles)
+        for plan in plans:
+            plan.flags.writeable = False
+        emergencies = tuple(vehicle.emergency_brake for vehicle in vehicles)
+        observations = self._observe(world, deliveries, plans, emergencies)
         rewards = (
-            self._dense_rewards(sent_world, world, touch) if self._dense
+            self._dense_rewards(sent_world, world, touch, per_vehicle) if self._dense
             else dict.fromkeys(agents, 0.0)
         )
         infos: dict[str, dict[str, Any]] = {agent: {} for agent in agents}
         if self.render_mode is not None:
-            self._shown_plan = plan[: vehicle.plan_length]
-            self._shown_emergency = vehicle.emergency_brake
+            self._shown_plans = tuple(
+                plan[: vehicle.plan_length] for plan, vehicle in zip(plans, vehicles, strict=True)
+            )
+            self._shown_emergencies = emergencies
             if self._window is not None:
                 self._window.show(self._draw())
         if terminated or truncated:
-            self._metrics = self._finish(touch, world, truncated)
+            self._metrics, self._vehicle_metrics = self._finish(world, truncated)
             if not isinstance(self.rewards.vehicle, DenseVehicleReward):
-                rewards[VEHICLE] = self._metrics.j_overall
+                for name, metrics in self._vehicle_metrics.items():
+                    rewards[name] = metrics.j_overall
             summary = self._metrics.as_dict()
             for agent in agents:
                 infos[agent]["metrics"] = summary
+            if len(self.vehicle_agents) > 1:
+                each = {name: metrics.as_dict() for name, metrics in self._vehicle_metrics.items()}
+                for agent in agents:
+                    infos[agent]["vehicle_metrics"] = each
             self.agents = []
         done_terminated = dict.fromkeys(agents, terminated)
         done_truncated = dict.fromkeys(agents, truncated)
@@ -324,19 +366,17 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             self._window.close()
 
     def state(self) -> NDArray[np.float64]:
-        """The global state (``state_space``): time, vehicle, then per pedestrian its row.
+        """The global state (``state_space``): time, vehicles, then per pedestrian its row.
 
-        ``[t, x_veh, v_veh, a_veh]`` followed, for each pedestrian, by
-        ``[x, y, vx, vy, zone, desired speed, I_ped, crossing intent, goal x, goal y,
-        constant-speed walker]`` (units as in the observations).
+        ``[t, s_veh, v_veh, a_veh]`` (a triple per vehicle, each along its path) followed,
+        for each pedestrian, by ``[x, y, vx, vy, zone, desired speed, I_ped, crossing
+        intent, goal x, goal y, constant-speed walker]`` (units as in the observations).
         """
         world = self.world
-        vehicle = world.vehicle
         pedestrians = np.column_stack(
             (world.positions, world.velocities, world.zones, self._persona_table)
         )
-        head = (world.time, vehicle.x, vehicle.speed, vehicle.acceleration)
-        return np.concatenate((head, pedestrians.ravel()))
+        return np.concatenate(((world.time,), world.vehicles.ravel(), pedestrians.ravel()))
 
     # -- views for scripts -------------------------------------------------------------
 
@@ -356,8 +396,19 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
 
     @property
     def episode_metrics(self) -> EpisodeMetrics | None:
-        """Metrics of the last finished episode, ``None`` while it runs."""
+        """Metrics of the last finished episode, ``None`` while it runs.
+
+        With several vehicles: every vehicle's together (``negotiation.metrics.combined_metrics``).
+        """
         return self._metrics
+
+    @property
+    def vehicle_metrics(self) -> dict[str, EpisodeMetrics] | None:
+        """Each vehicle's metrics of the last finished episode, by agent name.
+
+        ``None`` while it runs. With one vehicle: ``{"vehicle": episode_metrics}``.
+        """
+        return self._vehicle_metrics
 
     # -- internals -------------------------------------------------------------------
 
@@ -369,29 +420,77 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     def _draw(self) -> Image:
         if self._renderer is None:
             self._renderer = SceneRenderer(self.scenario, self.render_params)
-        return self._renderer.draw(self.world, self._shown_plan, self._shown_emergency)
+        return self._renderer.draw(self.world, self._shown_plans, self._shown_emergencies)
+
+    def _shield(
+        self, world: WorldState, sent: tuple[VehicleSignals, ...]
+    ) -> tuple[tuple[VehicleSignals, ...], tuple[ShieldVerdict, ...]]:
+        """Every vehicle's signals through the shield, on what it saw; overrides counted."""
+        vehicles = []
+        shields = []
+        for m, ((x, speed, acceleration), signals) in enumerate(
+            zip(world.vehicles.tolist(), sent, strict=True)
+        ):
+            vehicle, shield = apply_shield(
+                signals, VehicleState(x, speed, acceleration), self._seen[m], self.scenario
+            )
+            if shield.overridden:
+                self._trackers[m].count_shield(REASON_NAMES[shield.reason], shield.emergency)
+            vehicles.append(vehicle)
+            shields.append(shield)
+        return tuple(vehicles), tuple(shields)
+
+    def _track(self, world: WorldState, per_vehicle: tuple[Contact, ...]) -> None:
+        """Fold the step into each vehicle's metrics until it has passed everybody."""
+        accelerations = world.vehicles[:, 2].tolist()
+        for m, touch in enumerate(per_vehicle):
+            self._collided[m] = self._collided[m] or touch.collided
+            if self._passed_at[m] is not None:
+                continue  # its part of the episode is over
+            self._trackers[m].update(touch.soonest, accelerations[m], touch.closest)
+            if touch.passed:
+                self._passed_at[m] = world.time
 
     def _dense_rewards(
-        self, before: WorldState, after: WorldState, touch: Contact
+        self, before: WorldState, after: WorldState, touch: Contact,
+        per_vehicle: tuple[Contact, ...],
     ) -> dict[str, float]:
         spec = self.rewards
         dt = self.scenario.dt
         rewards = dict.fromkeys(self.agents, 0.0)
         if isinstance(spec.vehicle, DenseVehicleReward):
-            rewards[VEHICLE] = dense_vehicle_reward(spec.vehicle, before, after, touch, dt)
+            for m, name in enumerate(self.vehicle_agents):
+                rewards[name] = dense_vehicle_reward(
+                    spec.vehicle, before, after, per_vehicle[m], dt, vehicle=m
+                )
         if isinstance(spec.pedestrian, DensePedestrianReward):
             goals = self.initial_state.goals
             values = dense_pedestrian_rewards(spec.pedestrian, before, after, touch, goals, dt)
             rewards.update(zip(self.pedestrian_agents, values.tolist(), strict=True))
         return rewards
 
-    def _finish(self, touch: Contact, world: WorldState, truncated: bool) -> EpisodeMetrics:
-        return self._tracker.result(
-            total_time=world.time,
-            collided=touch.collided,
-            passed=touch.passed,
-            truncated=truncated,
+    def _finish(
+        self, world: WorldState, truncated: bool
+    ) -> tuple[EpisodeMetrics, dict[str, EpisodeMetrics]]:
+        """The episode's metrics and each vehicle's (its part ends when it has passed)."""
+        each = {
+            name: tracker.result(
+                total_time=world.time if passed_at is None else passed_at,
+                collided=collided,
+                passed=passed_at is not None,
+                truncated=truncated and passed_at is None,
+            )
+            for name, tracker, passed_at, collided in zip(
+                self.vehicle_agents, self._trackers, self._passed_at, self._collided,
+                strict=True,
+            )
+        }
+        if len(each) == 1:
+            return next(iter(each.values())), each
+        metrics = combined_metrics(
+            list(each.values()), world.time, truncated, self.scenario.scoring
         )
+        return metrics, each
 
     def _sensed(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         """The pedestrian states as the vehicle's sensors see them (scenario noise)."""
@@ -406,43 +505,66 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     def _observe(
         self,
         world: WorldState,
-        delivery: Delivery,
-        vehicle_plan: NDArray[np.float64],
-        emergency_brake: bool,
+        deliveries: tuple[Delivery, ...],
+        vehicle_plans: tuple[NDArray[np.float64], ...],
+        emergency_brakes: tuple[bool, ...],
     ) -> dict[str, Observation]:
-        vehicle = world.vehicle
-        # time and the vehicle's state as views of one read-only array (one allocation)
-        clock = np.array((world.time, vehicle.x, vehicle.speed, vehicle.acceleration))
+        # time and every vehicle's state as views of one read-only array (one allocation)
+        clock = np.concatenate(((world.time,), world.vehicles.ravel()))
         clock.flags.writeable = False
         time = clock[:1]
-        vehicle_state = clock[1:]
         states = np.concatenate((world.positions, world.velocities), axis=1)
         states.flags.writeable = False
         zones = world.zones.copy()
         zones.flags.writeable = False
-        channel_open = delivery.channel_open
-        channel_open.flags.writeable = False
+        for delivery in deliveries:
+            delivery.channel_open.flags.writeable = False
         observations: dict[str, Observation] = {}
-        if VEHICLE in self.agents:
-            self._seen = self._sensed(states)
-            observations[VEHICLE] = {
+        live = set(self.agents)
+        several = len(deliveries) > 1
+        poses = vehicle_poses(world.vehicles, self.scenario.paths) if several else None
+        if poses is not None:
+            poses.flags.writeable = False
+        for m, name in enumerate(self.vehicle_agents):
+            if name not in live:
+                continue
+            path = self.scenario.paths[m]
+            delivery = deliveries[m]
+            local = path.local_states(states)
+            local.flags.writeable = False
+            self._seen[m] = self._sensed(local)
+            observation = {
                 "time": time,
-                "vehicle": vehicle_state,
-                "pedestrians": self._seen,
+                "vehicle": clock[1 + 3 * m : 4 + 3 * m],
+                "pedestrians": self._seen[m],
                 "zones": zones,
-                "channel_open": channel_open,
+                "channel_open": delivery.channel_open,
                 "intention": delivery.intention,
                 "decision": delivery.pedestrian_decision,
-                "plan": delivery.pedestrian_plan,
+                "plan": (delivery.pedestrian_plan if path.is_identity
+                         else local_plans(path, delivery)),
                 "plan_length": delivery.pedestrian_plan_length,
             }
-        emergency = int(emergency_brake)
+            if poses is not None:
+                observation["vehicles"] = poses
+            observations[name] = observation
+        if several:
+            assert poses is not None
+            self._observe_pedestrians_of_fleet(
+                observations, time, states, zones, poses, deliveries, vehicle_plans,
+                emergency_brakes,
+            )
+            return observations
+        delivery = deliveries[0]
+        vehicle_state = clock[1:]
+        vehicle_plan = vehicle_plans[0]
+        channel_open = delivery.channel_open
+        emergency = int(emergency_brakes[0])
         # per-pedestrian scalars as Python ints in one call each, not one index per pedestrian
         zone_codes = zones.tolist()
         ehmi = delivery.ehmi.tolist()
         decisions = delivery.vehicle_decision.tolist()
         tactical = delivery.vehicle_plan_length.tolist()
-        live = set(self.agents)
         for k, name in enumerate(self.pedestrian_agents):
             if name not in live:
                 continue
@@ -462,3 +584,59 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 "emergency_brake": emergency,
             }
         return observations
+
+    def _observe_pedestrians_of_fleet(
+        self,
+        observations: dict[str, Observation],
+        time: NDArray[np.float64],
+        states: NDArray[np.float64],
+        zones: NDArray[np.int64],
+        poses: NDArray[np.float64],
+        deliveries: tuple[Delivery, ...],
+        vehicle_plans: tuple[NDArray[np.float64], ...],
+        emergency_brakes: tuple[bool, ...],
+    ) -> None:
+        """The pedestrians' views with several vehicles: one entry per vehicle's channel."""
+        channel_open = np.stack([delivery.channel_open for delivery in deliveries])  # (M, N, 4)
+        ehmi = np.stack([delivery.ehmi for delivery in deliveries])  # (M, N)
+        decisions = np.stack([delivery.vehicle_decision for delivery in deliveries])
+        tactical = np.stack([delivery.vehicle_plan_length for delivery in deliveries])
+        plans = np.stack(vehicle_plans)  # (M, H, 2)
+        emergency = np.array(emergency_brakes, dtype=np.int64)
+        for array in (channel_open, ehmi, decisions, tactical, emergency):
+            array.flags.writeable = False
+        zone_codes = zones.tolist()
+        live = set(self.agents)
+        for k, name in enumerate(self.pedestrian_agents):
+            if name not in live:
+                continue
+            received = np.where(tactical[:, k, None, None] > 0, plans, 0.0)
+            received.flags.writeable = False
+            observations[name] = {
+                "time": time,
+                "self": states[k],
+                "persona": self._personas[k],
+                "zone": zone_codes[k],
+                "vehicles": poses,
+                "pedestrians": states,
+                "zones": zones,
+                "channel_open": channel_open[:, k],
+                "ehmi": ehmi[:, k],
+                "decision": decisions[:, k],
+                "plan": received,
+                "plan_length": tactical[:, k],
+                "emergency_brake": emergency,
+            }
+
+
+def local_plans(path: StraightPath, delivery: Delivery) -> NDArray[np.float64]:
+    """``(N, H, 2)`` the pedestrians' delivered plans as rows ``(s, d)`` in ``path``'s frame.
+
+    Rows past each plan's length stay 0, as in the world frame.
+    """
+    plans = delivery.pedestrian_plan
+    horizon = plans.shape[1]
+    valid = np.arange(horizon)[None, :] < delivery.pedestrian_plan_length[:, None]
+    local = np.where(valid[:, :, None], path.local_coordinates(plans), 0.0)
+    local.flags.writeable = False
+    return local

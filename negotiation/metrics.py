@@ -25,6 +25,7 @@ Score (paper eq. (11)): ``J = k1 TTC_min - k2 t_tot - k3 |a_max| - collision_pen
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -207,3 +208,37 @@ class MetricsTracker:
             shield_emergencies=self.shield_emergencies,
             shield_reasons=dict(self.shield_reasons),
         )
+
+
+def combined_metrics(
+    vehicles: Sequence[EpisodeMetrics], total_time: float, truncated: bool,
+    params: ScoreParams,
+) -> EpisodeMetrics:
+    """The metrics of an episode with several vehicles, from each vehicle's.
+
+    ``TTC_min`` and the clearance are the smallest over every (vehicle, pedestrian) pair,
+    ``|a_max|`` the largest over the vehicles; it collided if any vehicle did and passed if
+    every vehicle did; ``total_time`` [s] is the episode's; counts are summed; ``J`` is
+    eq. (11) of those.
+    """
+    ttc_min = min(each.ttc_min for each in vehicles)
+    max_abs_acceleration = max(each.max_abs_acceleration for each in vehicles)
+    collided = any(each.collided for each in vehicles)
+    reasons: dict[str, int] = {}
+    for each in vehicles:
+        for reason, count in each.shield_reasons.items():
+            reasons[reason] = reasons.get(reason, 0) + count
+    return EpisodeMetrics(
+        ttc_min=ttc_min,
+        total_time=float(total_time),
+        max_abs_acceleration=max_abs_acceleration,
+        min_clearance=min(each.min_clearance for each in vehicles),
+        collided=collided,
+        passed=all(each.passed for each in vehicles),
+        truncated=truncated,
+        j_overall=score(ttc_min, total_time, max_abs_acceleration, collided, params),
+        fallbacks=sum(each.fallbacks for each in vehicles),
+        shield_overrides=sum(each.shield_overrides for each in vehicles),
+        shield_emergencies=sum(each.shield_emergencies for each in vehicles),
+        shield_reasons=reasons,
+    )

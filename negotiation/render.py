@@ -1,8 +1,9 @@
 """Top-down image of the crossing for ``render_mode="rgb_array"`` and ``"human"``.
 
 Drawn in numpy on an ``(H, W, 3)`` ``uint8`` array: the safe and near zones and
-the road as bands, the vehicle as its footprint (red rim while it brakes in an
-emergency) with its tactical plan as dots along the road, the pedestrians as
+the road as bands around the zone map's centreline, every vehicle as its footprint along
+its path (red rim while it brakes in an emergency) with its tactical plan as dots along
+its path, the pedestrians as
 discs coloured by zone with a line showing where their velocity takes them in
 ``arrow_time``. ``"human"`` shows the same image in a pygame window.
 """
@@ -11,12 +12,14 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from negotiation.paths import StraightPath
 from negotiation.scenarios.base import Scenario
 from negotiation.validation import require_ordered, require_positive, require_rgb_fields
 from negotiation.world import WorldState
@@ -105,6 +108,18 @@ class _Canvas:
         columns = (self.xs >= x_low) & (self.xs <= x_high)
         self.image[np.ix_(rows, columns)] = colour
 
+    def strip(self, path: StraightPath, s_low: float, s_high: float, d_low: float,
+              d_high: float, colour: Colour) -> None:
+        """Fill the rectangle ``s_low <= s <= s_high``, ``d_low <= d <= d_high`` of ``path``."""
+        if path.is_identity:
+            self.rectangle(s_low, s_high, d_low, d_high, colour)
+            return
+        grid = np.stack(np.meshgrid(self.xs, self.ys), axis=-1)  # (rows, columns, 2)
+        local = path.local_coordinates(grid)
+        inside = ((local[..., 0] >= s_low) & (local[..., 0] <= s_high)
+                  & (local[..., 1] >= d_low) & (local[..., 1] <= d_high))
+        self.image[inside] = colour
+
     def disc(self, x: float, y: float, radius: float, colour: Colour) -> None:
         """Fill a disc of ``radius`` [m] (at least one pixel) around ``(x, y)`` [m]."""
         radius = max(radius, 0.5 / self.params.pixels_per_metre)
@@ -141,28 +156,42 @@ class SceneRenderer:
         self.params = params
         canvas = _Canvas(params)
         zones = scenario.zones
+        centre = zones.centreline
         half, edge = zones.road_half_width, zones.near_zone_edge
         canvas.image[:] = params.safe_zone
-        canvas.band(-edge, edge, params.near_zone)
-        canvas.band(-half, half, params.road)
+        if centre.is_identity:
+            canvas.band(-edge, edge, params.near_zone)
+            canvas.band(-half, half, params.road)
+        else:  # a road in another place or direction: long strips across the view
+            reach = math.hypot(params.x_max - params.x_min, params.y_max - params.y_min)
+            reach += math.hypot(*centre.origin)
+            canvas.strip(centre, -reach, reach, -edge, edge, params.near_zone)
+            canvas.strip(centre, -reach, reach, -half, half, params.road)
+        # the view's extent along the centreline, for the markings
+        corners = centre.local_coordinates(np.array(
+            [[params.x_min, params.y_min], [params.x_min, params.y_max],
+             [params.x_max, params.y_min], [params.x_max, params.y_max]]))
+        s_min, s_max = float(corners[:, 0].min()), float(corners[:, 0].max())
         for sign in (-1.0, 1.0):  # kerbs
-            canvas.segment((params.x_min, sign * half), (params.x_max, sign * half),
+            canvas.segment(_on(centre, s_min, sign * half), _on(centre, s_max, sign * half),
                            params.lane_marking)
-        for x in np.arange(math.floor(params.x_min), params.x_max, 2.0):  # dashed centre line
-            canvas.segment((float(x), 0.0), (float(x) + 1.0, 0.0), params.lane_marking)
+        for s in np.arange(math.floor(s_min), s_max, 2.0):  # dashed centre line
+            canvas.segment(_on(centre, float(s), 0.0), _on(centre, float(s) + 1.0, 0.0),
+                           params.lane_marking)
         self._background = canvas.image
         self._canvas = canvas
 
     def draw(
-        self, world: WorldState, plan: NDArray[np.float64], emergency_brake: bool
+        self, world: WorldState, plans: Sequence[NDArray[np.float64]],
+        emergency_brakes: Sequence[bool],
     ) -> Image:
         """The top-down image of ``world``.
 
         Args:
             world: what to draw.
-            plan: ``(L, 2)`` rows ``(x [m], v [m/s])`` of the vehicle's last tactical plan
-                (``L`` = its ``plan_length``, 0 rows when it sent none).
-            emergency_brake: whether the vehicle's last command was an emergency stop.
+            plans: per vehicle, ``(L, 2)`` rows ``(s [m], v [m/s])`` of its last tactical
+                plan along its path (``L`` = its ``plan_length``, 0 rows when it sent none).
+            emergency_brakes: per vehicle, whether its last command was an emergency stop.
 
         Returns:
             a new ``(H, W, 3)`` ``uint8`` RGB image, ``(H, W)`` from ``params.size``.
@@ -172,16 +201,20 @@ class SceneRenderer:
         canvas = self._canvas
         canvas.image = self._background.copy()
         vehicle = self.scenario.vehicle
-        x = world.vehicle.x
+        half_length, half_width = vehicle.half_length, vehicle.half_width
         rim = 2.0 / params.pixels_per_metre
-        canvas.rectangle(x - vehicle.half_length, x + vehicle.half_length,
-                         -vehicle.half_width, vehicle.half_width,
+        for path, x, plan, emergency_brake in zip(
+            self.scenario.paths, world.vehicles[:, 0].tolist(), plans, emergency_brakes,
+            strict=True,
+        ):
+            canvas.strip(path, x - half_length, x + half_length, -half_width, half_width,
                          params.emergency if emergency_brake else params.vehicle)
-        if emergency_brake:
-            canvas.rectangle(x - vehicle.half_length + rim, x + vehicle.half_length - rim,
-                             -vehicle.half_width + rim, vehicle.half_width - rim, params.vehicle)
-        for plan_x in plan[:, 0].tolist():
-            canvas.disc(plan_x, 0.0, 1.5 / params.pixels_per_metre, params.plan)
+            if emergency_brake:
+                canvas.strip(path, x - half_length + rim, x + half_length - rim,
+                             -half_width + rim, half_width - rim, params.vehicle)
+            for plan_s in plan[:, 0].tolist():
+                plan_x, plan_y = path.position(plan_s)
+                canvas.disc(plan_x, plan_y, 1.5 / params.pixels_per_metre, params.plan)
         radius = self.scenario.pedestrian.radius
         for (px, py), (vx, vy), zone in zip(
             world.positions.tolist(), world.velocities.tolist(), world.zones.tolist(),
@@ -191,6 +224,12 @@ class SceneRenderer:
             canvas.segment((px, py), tip, params.arrow)
             canvas.disc(px, py, radius, params.pedestrian_colour(zone))
         return canvas.image
+
+
+def _on(path: StraightPath, s: float, d: float) -> tuple[float, float]:
+    """World point [m] at ``s`` along ``path`` and ``d`` to its left [m]."""
+    x, y = path.world_coordinates(np.array([[s, d]]))[0].tolist()
+    return x, y
 
 
 class HumanWindow:

@@ -32,13 +32,13 @@ class TerminalScore:
 class DenseVehicleReward:
     """Per-step vehicle reward: progress minus comfort, proximity and collision costs.
 
-    ``r = progress · Δx - comfort · a² · dt - proximity · Σ_k max(0, 1 - c_k / d) · dt
-    - collision · [collided]``, with ``Δx`` the distance driven this step, ``a`` the
-    applied acceleration, ``c_k`` the clearance to pedestrian ``k`` and ``d`` the
+    ``r = progress · Δs - comfort · a² · dt - proximity · Σ_k max(0, 1 - c_k / d) · dt
+    - collision · [collided]``, with ``Δs`` the distance driven along its path this step,
+    ``a`` the applied acceleration, ``c_k`` the clearance to pedestrian ``k`` and ``d`` the
     ``proximity_distance``.
     """
 
-    progress: float = 0.1  # [1/m] per metre driven along +x
+    progress: float = 0.1  # [1/m] per metre driven along its path
     comfort: float = 0.05  # [s^3/m^2] times a^2 [m^2/s^4] and dt [s]
     proximity: float = 1.0  # [1/s] per pedestrian at zero clearance, times dt [s]
     proximity_distance: float = 1.0  # [m] clearance below which proximity costs
@@ -136,11 +136,14 @@ def reward_spec(spec: RewardSpec | str) -> RewardSpec:
 
 def dense_vehicle_reward(
     params: DenseVehicleReward, before: WorldState, after: WorldState, touch: Contact,
-    dt: float,
+    dt: float, vehicle: int = 0,
 ) -> float:
-    """The vehicle's reward for the step from ``before`` to ``after`` (``dt`` [s])."""
-    progress = params.progress * (after.vehicle.x - before.vehicle.x)
-    comfort = params.comfort * after.vehicle.acceleration**2 * dt
+    """Vehicle ``vehicle``'s reward for the step from ``before`` to ``after`` (``dt`` [s]).
+
+    ``touch`` is that vehicle's contact; progress is along its path.
+    """
+    progress = params.progress * (after.vehicles[vehicle, 0] - before.vehicles[vehicle, 0])
+    comfort = params.comfort * after.vehicles[vehicle, 2] ** 2 * dt
     closeness = np.maximum(1.0 - touch.clearance / params.proximity_distance, 0.0)
     proximity = params.proximity * float(closeness.sum()) * dt
     collision = params.collision if touch.collided else 0.0

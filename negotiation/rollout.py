@@ -4,29 +4,46 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
-from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import Agent, BeliefHolder
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
 
 
+class EpisodeResult(NamedTuple):
+    """What one episode scored: all of it, and each vehicle's part."""
+
+    metrics: EpisodeMetrics  # the episode's (every vehicle's together when there are several)
+    vehicles: dict[str, EpisodeMetrics]  # by vehicle agent name, each with its fallbacks
+
+
 def build_agents(
-    env: SharedSpaceEnv, vehicle: str, pedestrian: str | None = None
+    env: SharedSpaceEnv, vehicle: str | Sequence[str], pedestrian: str | None = None
 ) -> dict[str, Agent]:
-    """One agent per seat: the vehicle controller ``vehicle`` and the pedestrian policy.
+    """One agent per seat: the vehicle controllers ``vehicle`` and the pedestrian policy.
 
     Args:
         env: the env whose seats to fill.
-        vehicle: vehicle controller name (registry, entry point or ``module:attribute``).
+        vehicle: vehicle controller name (registry, entry point or ``module:attribute``)
+            for every vehicle, or one name per vehicle in ``env.vehicle_agents`` order.
         pedestrian: pedestrian policy name; default: the scenario's ``pedestrian_model``.
     """
     scenario = env.scenario
-    agents: dict[str, Agent] = {VEHICLE: vehicle_factory(vehicle)(VEHICLE, scenario)}
+    seats = env.vehicle_agents
+    names = [vehicle] * len(seats) if isinstance(vehicle, str) else list(vehicle)
+    if len(names) != len(seats):
+        raise ValueError(
+            f"one vehicle controller per vehicle: {len(seats)} vehicles {seats}, "
+            f"got {len(names)} controllers {names}"
+        )
+    agents: dict[str, Agent] = {
+        seat: vehicle_factory(name)(seat, scenario) for seat, name in zip(seats, names, strict=True)
+    }
     policy = pedestrian_factory(pedestrian or scenario.pedestrian_model)
     for name in env.pedestrian_agents:
         agents[name] = policy(name, scenario)
@@ -36,7 +53,14 @@ def build_agents(
 def run_episode(
     env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int | None
 ) -> EpisodeMetrics:
-    """Play one episode and return its metrics, with each agent's act time.
+    """Play one episode and return its metrics (``play_episode``'s ``metrics``)."""
+    return play_episode(env, agents, seed).metrics
+
+
+def play_episode(
+    env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int | None
+) -> EpisodeResult:
+    """Play one episode and return its metrics and each vehicle's, with every act time.
 
     Args:
         env: the env; its recorder, if any, records the episode.
@@ -44,9 +68,10 @@ def run_episode(
         seed: seeds the env and every agent (``None``: fresh entropy).
 
     A vehicle controller may count the steps on which it fell back to a safe
-    plan in an attribute ``fallbacks``; it is copied into the metrics. A controller
-    that keeps a belief over the pedestrians' behaviour (``BeliefHolder``) has it
-    recorded every step, when the env records.
+    plan in an attribute ``fallbacks``; it is copied into its vehicle's metrics (and
+    summed into the episode's). A controller that keeps a belief over the pedestrians'
+    behaviour (``BeliefHolder``) has it recorded every step, when the env records (the
+    first vehicle's, with several).
 
     """
     missing = [name for name in env.possible_agents if name not in agents]
@@ -57,7 +82,7 @@ def run_episode(
         agents[name].reset(None if seed is None else seed + offset)
     act_times: dict[str, list[float]] = {name: [] for name in env.possible_agents}
     clock = time.perf_counter
-    vehicle = agents[VEHICLE]
+    vehicle = agents[env.vehicle_agents[0]]
     believer = vehicle if isinstance(vehicle, BeliefHolder) else None
     while env.agents:
         actions = {}
@@ -69,11 +94,19 @@ def run_episode(
             env.recorder.log_belief(env.world.time, *believer.belief)
         observations, *_ = env.step(actions)
     metrics = env.episode_metrics
-    assert metrics is not None  # the loop ends only when the episode has ended
+    each = env.vehicle_metrics
+    assert metrics is not None and each is not None  # the loop ends when the episode has
     compute = {
         name: (float(np.mean(times)), float(np.percentile(times, 99)))
         for name, times in act_times.items()
         if times
     }
-    fallbacks = int(getattr(agents[VEHICLE], "fallbacks", 0))
-    return dataclasses.replace(metrics, compute_time=compute, fallbacks=fallbacks)
+    fallbacks = {name: int(getattr(agents[name], "fallbacks", 0)) for name in each}
+    vehicles = {
+        name: dataclasses.replace(part, compute_time=compute, fallbacks=fallbacks[name])
+        for name, part in each.items()
+    }
+    return EpisodeResult(
+        dataclasses.replace(metrics, compute_time=compute, fallbacks=sum(fallbacks.values())),
+        vehicles,
+    )

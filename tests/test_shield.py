@@ -91,7 +91,7 @@ def test_the_env_raises_the_emergency_flag_for_the_pedestrians(scenario: Scenari
     ahead = world.vehicle.x + 2.0 + 2.5 + 0.27 + 0.2
     env._world = world._replace(  # noqa: SLF001 - a test sets up the state
         positions=np.array([[ahead, 0.0]]), velocities=np.zeros((1, 2)))
-    env._seen = np.array([[ahead, 0.0, 0.0, 0.0]])  # noqa: SLF001 - and what the vehicle saw
+    env._seen = [np.array([[ahead, 0.0, 0.0, 0.0]])]  # noqa: SLF001 - and what the vehicle saw
     action = {"acceleration": np.array([0.0]), "emergency_brake": 0}
     walk = {"velocity": np.zeros(2), "intention": np.array([0.5])}
     observations, *_ = env.step({"vehicle": action, "pedestrian_0": walk})
@@ -128,7 +128,7 @@ def test_the_env_shield_acts_on_what_the_vehicle_saw() -> None:
     far = np.array([[world.vehicle.x + 40.0, -6.0]])  # truly far off the road
     env._world = world._replace(positions=far, velocities=np.zeros((1, 2)))  # noqa: SLF001
     ahead = world.vehicle.x + 2.0 + 2.5 + 0.27 + 0.2
-    env._seen = np.array([[ahead, 0.0, 0.0, 0.0]])  # noqa: SLF001 - a sensor sees it on the path
+    env._seen = [np.array([[ahead, 0.0, 0.0, 0.0]])]  # noqa: SLF001 - a sensor sees it on the path
     action = {"acceleration": np.array([0.0]), "emergency_brake": 0}
     walk = {"velocity": np.zeros(2), "intention": np.array([0.5])}
     observations, *_ = env.step({"vehicle": action, "pedestrian_0": walk})
