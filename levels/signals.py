@@ -1,8 +1,8 @@
 """Signals of the four Flemisch levels (cooperation, strategic, tactical, operational).
 
-Every signal is a field of an agent's action. ``SIGNAL_LEVEL`` says which level
-carries each field; the env's bus delivers a field only while its level is open
-on the channel (see ``negotiation.levels.gating``).
+Every signal is a field of an agent's action. ``negotiation.levels.table`` lists them,
+one row each (sender, level, space, silent value, text); the env's bus delivers a field
+only while its level is open on the channel (see ``negotiation.levels.gating``).
 
 | level       | vehicle sends                         | pedestrian sends                 |
 |-------------|---------------------------------------|----------------------------------|
@@ -55,16 +55,3 @@ class PedestrianDecision(IntEnum):
     NONE = 0
     CROSS = 1
     WAIT = 2
-
-
-SIGNAL_LEVEL: dict[str, Level] = {
-    "ehmi": Level.COOPERATION,
-    "intention": Level.COOPERATION,
-    "decision": Level.STRATEGIC,
-    "plan": Level.TACTICAL,
-    "plan_length": Level.TACTICAL,
-    "acceleration": Level.OPERATIONAL,
-    "emergency_brake": Level.OPERATIONAL,
-    "velocity": Level.OPERATIONAL,
-}
-"""Which level carries each action field, for the vehicle and the pedestrians alike."""

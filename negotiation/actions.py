@@ -1,34 +1,36 @@
 """Check the agents' actions against their spaces and gather them into arrays.
 
-A signal field may be left out of an action (it is then silent: NONE, OFF,
-intention 0, no plan); the operational command may not. Anything else outside
-the space, NaN included, is a ``ValueError`` naming the agent, the field and
-the value. Scalars are checked per agent in plain Python (cheapest for small
-values); tactical plans are stacked and checked at once.
+The fields of an action, the operational command and the bounds come from the signal
+table (``negotiation.levels.table``). A signal field may be left out of an action (it is
+then silent: NONE, OFF, intention 0, no plan); the operational command may not. Anything
+else outside the space, NaN included, is a ``ValueError`` naming the agent, the field and
+the value. Scalars are checked per agent in plain Python (cheapest for small values);
+tactical plans are stacked and checked at once. The signals the env itself reads
+(commands, eHMI, decisions, plans) land in named fields; rows a table adds are checked
+from their spaces and land in ``added``, by name.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import numpy as np
+from gymnasium import spaces
 from numpy.typing import NDArray
 
-from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
+from negotiation.levels.table import SIGNALS, Role, Signal, SignalTable
 from negotiation.scenarios.base import Scenario
 
 VEHICLE = "vehicle"
 
-VEHICLE_FIELDS = frozenset(
-    {"acceleration", "emergency_brake", "ehmi", "decision", "plan", "plan_length"}
-)
-PEDESTRIAN_FIELDS = frozenset({"velocity", "intention", "decision", "plan", "plan_length"})
+VEHICLE_FIELDS = SIGNALS.fields(Role.VEHICLE)
+PEDESTRIAN_FIELDS = SIGNALS.fields(Role.PEDESTRIAN)
 
-_N_DECISIONS = len(PedestrianDecision)
-_N_EHMI = len(Ehmi)
-_N_VEHICLE_DECISIONS = len(VehicleDecision)
+NO_SIGNALS: Mapping[str, Any] = MappingProxyType({})
+"""The ``added`` signals of a table that adds none."""
 
 
 def pedestrian_name(index: int) -> str:
@@ -55,6 +57,11 @@ class VehicleSignals(NamedTuple):
     decision: int  # VehicleDecision
     plan: NDArray[np.float64]  # (H, 2) rows (x [m], v [m/s]); rows past plan_length are 0
     plan_length: int
+    added: Mapping[str, Any] = NO_SIGNALS  # rows a table adds: an int or the Box's array
+
+    def value(self, name: str) -> Any:
+        """The sent value of the signal ``name``."""
+        return self.added[name] if name in self.added else getattr(self, name)
 
 
 class PedestrianSignals(NamedTuple):
@@ -65,6 +72,16 @@ class PedestrianSignals(NamedTuple):
     decision: NDArray[np.int64]  # (N,) PedestrianDecision
     plan: NDArray[np.float64]  # (N, H, 2) rows (x, y) [m]; rows past plan_length are 0
     plan_length: NDArray[np.int64]  # (N,)
+    added: Mapping[str, Any] = NO_SIGNALS  # rows a table adds, stacked: (N,) or (N, *shape)
+
+    def value(self, name: str, k: int) -> Any:
+        """The value of the signal ``name`` pedestrian ``k`` sent."""
+        return (self.added[name] if name in self.added else getattr(self, name))[k]
+
+
+BUILT_IN = {Role.VEHICLE: frozenset(VehicleSignals._fields) - {"added"},
+            Role.PEDESTRIAN: frozenset(PedestrianSignals._fields) - {"added"}}
+"""The signals the env reads itself: every table must hold them."""
 
 
 def _check_fields(name: str, action: Any, allowed: frozenset[str], command: str) -> None:
@@ -187,45 +204,182 @@ def _bad_plan(
     raise AssertionError("no bad plan among the plans")  # pragma: no cover
 
 
+def _bounds(space: spaces.Box) -> tuple[float, float]:
+    """The bounds of a Box whose entries share one range."""
+    return float(np.min(space.low)), float(np.max(space.high))
+
+
+class ActionCheck:
+    """Checks the actions of the vehicle and of all pedestrians of one scenario.
+
+    Built once per env from the scenario and the signal table: the fields, the commands
+    and every bound come from the table's rows.
+    """
+
+    def __init__(self, scenario: Scenario, signals: SignalTable = SIGNALS) -> None:
+        """Read the fields and bounds of ``signals`` in ``scenario``."""
+        for role, needed in BUILT_IN.items():
+            missing = sorted(needed - signals.fields(role))
+            if missing:
+                raise ValueError(
+                    f"the signal table lacks the {role.value} signals {missing}; "
+                    "the env reads them itself"
+                )
+        for role, command in ((Role.VEHICLE, "acceleration"), (Role.PEDESTRIAN, "velocity")):
+            if signals.command(role) != command:
+                raise ValueError(
+                    f"the {role.value}'s command must be {command!r}, got "
+                    f"{signals.command(role)!r}"
+                )
+        rows = {(row.sender, row.name): row.space_of(scenario) for row in signals.rows}
+        self.n_pedestrians = scenario.n_pedestrians
+        self.horizon = scenario.plan_horizon
+        self.vehicle_fields = signals.fields(Role.VEHICLE)
+        self.pedestrian_fields = signals.fields(Role.PEDESTRIAN)
+        self.acceleration = _bounds(rows[Role.VEHICLE, "acceleration"])
+        self.speed_limit = _bounds(rows[Role.PEDESTRIAN, "velocity"])[1]
+        self.intention = _bounds(rows[Role.PEDESTRIAN, "intention"])
+        self.choices = {key: int(space.n) for key, space in rows.items()
+                        if isinstance(space, spaces.Discrete)}
+        self.vehicle_added = tuple(
+            (row, rows[Role.VEHICLE, row.name]) for row in signals.of(Role.VEHICLE)
+            if row.name not in BUILT_IN[Role.VEHICLE])
+        self.pedestrian_added = tuple(
+            (row, rows[Role.PEDESTRIAN, row.name]) for row in signals.of(Role.PEDESTRIAN)
+            if row.name not in BUILT_IN[Role.PEDESTRIAN])
+
+    def __call__(
+        self, actions: Mapping[str, Mapping[str, Any]]
+    ) -> tuple[VehicleSignals, PedestrianSignals]:
+        """Check ``actions``; every scalar before any plan, so a bad scalar is reported first.
+
+        The plans of all seats are stacked and checked in one go.
+        """
+        horizon = self.horizon
+        choices = self.choices
+        vehicle = actions[VEHICLE]
+        _check_fields(VEHICLE, vehicle, self.vehicle_fields, "acceleration")
+        get = vehicle.get
+        acceleration = _number(VEHICLE, "acceleration", vehicle["acceleration"],
+                               *self.acceleration)
+        emergency_brake = bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0),
+                                       choices[Role.VEHICLE, "emergency_brake"]))
+        ehmi = _choice(VEHICLE, "ehmi", get("ehmi", 0), choices[Role.VEHICLE, "ehmi"])
+        decision = _choice(VEHICLE, "decision", get("decision", 0),
+                           choices[Role.VEHICLE, "decision"])
+        v_max = self.speed_limit
+        low, high = self.intention
+        n_decisions = choices[Role.PEDESTRIAN, "decision"]
+        names = _seat_names(self.n_pedestrians)
+        given = [actions[name] for name in names]
+        motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
+        decisions = []
+        for name, action in zip(names[1:], given[1:], strict=True):
+            _check_fields(name, action, self.pedestrian_fields, "velocity")
+            vx, vy = _velocity(name, action["velocity"], v_max)
+            motions.append(
+                (vx, vy, _number(name, "intention", action.get("intention", 0.0), low, high))
+            )
+            decisions.append(_choice(name, "decision", action.get("decision", 0), n_decisions))
+        vehicle_added = (self._vehicle_added(vehicle) if self.vehicle_added else NO_SIGNALS)
+        pedestrian_added = (self._pedestrian_added(names[1:], given[1:])
+                            if self.pedestrian_added else NO_SIGNALS)
+        lengths = [
+            _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
+            for name, action in zip(names, given, strict=True)
+        ]
+        plans = _plans(names, given, horizon, lengths)
+        motion = np.array(motions)
+        codes = np.array((decisions, lengths[1:]), dtype=np.int64)
+        return (
+            VehicleSignals(acceleration, emergency_brake, ehmi, decision, plans[0], lengths[0],
+                           vehicle_added),
+            PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[1:], codes[1],
+                              pedestrian_added),
+        )
+
+    def _vehicle_added(self, action: Mapping[str, Any]) -> Mapping[str, Any]:
+        return {row.name: _signal(VEHICLE, row, space, action, silent_of(row, space))
+                for row, space in self.vehicle_added}
+
+    def _pedestrian_added(
+        self, names: Sequence[str], actions: Sequence[Mapping[str, Any]]
+    ) -> Mapping[str, Any]:
+        added = {}
+        for row, space in self.pedestrian_added:
+            silent = silent_of(row, space)
+            values = [_signal(name, row, space, action, silent)
+                      for name, action in zip(names, actions, strict=True)]
+            added[row.name] = _stacked(values, space)
+        return added
+
+
+def silent_of(row: Signal, space: spaces.Box | spaces.Discrete) -> Any:
+    """The silent value of ``row`` in the form of ``space``."""
+    if isinstance(space, spaces.Discrete):
+        return int(row.silent)
+    return np.full(space.shape, row.silent, dtype=np.float64)
+
+
+def _signal(
+    name: str, row: Signal, space: spaces.Box | spaces.Discrete, action: Mapping[str, Any],
+    silent: Any,
+) -> Any:
+    """The checked value of an added signal: an ``int``, or an array of the Box's shape."""
+    value = action.get(row.name, silent)
+    if isinstance(space, spaces.Discrete):
+        return _choice(name, row.name, value, int(space.n))
+    low, high = _bounds(space)
+    if space.shape == (1,):
+        return np.array([_number(name, row.name, value, low, high)])
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}.{row.name} must hold numbers, got {repr(value)[:60]}") from None
+    if array.shape != space.shape:
+        raise ValueError(f"{name}.{row.name} must have shape {space.shape}, got {array.shape}")
+    if not (np.all(array >= space.low) and np.all(array <= space.high)):  # also rejects NaN
+        raise ValueError(f"{name}.{row.name} must lie in [{low}, {high}], got {array.tolist()}")
+    return array
+
+
+def _stacked(values: Sequence[Any], space: spaces.Box | spaces.Discrete) -> NDArray[Any]:
+    """Values of all pedestrians: ``(N,)`` for a choice or one number, else ``(N, *shape)``."""
+    if isinstance(space, spaces.Discrete):
+        return np.array(values, dtype=np.int64)
+    stacked = np.stack(values)
+    return stacked[:, 0] if space.shape == (1,) else stacked
+
+
+def stacked_silent(row: Signal, space: spaces.Box | spaces.Discrete, n: int) -> NDArray[Any]:
+    """The silent value of ``row`` for ``n`` senders, stacked as ``_stacked`` stacks them."""
+    return _stacked([silent_of(row, space)] * n, space)
+
+
+def silent_signals(
+    scenario: Scenario, signals: SignalTable = SIGNALS
+) -> tuple[VehicleSignals, PedestrianSignals]:
+    """Everybody silent: every signal at its silent value (the env's reset)."""
+    n = scenario.n_pedestrians
+    vehicle = {row.name: silent_of(row, row.space_of(scenario))
+               for row in signals.of(Role.VEHICLE)}
+    pedestrians = {row.name: stacked_silent(row, row.space_of(scenario), n)
+                   for row in signals.of(Role.PEDESTRIAN)}
+    vehicle["acceleration"] = float(vehicle["acceleration"][0])
+    vehicle_added = {name: vehicle.pop(name) for name in list(vehicle)
+                     if name not in BUILT_IN[Role.VEHICLE]}
+    pedestrian_added = {name: pedestrians.pop(name) for name in list(pedestrians)
+                        if name not in BUILT_IN[Role.PEDESTRIAN]}
+    return (VehicleSignals(**vehicle, added=vehicle_added or NO_SIGNALS),
+            PedestrianSignals(**pedestrians, added=pedestrian_added or NO_SIGNALS))
+
+
 def check_actions(
-    actions: Mapping[str, Mapping[str, Any]], scenario: Scenario
+    actions: Mapping[str, Mapping[str, Any]], scenario: Scenario,
+    signals: SignalTable = SIGNALS,
 ) -> tuple[VehicleSignals, PedestrianSignals]:
     """Check the actions of the vehicle and of all pedestrians (in pedestrian order).
 
-    Every scalar is checked before any plan, so a bad scalar is reported first;
-    the plans of all seats are stacked and checked in one go.
+    Builds an :class:`ActionCheck` per call; the env builds one once.
     """
-    horizon = scenario.plan_horizon
-    v = scenario.vehicle
-    vehicle = actions[VEHICLE]
-    _check_fields(VEHICLE, vehicle, VEHICLE_FIELDS, "acceleration")
-    get = vehicle.get
-    acceleration = _number(
-        VEHICLE, "acceleration", vehicle["acceleration"], v.min_acceleration, v.max_acceleration
-    )
-    emergency_brake = bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0), 2))
-    ehmi = _choice(VEHICLE, "ehmi", get("ehmi", 0), _N_EHMI)
-    decision = _choice(VEHICLE, "decision", get("decision", 0), _N_VEHICLE_DECISIONS)
-    v_max = scenario.pedestrian.max_speed
-    names = _seat_names(scenario.n_pedestrians)
-    given = [actions[name] for name in names]
-    motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
-    decisions = []
-    for name, action in zip(names[1:], given[1:], strict=True):
-        _check_fields(name, action, PEDESTRIAN_FIELDS, "velocity")
-        vx, vy = _velocity(name, action["velocity"], v_max)
-        motions.append(
-            (vx, vy, _number(name, "intention", action.get("intention", 0.0), 0.0, 1.0))
-        )
-        decisions.append(_choice(name, "decision", action.get("decision", 0), _N_DECISIONS))
-    lengths = [
-        _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
-        for name, action in zip(names, given, strict=True)
-    ]
-    plans = _plans(names, given, horizon, lengths)
-    motion = np.array(motions)
-    codes = np.array((decisions, lengths[1:]), dtype=np.int64)
-    return (
-        VehicleSignals(acceleration, emergency_brake, ehmi, decision, plans[0], lengths[0]),
-        PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[1:], codes[1]),
-    )
+    return ActionCheck(scenario, signals)(actions)

@@ -3,19 +3,23 @@
 The channel between the vehicle and pedestrian ``k`` follows pedestrian ``k``'s
 zone at the moment the signal is sent. What is not delivered is dropped: the
 receiver sees the silent value (NONE, OFF, intention 0, no plan) and
-``channel_open`` tells it the level was closed.
+``channel_open`` tells it the level was closed. Each signal goes on the level its row of
+the signal table names: the built-in ones by the fields below, the rows a table adds by
+name in ``to_vehicle`` and ``to_pedestrians``.
 """
 
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from negotiation.actions import PedestrianSignals, VehicleSignals
+from negotiation.actions import NO_SIGNALS, PedestrianSignals, VehicleSignals
 from negotiation.levels.signals import Level
+from negotiation.levels.table import Role, Signal
 
 COOPERATION = int(Level.COOPERATION)
 STRATEGIC = int(Level.STRATEGIC)
@@ -35,6 +39,10 @@ class Delivery(NamedTuple):
         ehmi: ``(N,)`` the vehicle's eHMI state as each pedestrian received it.
         vehicle_decision: ``(N,)`` the vehicle's decision as each pedestrian received it.
         vehicle_plan_length: ``(N,)`` valid rows of the vehicle's plan as received.
+        to_vehicle: the pedestrians' added signals that reached the vehicle, by name:
+            ``(N,)`` or ``(N, *shape)``.
+        to_pedestrians: the vehicle's added signals as each pedestrian received them, by
+            name: ``(N,)`` or ``(N, *shape)``.
 
     """
 
@@ -46,6 +54,8 @@ class Delivery(NamedTuple):
     ehmi: NDArray[np.integer]
     vehicle_decision: NDArray[np.integer]
     vehicle_plan_length: NDArray[np.integer]
+    to_vehicle: Mapping[str, NDArray[Any]] = NO_SIGNALS
+    to_pedestrians: Mapping[str, NDArray[Any]] = NO_SIGNALS
 
 
 @functools.lru_cache(maxsize=256)
@@ -61,6 +71,7 @@ def deliver(
     zones: NDArray[np.int64],
     vehicle: VehicleSignals,
     pedestrians: PedestrianSignals,
+    added: Sequence[Signal] = (),
 ) -> Delivery:
     """Route one step's signals through the channels.
 
@@ -69,9 +80,14 @@ def deliver(
         zones: ``(N,)`` zones of the pedestrians when the signals were sent.
         vehicle: the vehicle's signals.
         pedestrians: the pedestrians' signals.
+        added: the rows a signal table adds to the built-in ones (both roles).
 
     """
     open_ = gating_table.take(zones, axis=0)  # take: a third of the cost of fancy indexing
+    if added:
+        to_vehicle, to_pedestrians = _gated(added, open_, vehicle, pedestrians)
+        return deliver(gating_table, zones, vehicle, pedestrians)._replace(
+            to_vehicle=to_vehicle, to_pedestrians=to_pedestrians)
     # every level open on every channel: everything is delivered (.all() without its wrapper)
     if np.logical_and.reduce(open_, axis=None):
         return Delivery(
@@ -98,3 +114,26 @@ def deliver(
         vehicle_decision=strategic * vehicle.decision,
         vehicle_plan_length=tactical * vehicle.plan_length,
     )
+
+
+def _gated(
+    rows: Sequence[Signal],
+    open_: NDArray[np.int8],
+    vehicle: VehicleSignals,
+    pedestrians: PedestrianSignals,
+) -> tuple[dict[str, NDArray[Any]], dict[str, NDArray[Any]]]:
+    """The added signals per channel: sent where their level is open, silent elsewhere."""
+    n = open_.shape[0]
+    to_vehicle: dict[str, NDArray[Any]] = {}
+    to_pedestrians: dict[str, NDArray[Any]] = {}
+    for row in rows:
+        if row.sender is Role.VEHICLE:
+            sent = np.asarray(vehicle.added[row.name])
+            value = np.broadcast_to(sent, (n, *sent.shape))
+            received = to_pedestrians
+        else:
+            value = pedestrians.added[row.name]
+            received = to_vehicle
+        is_open = open_[:, row.level].astype(bool).reshape((n,) + (1,) * (value.ndim - 1))
+        received[row.name] = np.where(is_open, value, np.asarray(row.silent, dtype=value.dtype))
+    return to_vehicle, to_pedestrians

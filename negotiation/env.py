@@ -2,15 +2,15 @@
 
 A step reads as a pipeline: check the actions, route the signals through the
 bus (gated by each pedestrian's zone), advance the dynamics, detect contact,
-update the metrics, record, observe.
+update the metrics, tell the step observers (the recorder is one), observe. The
+signals are the rows of a signal table (``negotiation.levels.table``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import logger, spaces
@@ -18,14 +18,16 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
 from negotiation.actions import (
+    BUILT_IN,
     VEHICLE,
-    PedestrianSignals,
-    VehicleSignals,
-    check_actions,
+    ActionCheck,
     pedestrian_name,
+    silent_signals,
 )
 from negotiation.bus import Delivery, deliver
+from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.metrics import EpisodeMetrics, MetricsTracker
+from negotiation.observers import StepObserver, StepRecord, StepRecorder
 from negotiation.render import HumanWindow, Image, RenderParams, SceneRenderer
 from negotiation.rewards import (
     DensePedestrianReward,
@@ -37,7 +39,7 @@ from negotiation.rewards import (
 )
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
-from negotiation.shield import PASS, REASON_NAMES, ShieldVerdict, apply_shield
+from negotiation.shield import REASON_NAMES, apply_shield
 from negotiation.spaces import (
     pedestrian_action_space,
     pedestrian_observation_space,
@@ -47,27 +49,11 @@ from negotiation.spaces import (
 )
 from negotiation.world import Contact, WorldState, contact, initial_world, world_step
 
-if TYPE_CHECKING:
-    from negotiation.recording import Recorder
-
 Observation = dict[str, Any]
 
 RENDER_MODES = ["human", "rgb_array"]
 
-
-@dataclass(frozen=True, slots=True)
-class StepRecord:
-    """What one step sent, delivered and moved: the recorder's input."""
-
-    scenario: Scenario
-    world: WorldState  # after the step
-    zones_at_send: NDArray[np.int64]  # (N,) zones that gated this step's signals
-    vehicle: VehicleSignals
-    pedestrians: PedestrianSignals
-    delivery: Delivery
-    ttc: NDArray[np.float64]  # (N,) [s] after the step
-    clearance: NDArray[np.float64]  # (N,) [m] after the step
-    shield: ShieldVerdict = PASS  # the safety shield's verdict on this step's command
+__all__ = ["RENDER_MODES", "Observation", "SharedSpaceEnv", "StepRecord"]
 
 
 def _frozen(array: NDArray[Any]) -> NDArray[Any]:
@@ -96,22 +82,28 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         scenario: Scenario | str = "crossing",
         *,
         n_pedestrians: int | None = None,
-        recorder: Recorder | None = None,
+        recorder: StepRecorder | None = None,
         render_mode: str | None = None,
         rewards: RewardSpec | str = "paper",
         render_params: RenderParams | None = None,
+        signals: SignalTable = SIGNALS,
+        observers: Sequence[StepObserver] = (),
     ) -> None:
         """Build the env.
 
         Args:
             scenario: a scenario or the name of a registered one.
             n_pedestrians: overrides the scenario's number of pedestrians.
-            recorder: where to stream the run (Rerun); ``None`` records nothing.
+            recorder: where to stream the run (Rerun); ``None`` records nothing. It is
+                one of the step observers (the last).
             render_mode: ``"rgb_array"`` (``render()`` returns a top-down image),
                 ``"human"`` (a window shows every step) or ``None`` (no rendering).
             rewards: a reward specification or the name of a registered one
                 (``"paper"``, ``"dense"``; see ``negotiation.rewards``).
             render_params: view and colours of the image (default ``RenderParams()``).
+            signals: the signal table (default the built-in ``SIGNALS``); a table with
+                more rows adds signals to the spaces, the bus and the recording.
+            observers: told of every reset and step, in order (``on_reset``, ``on_step``).
 
         """
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -127,20 +119,30 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 raise ValueError(f"n_pedestrians must be an integer >= 1, got {n_pedestrians!r}")
             scenario = dataclasses.replace(scenario, n_pedestrians=n_pedestrians)
         self.scenario = scenario
+        self.signals = signals
+        self._check = ActionCheck(scenario, signals)
+        # the rows beyond the built-in ones: gated and observed by name
+        self._added = tuple(row for row in signals.rows if row.name not in BUILT_IN[row.sender])
+        self._added_to_vehicle = tuple(row.name for row in self._added
+                                       if row.sender is Role.PEDESTRIAN)
+        self._added_to_pedestrians = tuple(row.name for row in self._added
+                                           if row.sender is Role.VEHICLE)
+        self._observers: tuple[StepObserver, ...] = tuple(observers)
+        self._recorder: StepRecorder | None = None
         self.recorder = recorder
         self.pedestrian_agents = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
         self.possible_agents = [VEHICLE, *self.pedestrian_agents]
         self.agents: list[str] = []
         # every agent its own space objects: seeding one must not re-seed another
         self._action_spaces: dict[str, spaces.Space[Any]] = {
-            VEHICLE: vehicle_action_space(scenario)
+            VEHICLE: vehicle_action_space(scenario, signals)
         }
         self._observation_spaces: dict[str, spaces.Space[Any]] = {
-            VEHICLE: vehicle_observation_space(scenario)
+            VEHICLE: vehicle_observation_space(scenario, signals)
         }
         for name in self.pedestrian_agents:
-            self._action_spaces[name] = pedestrian_action_space(scenario)
-            self._observation_spaces[name] = pedestrian_observation_space(scenario)
+            self._action_spaces[name] = pedestrian_action_space(scenario, signals)
+            self._observation_spaces[name] = pedestrian_observation_space(scenario, signals)
         self.state_space = state_space(scenario)
         self.render_mode = render_mode
         self.render_params = render_params or RenderParams()
@@ -206,17 +208,11 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         silent = deliver(
             self._gating_table,
             self._world.zones,
-            VehicleSignals(0.0, False, 0, 0, self._silent_plan, 0),
-            PedestrianSignals(
-                np.zeros((self.scenario.n_pedestrians, 2)),
-                np.zeros(self.scenario.n_pedestrians),
-                np.zeros(self.scenario.n_pedestrians, dtype=np.int64),
-                np.zeros((self.scenario.n_pedestrians, self.scenario.plan_horizon, 2)),
-                np.zeros(self.scenario.n_pedestrians, dtype=np.int64),
-            ),
+            *silent_signals(self.scenario, self.signals),
+            self._added,
         )
-        if self.recorder is not None:
-            self.recorder.log_scenario(self.scenario, self._world)
+        for observer in self._observers:
+            observer.on_reset(self.scenario, self._world)
         observations = self._observe(self._world, silent, self._silent_plan, False)
         if self._window is not None:
             self._window.show(self._draw())
@@ -244,13 +240,13 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             raise ValueError(
                 f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
             )
-        vehicle, pedestrians = check_actions(actions, self.scenario)
+        vehicle, pedestrians = self._check(actions)
         # the shield, for every controller, on what the vehicle saw
         vehicle, shield = apply_shield(vehicle, world, self.scenario, self._seen)
         if shield.overridden:
             self._tracker.count_shield(REASON_NAMES[shield.reason], shield.emergency)
 
-        delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians)
+        delivery = deliver(self._gating_table, world.zones, vehicle, pedestrians, self._added)
         sent_world = world
         sent_zones = world.zones
         world = world_step(
@@ -265,20 +261,21 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._world = world
         terminated = touch.collided or touch.passed
         truncated = not terminated and world.step >= self._max_steps
-        if self.recorder is not None:
-            self.recorder.log_step(
-                StepRecord(
-                    scenario=self.scenario,
-                    world=world,
-                    zones_at_send=sent_zones,
-                    vehicle=vehicle,
-                    pedestrians=pedestrians,
-                    delivery=delivery,
-                    ttc=touch.ttc,
-                    clearance=touch.clearance,
-                    shield=shield,
-                )
+        if self._observers:
+            record = StepRecord(
+                scenario=self.scenario,
+                world=world,
+                zones_at_send=sent_zones,
+                vehicle=vehicle,
+                pedestrians=pedestrians,
+                delivery=delivery,
+                ttc=touch.ttc,
+                clearance=touch.clearance,
+                shield=shield,
+                signals=self.signals,
             )
+            for observer in self._observers:
+                observer.on_step(record)
 
         agents = self.agents
         plan = vehicle.plan
@@ -336,6 +333,24 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         head = (world.time, vehicle.x, vehicle.speed, vehicle.acceleration)
         return np.concatenate((head, pedestrians.ravel()))
+
+    # -- observers ---------------------------------------------------------------------
+
+    @property
+    def recorder(self) -> StepRecorder | None:
+        """The recorder (Rerun), the last of the step observers; ``None``: none."""
+        return self._recorder
+
+    @recorder.setter
+    def recorder(self, recorder: StepRecorder | None) -> None:
+        others = tuple(o for o in self._observers if o is not self._recorder)
+        self._recorder = recorder
+        self._observers = others if recorder is None else (*others, recorder)
+
+    @property
+    def observers(self) -> tuple[StepObserver, ...]:
+        """Every step observer, in the order they are told (the recorder last)."""
+        return self._observers
 
     # -- views for scripts -------------------------------------------------------------
 
@@ -460,4 +475,16 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 "plan_length": tactical[k],
                 "emergency_brake": emergency,
             }
+        if self._added:
+            self._observe_added(observations, delivery)
         return observations
+
+    def _observe_added(self, observations: dict[str, Observation], delivery: Delivery) -> None:
+        """The added signals that reached each live agent, under their names."""
+        if VEHICLE in observations:
+            for name in self._added_to_vehicle:
+                observations[VEHICLE][name] = delivery.to_vehicle[name]
+        for k, agent in enumerate(self.pedestrian_agents):
+            if agent in observations:
+                for name in self._added_to_pedestrians:
+                    observations[agent][name] = delivery.to_pedestrians[name][k]

@@ -31,6 +31,8 @@ import rerun as rr
 
 from negotiation.actions import pedestrian_name
 from negotiation.levels.signals import Level
+from negotiation.levels.table import SIGNALS, SignalTable
+from negotiation.observers import StepRecord
 from negotiation.recording_columns import ColumnBuffer
 from negotiation.recording_layout import (
     LABEL_COLOUR,
@@ -43,11 +45,10 @@ from negotiation.recording_layout import (
     pedestrian_colour,
     vehicle_colour,
 )
-from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners, vehicle_names
+from negotiation.recording_tables import SERIES, Message, Owners, messages, vehicle_names
 from negotiation.zones import Zone
 
 if TYPE_CHECKING:
-    from negotiation.env import StepRecord
     from negotiation.scenarios.base import Scenario
     from negotiation.world import WorldState
 
@@ -91,7 +92,11 @@ def _status(open_: bool, zone: int) -> str:
 
 
 class Recorder:
-    """Logs the scenario once per episode and every step to a Rerun recording stream."""
+    """Logs the scenario once per episode and every step to a Rerun recording stream.
+
+    A step observer of the env (``on_reset``, ``on_step``); the level messages follow the
+    signal table of the steps it is given.
+    """
 
     def __init__(self, stream: rr.RecordingStream, params: RecorderParams | None = None) -> None:
         self.stream = stream
@@ -104,6 +109,8 @@ class Recorder:
         self._names: dict[int, dict[Owners, list[str]]] = {}  # per number of pedestrians
         self._delivery_key = b""
         self._statuses: dict[tuple[int, int], tuple[str, bool]] = {}
+        self._signals: SignalTable = SIGNALS
+        self._messages = messages(SIGNALS)
 
     @classmethod
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
@@ -197,6 +204,14 @@ class Recorder:
         self._buffer.add("series/belief", rr.Scalars, time, probabilities.size,
                          scalars=probabilities.reshape(-1))
 
+    def on_reset(self, scenario: Scenario, world: WorldState) -> None:
+        """A new episode: see :meth:`log_scenario`."""
+        self.log_scenario(scenario, world)
+
+    def on_step(self, record: StepRecord) -> None:
+        """One step: see :meth:`log_step`."""
+        self.log_step(record)
+
     def log_step(self, record: StepRecord) -> None:
         """One step: bodies, plans, every level's messages that changed, the series."""
         self._log_bodies(record.scenario, record.world, record)
@@ -277,7 +292,12 @@ class Recorder:
         names = self._names.get(n)
         if names is None:
             names = self._names[n] = {owners: owners.names(n) for owners in Owners}
-        for index, message in enumerate(MESSAGES):
+        if record.signals is not self._signals:  # another table: other messages
+            self._signals = record.signals
+            self._messages = messages(record.signals)
+            self._statuses.clear()
+            self._last_text.clear()
+        for index, message in enumerate(self._messages):
             for k, sender in enumerate(names[message.senders]):
                 content = message.content(record, k)
                 if content is None:

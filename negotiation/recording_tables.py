@@ -3,9 +3,10 @@
 A new series or a new message is one entry here. A series entry names its quantity (the
 entity ``series/<quantity>`` and a view of its own), its unit, whose values it holds (the
 vehicles, the pedestrians, or both) and, unless each owner's own colour is wanted, a colour.
-A message entry names its level, its senders and what a sender sent; the recorder adds the
-sender's name, to whom the message was delivered or where it was dropped, and logs it only
-when it changes.
+A message entry names its level, its senders and what a sender sent; the messages of the
+signals are derived from the signal table (each row says how its value reads), so a new
+signal needs no entry here. The recorder adds the sender's name, to whom the message was
+delivered or where it was dropped, and logs it only when it changes.
 """
 
 from __future__ import annotations
@@ -13,17 +14,16 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
 from negotiation.actions import VEHICLE, pedestrian_name
-from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
+from negotiation.levels.signals import Level
+from negotiation.levels.table import SIGNALS, Role, SignalTable
+from negotiation.observers import StepRecord
 from negotiation.recording_layout import Rgba, pedestrian_colour, vehicle_colour
 from negotiation.shield import REASON_NAMES
-
-if TYPE_CHECKING:
-    from negotiation.env import StepRecord
 
 T = TypeVar("T")  # what ``Owners`` selects: names or colours
 
@@ -113,40 +113,20 @@ class Message:
     alarm: Callable[[StepRecord, int], bool] | None = None
 
 
-_VEHICLE_DECISIONS = {VehicleDecision.NONE: "no decision", VehicleDecision.YIELD: "YIELD (I yield)",
-                      VehicleDecision.GO: "GO (I go)"}
-_PEDESTRIAN_DECISIONS = {PedestrianDecision.NONE: "no decision",
-                         PedestrianDecision.CROSS: "CROSS (I cross)",
-                         PedestrianDecision.WAIT: "WAIT (I wait)"}
+SENDERS = {Role.VEHICLE: Owners.VEHICLES, Role.PEDESTRIAN: Owners.PEDESTRIANS}
+"""The owners of each role's messages."""
 
 
-def _vehicle_plan(record: StepRecord, k: int) -> str:
-    length = record.vehicle.plan_length
-    if not length:
-        return "no plan"
-    return f"speed plan, {length} steps ({length * record.scenario.dt:.1f} s)"
-
-
-def _pedestrian_plan(record: StepRecord, k: int) -> str:
-    length = int(record.pedestrians.plan_length[k])
-    if not length:
-        return "no path"
-    return f"path, {length} points ({length * record.scenario.dt:.1f} s)"
-
-
-def _signed(value: float) -> str:
-    """``+0.3``, ``-1.2``; never ``-0.0``."""
-    return f"{round(float(value), 1) + 0.0:+.1f}"
-
-
-def _vehicle_motion(record: StepRecord, k: int) -> str:
-    brake = ", EMERGENCY BRAKE" if record.vehicle.emergency_brake else ""
-    return f"acceleration {_signed(record.vehicle.acceleration)} m/s²{brake}"
-
-
-def _pedestrian_motion(record: StepRecord, k: int) -> str:
-    vx, vy = record.pedestrians.velocity[k]
-    return f"velocity ({_signed(vx)}, {_signed(vy)}) m/s"
+def _sent_text(role: Role, level: Level) -> Callable[[StepRecord, int], str]:
+    """What sender ``k`` of ``role`` sent on ``level``, read through the record's signal table."""
+    def content(record: StepRecord, k: int) -> str:
+        if role is Role.VEHICLE:
+            value: Callable[[str], Any] = record.vehicle.value
+        else:
+            def value(name: str) -> Any:
+                return record.pedestrians.value(name, k)
+        return record.signals.text(role, level, value, record.scenario) or "nothing sent"
+    return content
 
 
 _SHIELD_REASONS = {"on_path": "a pedestrian is in the path band",
@@ -164,21 +144,25 @@ def _shield(record: StepRecord, k: int) -> str:
     return f"SAFETY SHIELD OVERRIDE: {brake}, {reason}"
 
 
-MESSAGES: tuple[Message, ...] = (
-    Message(Level.COOPERATION, Owners.VEHICLES,
-            lambda record, k: f"eHMI {Ehmi(record.vehicle.ehmi).name}"),
-    Message(Level.COOPERATION, Owners.PEDESTRIANS,
-            lambda record, k: f"intention {record.pedestrians.intention[k]:.2f}"),
-    Message(Level.STRATEGIC, Owners.VEHICLES,
-            lambda record, k: _VEHICLE_DECISIONS[VehicleDecision(record.vehicle.decision)]),
-    Message(Level.STRATEGIC, Owners.PEDESTRIANS,
-            lambda record, k: _PEDESTRIAN_DECISIONS[
-                PedestrianDecision(int(record.pedestrians.decision[k]))]),
-    Message(Level.TACTICAL, Owners.VEHICLES, _vehicle_plan),
-    Message(Level.TACTICAL, Owners.PEDESTRIANS, _pedestrian_plan),
-    Message(Level.OPERATIONAL, Owners.VEHICLES, _vehicle_motion),
-    Message(Level.OPERATIONAL, Owners.PEDESTRIANS, _pedestrian_motion),
-    Message(Level.OPERATIONAL, Owners.VEHICLES, _shield, gated=False,
-            alarm=lambda record, k: record.shield.overridden),
-)
-"""The recorded level messages, one line per sender, logged when the line changes."""
+SHIELD_MESSAGE = Message(Level.OPERATIONAL, Owners.VEHICLES, _shield, gated=False,
+                         alarm=lambda record, k: record.shield.overridden)
+"""The safety shield's note on the operational level (not a signal: nothing to deliver)."""
+
+
+def messages(signals: SignalTable) -> tuple[Message, ...]:
+    """The level messages of a signal table: per level, the vehicles' then the pedestrians'.
+
+    A message joins the texts of the rows its sender sends on that level; the shield's
+    note comes last.
+    """
+    sent = tuple(
+        Message(level, SENDERS[role], _sent_text(role, level))
+        for level in Level for role in Role
+        if any(row.reads is not None for row in signals.on_level(role, level))
+    )
+    return (*sent, SHIELD_MESSAGE)
+
+
+MESSAGES = messages(SIGNALS)
+"""The recorded level messages of the built-in signals, one line per sender, logged when the
+line changes."""

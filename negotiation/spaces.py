@@ -1,7 +1,9 @@
 """Action and observation spaces of the vehicle and the pedestrians.
 
 Every signal of every level is a field of the action, so learning agents can
-negotiate too; see ``negotiation.levels.signals`` for the vocabulary.
+negotiate too. The signal fields are the rows of a signal table
+(``negotiation.levels.table``): an action holds its sender's rows, an observation the
+other role's rows but the command (the vehicle's view stacked over the pedestrians).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
+from negotiation.levels.signals import Level
+from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.scenarios.base import Scenario
 from negotiation.zones import Zone
 
@@ -41,41 +44,41 @@ def _box(shape: tuple[int, ...], low: float = -UNBOUNDED, high: float = UNBOUNDE
     return spaces.Box(low=low, high=high, shape=shape, dtype=np.float64)
 
 
-def vehicle_action_space(scenario: Scenario) -> spaces.Dict:
-    """The vehicle's action: operational command plus its signals."""
-    v = scenario.vehicle
-    horizon = scenario.plan_horizon
-    return spaces.Dict(
-        {
-            "acceleration": _box((1,), v.min_acceleration, v.max_acceleration),  # [m/s^2]
-            "emergency_brake": spaces.Discrete(2),
-            "ehmi": spaces.Discrete(len(Ehmi)),
-            "decision": spaces.Discrete(len(VehicleDecision)),
-            "plan": _box((horizon, 2)),  # rows (x [m], v [m/s])
-            "plan_length": spaces.Discrete(horizon + 1),
-        }
-    )
+def stacked_space(space: spaces.Box | spaces.Discrete, n: int) -> spaces.Space[Any]:
+    """A signal's space stacked over ``n`` senders (how the vehicle sees the pedestrians').
+
+    One number gives ``(n,)``, a choice ``MultiDiscrete`` of ``n``, other Boxes ``(n, *shape)``.
+    """
+    if isinstance(space, spaces.Discrete):
+        return spaces.MultiDiscrete(np.full(n, int(space.n)))
+    if space.shape == (1,):
+        return _box((n,), float(space.low[0]), float(space.high[0]))
+    low = np.broadcast_to(space.low, (n, *space.shape))
+    high = np.broadcast_to(space.high, (n, *space.shape))
+    return spaces.Box(low=low, high=high, dtype=np.float64)
 
 
-def pedestrian_action_space(scenario: Scenario) -> spaces.Dict:
-    """A pedestrian's action: velocity plus its signals."""
-    v_max = scenario.pedestrian.max_speed
-    horizon = scenario.plan_horizon
-    return spaces.Dict(
-        {
-            "velocity": _box((2,), -v_max, v_max),  # [m/s]
-            "intention": _box((1,), 0.0, 1.0),  # I_ped [-]
-            "decision": spaces.Discrete(len(PedestrianDecision)),
-            "plan": _box((horizon, 2)),  # rows (x [m], y [m])
-            "plan_length": spaces.Discrete(horizon + 1),
-        }
-    )
+def _action_space(scenario: Scenario, signals: SignalTable, role: Role) -> spaces.Dict:
+    return spaces.Dict({row.name: row.space_of(scenario) for row in signals.of(role)})
 
 
-def vehicle_observation_space(scenario: Scenario) -> spaces.Dict:
+def vehicle_action_space(scenario: Scenario, signals: SignalTable = SIGNALS) -> spaces.Dict:
+    """The vehicle's action: operational command plus its signals (rows of ``signals``)."""
+    return _action_space(scenario, signals, Role.VEHICLE)
+
+
+def pedestrian_action_space(scenario: Scenario, signals: SignalTable = SIGNALS) -> spaces.Dict:
+    """A pedestrian's action: velocity plus its signals (rows of ``signals``)."""
+    return _action_space(scenario, signals, Role.PEDESTRIAN)
+
+
+def vehicle_observation_space(
+    scenario: Scenario, signals: SignalTable = SIGNALS
+) -> spaces.Dict:
     """What the vehicle observes: states, zones and the pedestrians' delivered signals."""
     n = scenario.n_pedestrians
-    horizon = scenario.plan_horizon
+    received = {row.name: stacked_space(row.space_of(scenario), n)
+                for row in signals.received(Role.VEHICLE)}
     return spaces.Dict(
         {
             "time": _box((1,), 0.0),  # [s]
@@ -83,18 +86,17 @@ def vehicle_observation_space(scenario: Scenario) -> spaces.Dict:
             "pedestrians": _box((n, 4)),  # x, y [m], vx, vy [m/s]
             "zones": spaces.MultiDiscrete(np.full(n, len(Zone))),
             "channel_open": spaces.MultiBinary((n, len(Level))),
-            "intention": _box((n,), 0.0, 1.0),
-            "decision": spaces.MultiDiscrete(np.full(n, len(PedestrianDecision))),
-            "plan": _box((n, horizon, 2)),
-            "plan_length": spaces.MultiDiscrete(np.full(n, horizon + 1)),
+            **received,
         }
     )
 
 
-def pedestrian_observation_space(scenario: Scenario) -> spaces.Dict:
+def pedestrian_observation_space(
+    scenario: Scenario, signals: SignalTable = SIGNALS
+) -> spaces.Dict:
     """What a pedestrian observes: itself, the others, and the vehicle's delivered signals."""
     n = scenario.n_pedestrians
-    horizon = scenario.plan_horizon
+    received = {row.name: row.space_of(scenario) for row in signals.received(Role.PEDESTRIAN)}
     return spaces.Dict(
         {
             "time": _box((1,), 0.0),  # [s]
@@ -107,11 +109,7 @@ def pedestrian_observation_space(scenario: Scenario) -> spaces.Dict:
             "pedestrians": _box((n, 4)),
             "zones": spaces.MultiDiscrete(np.full(n, len(Zone))),
             "channel_open": spaces.MultiBinary(len(Level)),
-            "ehmi": spaces.Discrete(len(Ehmi)),
-            "decision": spaces.Discrete(len(VehicleDecision)),
-            "plan": _box((horizon, 2)),
-            "plan_length": spaces.Discrete(horizon + 1),
-            "emergency_brake": spaces.Discrete(2),
+            **received,
         }
     )
 

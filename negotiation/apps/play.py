@@ -34,7 +34,8 @@ from negotiation.agents.registry import vehicle_factory
 from negotiation.agents.scripted import save_script
 from negotiation.apps.fig4 import Fig4Trace, plot_fig4
 from negotiation.env import Observation, SharedSpaceEnv, StepRecord
-from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
+from negotiation.levels.signals import Ehmi, Level, PedestrianDecision
+from negotiation.levels.table import Role
 from negotiation.recording import Recorder
 from negotiation.render import (
     EMERGENCY,
@@ -633,26 +634,22 @@ class PlayApp:
     def _signals(self, level: Level, last: StepRecord | None) -> tuple[str, str]:
         """What each side sends on ``level``: the vehicle's last step, the keys' current state."""
         keys = self.pedestrian
+        # the vehicle's side reads as in the recording (the rows of the signal table)
+        vehicle = (last.signals.text(Role.VEHICLE, level, last.vehicle.value, self.scenario)
+                   if last else "-")
         if level is Level.COOPERATION:
-            vehicle = f"eHMI {Ehmi(last.vehicle.ehmi).name}" if last else "-"
             return vehicle, f"intention {keys.intention:.2f}"
         if level is Level.STRATEGIC:
-            vehicle = VehicleDecision(last.vehicle.decision).name if last else "-"
             return vehicle, PedestrianDecision(keys.decision).name
         if level is Level.TACTICAL:
             if last is None:
                 return "-", "straight path"
             length = last.vehicle.plan_length
             received = int(last.delivery.vehicle_plan_length[0])
-            vehicle = (f"plan of {length} steps" if length else "no plan") + (
-                ", received" if received else (", not received" if length else ""))
+            vehicle += ", received" if received else (", not received" if length else "")
             return vehicle, f"straight path of {self.scenario.plan_horizon} steps"
         vx, vy = (float(c) for c in keys.velocity)
-        if last is None:
-            return "-", f"velocity ({vx:+.2f}, {vy:+.2f}) m/s"
-        brake = "  EMERGENCY BRAKE" if last.vehicle.emergency_brake else ""
-        return (f"acceleration {last.vehicle.acceleration:+.2f} m/s^2{brake}",
-                f"velocity ({vx:+.2f}, {vy:+.2f}) m/s")
+        return vehicle, f"velocity ({vx:+.2f}, {vy:+.2f}) m/s"
 
     def _draw_help(self) -> None:
         """The key map in two columns along the top (the far side of the road)."""
