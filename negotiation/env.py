@@ -3,16 +3,17 @@
 A step reads as a pipeline: check the actions, shield each vehicle's command, route the
 signals through the bus (one channel per (vehicle, pedestrian) pair, gated by the
 pedestrian's zone), advance the dynamics, detect contact per vehicle in its path frame,
-update the metrics, record, observe. Each vehicle observes itself and the pedestrians in
-its own path frame, so a controller written for today's crossing drives on any path.
+update the metrics, tell the step observers (the recorder is one), observe. Each vehicle
+observes itself and the pedestrians in its own path frame, so a controller written for
+today's crossing drives on any path. The signals are the rows of a signal table
+(``negotiation.levels.table``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import logger, spaces
@@ -20,15 +21,18 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 
 from negotiation.actions import (
-    PedestrianSignals,
+    BUILT_IN,
+    ActionCheck,
     VehicleSignals,
-    check_fleet_actions,
     pedestrian_name,
+    silent_signals,
     vehicle_names,
 )
 from negotiation.bus import Delivery, deliver
 from negotiation.dynamics import VehicleState
+from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.metrics import EpisodeMetrics, MetricsTracker, combined_metrics
+from negotiation.observers import StepObserver, StepRecord, StepRecorder
 from negotiation.paths import StraightPath, vehicle_poses
 from negotiation.render import HumanWindow, Image, RenderParams, SceneRenderer
 from negotiation.rewards import (
@@ -41,7 +45,7 @@ from negotiation.rewards import (
 )
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
-from negotiation.shield import PASS, REASON_NAMES, ShieldVerdict, apply_shield
+from negotiation.shield import REASON_NAMES, ShieldVerdict, apply_shield
 from negotiation.spaces import (
     pedestrian_action_space,
     pedestrian_observation_space,
@@ -49,36 +53,14 @@ from negotiation.spaces import (
     vehicle_action_space,
     vehicle_observation_space,
 )
-from negotiation.vehicles import fleet_pedestrian_space, fleet_vehicle_space
+from negotiation.vehicles import PER_VEHICLE, fleet_pedestrian_space, fleet_vehicle_space
 from negotiation.world import Contact, WorldState, combined, contacts, initial_world, world_step
-
-if TYPE_CHECKING:
-    from negotiation.recording import Recorder
 
 Observation = dict[str, Any]
 
 RENDER_MODES = ["human", "rgb_array"]
 
-
-@dataclass(frozen=True, slots=True)
-class StepRecord:
-    """What one step sent, delivered and moved: the recorder's input."""
-
-    scenario: Scenario
-    world: WorldState  # after the step
-    zones_at_send: NDArray[np.int64]  # (N,) zones that gated this step's signals
-    vehicle: VehicleSignals
-    pedestrians: PedestrianSignals
-    delivery: Delivery
-    ttc: NDArray[np.float64]  # (N,) [s] after the step, each pedestrian's least over vehicles
-    clearance: NDArray[np.float64]  # (N,) [m] after the step, the same
-    shield: ShieldVerdict = PASS  # the safety shield's verdict on this step's command
-    # every vehicle's signals, delivery, shield verdict and contact, in agent order (the
-    # single fields above are the first vehicle's)
-    vehicle_signals: tuple[VehicleSignals, ...] = ()
-    deliveries: tuple[Delivery, ...] = ()
-    shields: tuple[ShieldVerdict, ...] = ()
-    contacts: tuple[Contact, ...] = ()
+__all__ = ["RENDER_MODES", "Observation", "SharedSpaceEnv", "StepRecord"]
 
 
 def _frozen(array: NDArray[Any]) -> NDArray[Any]:
@@ -109,22 +91,28 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         scenario: Scenario | str = "crossing",
         *,
         n_pedestrians: int | None = None,
-        recorder: Recorder | None = None,
+        recorder: StepRecorder | None = None,
         render_mode: str | None = None,
         rewards: RewardSpec | str = "paper",
         render_params: RenderParams | None = None,
+        signals: SignalTable = SIGNALS,
+        observers: Sequence[StepObserver] = (),
     ) -> None:
         """Build the env.
 
         Args:
             scenario: a scenario or the name of a registered one.
             n_pedestrians: overrides the scenario's number of pedestrians.
-            recorder: where to stream the run (Rerun); ``None`` records nothing.
+            recorder: where to stream the run (Rerun); ``None`` records nothing. It is
+                one of the step observers (the last).
             render_mode: ``"rgb_array"`` (``render()`` returns a top-down image),
                 ``"human"`` (a window shows every step) or ``None`` (no rendering).
             rewards: a reward specification or the name of a registered one
                 (``"paper"``, ``"dense"``; see ``negotiation.rewards``).
             render_params: view and colours of the image (default ``RenderParams()``).
+            signals: the signal table (default the built-in ``SIGNALS``); a table with
+                more rows adds signals to the spaces, the bus and the recording.
+            observers: told of every reset and step, in order (``on_reset``, ``on_step``).
 
         """
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -140,6 +128,18 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 raise ValueError(f"n_pedestrians must be an integer >= 1, got {n_pedestrians!r}")
             scenario = dataclasses.replace(scenario, n_pedestrians=n_pedestrians)
         self.scenario = scenario
+        self.signals = signals
+        self._check = ActionCheck(scenario, signals)
+        # the rows beyond the built-in ones: gated and observed by name
+        self._added = tuple(row for row in signals.rows if row.name not in BUILT_IN[row.sender])
+        self._added_to_vehicle = tuple(row.name for row in self._added
+                                       if row.sender is Role.PEDESTRIAN)
+        self._added_to_pedestrians = tuple(row.name for row in self._added
+                                           if row.sender is Role.VEHICLE)
+        # the fields of a pedestrian's view that come per vehicle (several vehicles)
+        self._per_vehicle = (*PER_VEHICLE, *self._added_to_pedestrians)
+        self._observers: tuple[StepObserver, ...] = tuple(observers)
+        self._recorder: StepRecorder | None = None
         self.recorder = recorder
         self.vehicle_agents = list(vehicle_names(scenario.n_vehicles))
         self.pedestrian_agents = [pedestrian_name(k) for k in range(scenario.n_pedestrians)]
@@ -150,14 +150,14 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._action_spaces: dict[str, spaces.Space[Any]] = {}
         self._observation_spaces: dict[str, spaces.Space[Any]] = {}
         for name in self.vehicle_agents:
-            self._action_spaces[name] = vehicle_action_space(scenario)
-            single = vehicle_observation_space(scenario)
+            self._action_spaces[name] = vehicle_action_space(scenario, signals)
+            single = vehicle_observation_space(scenario, signals)
             self._observation_spaces[name] = single if m == 1 else fleet_vehicle_space(single, m)
         for name in self.pedestrian_agents:
-            self._action_spaces[name] = pedestrian_action_space(scenario)
-            single = pedestrian_observation_space(scenario)
+            self._action_spaces[name] = pedestrian_action_space(scenario, signals)
+            single = pedestrian_observation_space(scenario, signals)
             self._observation_spaces[name] = (
-                single if m == 1 else fleet_pedestrian_space(single, m)
+                single if m == 1 else fleet_pedestrian_space(single, m, self._per_vehicle)
             )
         self.state_space = state_space(scenario)
         self.render_mode = render_mode
@@ -233,17 +233,11 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         silent = deliver(
             self._gating_table,
             self._world.zones,
-            VehicleSignals(0.0, False, 0, 0, self._silent_plan, 0),
-            PedestrianSignals(
-                np.zeros((self.scenario.n_pedestrians, 2)),
-                np.zeros(self.scenario.n_pedestrians),
-                np.zeros(self.scenario.n_pedestrians, dtype=np.int64),
-                np.zeros((self.scenario.n_pedestrians, self.scenario.plan_horizon, 2)),
-                np.zeros(self.scenario.n_pedestrians, dtype=np.int64),
-            ),
+            *silent_signals(self.scenario, self.signals),
+            self._added,
         )
-        if self.recorder is not None:
-            self.recorder.log_scenario(self.scenario, self._world)
+        for observer in self._observers:
+            observer.on_reset(self.scenario, self._world)
         observations = self._observe(
             self._world, (silent,) * m, (self._silent_plan,) * m, (False,) * m
         )
@@ -273,11 +267,11 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             raise ValueError(
                 f"actions name agents that are not live: {unknown}; live agents: {self.agents}"
             )
-        sent, pedestrians = check_fleet_actions(actions, self.scenario)
+        sent, pedestrians = self._check.every_vehicle(actions)
         # the shield, for every controller, on what its vehicle saw
         vehicles, shields = self._shield(world, sent)
         deliveries = tuple(
-            deliver(self._gating_table, world.zones, vehicle, pedestrians)
+            deliver(self._gating_table, world.zones, vehicle, pedestrians, self._added)
             for vehicle in vehicles
         )
         sent_world = world
@@ -295,24 +289,25 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._world = world
         terminated = touch.collided or None not in self._passed_at
         truncated = not terminated and world.step >= self._max_steps
-        if self.recorder is not None:
-            self.recorder.log_step(
-                StepRecord(
-                    scenario=self.scenario,
-                    world=world,
-                    zones_at_send=sent_zones,
-                    vehicle=vehicles[0],
-                    pedestrians=pedestrians,
-                    delivery=deliveries[0],
-                    ttc=touch.ttc,
-                    clearance=touch.clearance,
-                    shield=shields[0],
-                    vehicle_signals=vehicles,
-                    deliveries=deliveries,
-                    shields=shields,
-                    contacts=per_vehicle,
-                )
+        if self._observers:
+            record = StepRecord(
+                scenario=self.scenario,
+                world=world,
+                zones_at_send=sent_zones,
+                vehicle=vehicles[0],
+                pedestrians=pedestrians,
+                delivery=deliveries[0],
+                ttc=touch.ttc,
+                clearance=touch.clearance,
+                shield=shields[0],
+                signals=self.signals,
+                vehicle_signals=vehicles,
+                deliveries=deliveries,
+                shields=shields,
+                contacts=per_vehicle,
             )
+            for observer in self._observers:
+                observer.on_step(record)
 
         agents = self.agents
         plans = tuple(vehicle.plan for vehicle in vehicles)
@@ -377,6 +372,24 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             (world.positions, world.velocities, world.zones, self._persona_table)
         )
         return np.concatenate(((world.time,), world.vehicles.ravel(), pedestrians.ravel()))
+
+    # -- observers ---------------------------------------------------------------------
+
+    @property
+    def recorder(self) -> StepRecorder | None:
+        """The recorder (Rerun), the last of the step observers; ``None``: none."""
+        return self._recorder
+
+    @recorder.setter
+    def recorder(self, recorder: StepRecorder | None) -> None:
+        others = tuple(o for o in self._observers if o is not self._recorder)
+        self._recorder = recorder
+        self._observers = others if recorder is None else (*others, recorder)
+
+    @property
+    def observers(self) -> tuple[StepObserver, ...]:
+        """Every step observer, in the order they are told (the recorder last)."""
+        return self._observers
 
     # -- views for scripts -------------------------------------------------------------
 
@@ -554,6 +567,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 observations, time, states, zones, poses, deliveries, vehicle_plans,
                 emergency_brakes,
             )
+            if self._added:
+                self._observe_added(observations, deliveries)
             return observations
         delivery = deliveries[0]
         vehicle_state = clock[1:]
@@ -583,7 +598,29 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 "plan_length": tactical[k],
                 "emergency_brake": emergency,
             }
+        if self._added:
+            self._observe_added(observations, deliveries)
         return observations
+
+    def _observe_added(
+        self, observations: dict[str, Observation], deliveries: tuple[Delivery, ...]
+    ) -> None:
+        """The added signals that reached each live agent, under their names.
+
+        With several vehicles a pedestrian receives each vehicle's, stacked over vehicles.
+        """
+        for vehicle, delivery in zip(self.vehicle_agents, deliveries, strict=True):
+            if vehicle in observations:
+                for name in self._added_to_vehicle:
+                    observations[vehicle][name] = delivery.to_vehicle[name]
+        several = len(deliveries) > 1
+        for k, agent in enumerate(self.pedestrian_agents):
+            if agent in observations:
+                for name in self._added_to_pedestrians:
+                    observations[agent][name] = (
+                        np.stack([delivery.to_pedestrians[name][k] for delivery in deliveries])
+                        if several else deliveries[0].to_pedestrians[name][k]
+                    )
 
     def _observe_pedestrians_of_fleet(
         self,
