@@ -52,8 +52,12 @@ def vehicle_action(
     decision: VehicleDecision = VehicleDecision.NONE,
     plan: ArrayLike | None = None,
     horizon: int,
+    **added: Any,
 ) -> Action:
-    """A vehicle action: acceleration [m/s^2] and signals; ``plan`` rows are (x [m], v [m/s])."""
+    """A vehicle action: acceleration [m/s^2] and signals; ``plan`` rows are (x [m], v [m/s]).
+
+    ``added``: values of the signals a signal table adds, by name (the env checks them).
+    """
     rows, length = _plan_rows(plan, horizon)
     return {
         "acceleration": np.array([acceleration], dtype=np.float64),
@@ -62,6 +66,7 @@ def vehicle_action(
         "decision": int(decision),
         "plan": rows,
         "plan_length": length,
+        **added,
     }
 
 
@@ -72,8 +77,12 @@ def pedestrian_action(
     decision: PedestrianDecision = PedestrianDecision.NONE,
     plan: ArrayLike | None = None,
     horizon: int,
+    **added: Any,
 ) -> Action:
-    """A pedestrian action: velocity (vx, vy) [m/s] and signals; ``plan`` rows are (x, y) [m]."""
+    """A pedestrian action: velocity (vx, vy) [m/s] and signals; ``plan`` rows are (x, y) [m].
+
+    ``added``: values of the signals a signal table adds, by name (the env checks them).
+    """
     rows, length = _plan_rows(plan, horizon)
     return {
         "velocity": np.asarray(velocity, dtype=np.float64).reshape(2),
@@ -81,6 +90,7 @@ def pedestrian_action(
         "decision": int(decision),
         "plan": rows,
         "plan_length": length,
+        **added,
     }
 
 
