@@ -38,14 +38,18 @@ from negotiation.actions import VEHICLE
 from negotiation.agents.protocol import Agent
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
+from negotiation.levels.signals import Level
+from negotiation.levels.table import SIGNALS, Role
 from negotiation.render import Image
 from negotiation.rewards import RewardSpec
 from negotiation.scenarios import Scenario
 
 OUT_OF_BOX = ("raise", "clip")
 
-OPERATIONAL_FIELDS = frozenset({"acceleration", "velocity"})
-PLAN_FIELDS = frozenset({"plan", "plan_length"})
+OPERATIONAL_FIELDS = frozenset(SIGNALS.command(role) for role in Role)
+"""The commands of the signal table: the flat view's only fields without signals."""
+PLAN_FIELDS = frozenset(row.name for row in SIGNALS.rows if row.level is Level.TACTICAL)
+"""The tactical plan's fields, never in the flat view."""
 
 FlatVector = NDArray[np.float64]
 
