@@ -115,7 +115,8 @@ def pedestrian_observation_space(
 
 
 STATE_HEAD = ("time", "vehicle_x", "vehicle_speed", "vehicle_acceleration")
-"""The first entries of the global state; then one row of ``STATE_ROW`` per pedestrian."""
+"""The first entries of the global state (the vehicle triple once per vehicle); then one
+row of ``STATE_ROW`` per pedestrian."""
 STATE_ROW = (
     "x", "y", "vx", "vy", "zone", "desired_speed", "intention", "crossing_intent",
     "goal_x", "goal_y", "constant_speed",
@@ -131,8 +132,9 @@ def state_space(scenario: Scenario) -> spaces.Box:
     """
     v = scenario.vehicle
     n = scenario.n_pedestrians
-    head_low = [0.0, -UNBOUNDED, v.min_speed, -UNBOUNDED]
-    head_high = [UNBOUNDED, UNBOUNDED, v.max_speed, UNBOUNDED]
+    m = scenario.n_vehicles  # a (s, speed, acceleration) triple per vehicle after the time
+    head_low = [0.0] + [-UNBOUNDED, v.min_speed, -UNBOUNDED] * m
+    head_high = [UNBOUNDED] + [UNBOUNDED, v.max_speed, UNBOUNDED] * m
     v_max = scenario.pedestrian.max_speed
     row_low = [-UNBOUNDED] * 4 + [0.0, 0.0, 0.0, 0.0, -UNBOUNDED, -UNBOUNDED, 0.0]
     row_high = [UNBOUNDED] * 4 + [len(Zone) - 1, v_max, 1.0, 1.0, UNBOUNDED, UNBOUNDED, 1.0]
