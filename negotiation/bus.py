@@ -1,11 +1,12 @@
 """The signal bus: delivers each signal only while its level is open on the channel.
 
-The channel between the vehicle and pedestrian ``k`` follows pedestrian ``k``'s
-zone at the moment the signal is sent. What is not delivered is dropped: the
-receiver sees the silent value (NONE, OFF, intention 0, no plan) and
-``channel_open`` tells it the level was closed. Each signal goes on the level its row of
-the signal table names: the built-in ones by the fields below, the rows a table adds by
-name in ``to_vehicle`` and ``to_pedestrians``.
+There is one channel per (vehicle, pedestrian) pair; the channel between vehicle ``m``
+and pedestrian ``k`` follows pedestrian ``k``'s zone at the moment the signal is sent
+(``deliver_each``: one ``Delivery`` per vehicle, over its channels to every pedestrian).
+What is not delivered is dropped: the receiver sees the silent value (NONE, OFF,
+intention 0, no plan) and ``channel_open`` tells it the level was closed. Each signal goes
+on the level its row of the signal table names: the built-in ones by the fields below, the
+rows a table adds by name in ``to_vehicle`` and ``to_pedestrians``.
 """
 
 from __future__ import annotations
@@ -113,6 +114,23 @@ def deliver(
         ehmi=cooperation * vehicle.ehmi,
         vehicle_decision=strategic * vehicle.decision,
         vehicle_plan_length=tactical * vehicle.plan_length,
+    )
+
+
+def deliver_each(
+    gating_table: NDArray[np.int8],
+    zones: NDArray[np.int64],
+    vehicles: Sequence[VehicleSignals],
+    pedestrians: PedestrianSignals,
+    added: Sequence[Signal] = (),
+) -> tuple[Delivery, ...]:
+    """Route one step's signals of every vehicle: one ``Delivery`` per vehicle, in order.
+
+    Delivery ``m`` holds the channels between vehicle ``m`` and each pedestrian: what
+    reached vehicle ``m`` and what each pedestrian received from it (see ``deliver``).
+    """
+    return tuple(
+        deliver(gating_table, zones, vehicle, pedestrians, added) for vehicle in vehicles
     )
 
 

@@ -28,7 +28,7 @@ from negotiation.actions import (
     silent_signals,
     vehicle_names,
 )
-from negotiation.bus import Delivery, deliver
+from negotiation.bus import Delivery, deliver, deliver_each
 from negotiation.dynamics import VehicleState
 from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.metrics import EpisodeMetrics, MetricsTracker, combined_metrics
@@ -270,9 +270,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         sent, pedestrians = self._check.every_vehicle(actions)
         # the shield, for every controller, on what its vehicle saw
         vehicles, shields = self._shield(world, sent)
-        deliveries = tuple(
-            deliver(self._gating_table, world.zones, vehicle, pedestrians, self._added)
-            for vehicle in vehicles
+        deliveries = deliver_each(
+            self._gating_table, world.zones, vehicles, pedestrians, self._added
         )
         sent_world = world
         sent_zones = world.zones
