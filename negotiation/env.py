@@ -31,9 +31,8 @@ from negotiation.actions import (
 from negotiation.bus import Delivery, deliver, deliver_each
 from negotiation.dynamics import VehicleState
 from negotiation.levels.table import SIGNALS, Role, SignalTable
-from negotiation.metrics import EpisodeMetrics, MetricsTracker, combined_metrics
+from negotiation.metrics import EpisodeMetrics, FleetTracker
 from negotiation.observers import StepObserver, StepRecord, StepRecorder
-from negotiation.paths import StraightPath, vehicle_poses
 from negotiation.render import HumanWindow, Image, RenderParams, SceneRenderer
 from negotiation.rewards import (
     DensePedestrianReward,
@@ -54,9 +53,8 @@ from negotiation.spaces import (
     vehicle_observation_space,
 )
 from negotiation.vehicles import PER_VEHICLE, fleet_pedestrian_space, fleet_vehicle_space
+from negotiation.views import Observation, Views
 from negotiation.world import Contact, WorldState, combined, contacts, initial_world, world_step
-
-Observation = dict[str, Any]
 
 RENDER_MODES = ["human", "rgb_array"]
 
@@ -172,6 +170,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._shown_emergencies: tuple[bool, ...] = (False,) * m
         self._gating_table = _frozen(scenario.gating.table)
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
+        self._views = Views(scenario, self.vehicle_agents, self.pedestrian_agents,
+                            self._added_to_vehicle, self._added_to_pedestrians)
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
         self._rng = np.random.default_rng()
         # per vehicle, (N, 4) the pedestrians' (s, d, v_s, v_d) in its path frame as it last
@@ -181,9 +181,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._initial: InitialState | None = None
         self._metrics: EpisodeMetrics | None = None
         self._vehicle_metrics: dict[str, EpisodeMetrics] | None = None
-        self._trackers: list[MetricsTracker] = []
-        self._passed_at: list[float | None] = []  # [s] when each vehicle passed everybody
-        self._collided: list[bool] = []
+        self._tracker = FleetTracker(self.vehicle_agents, scenario.scoring)
 
     # -- PettingZoo API -------------------------------------------------------------------
 
@@ -205,9 +203,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._initial = initial
         self._world = initial_world(initial, self.scenario)
         m = self.scenario.n_vehicles
-        self._trackers = [MetricsTracker(self.scenario.scoring) for _ in range(m)]
-        self._passed_at = [None] * m
-        self._collided = [False] * m
+        self._tracker = FleetTracker(self.vehicle_agents, self.scenario.scoring)
         self._seen = [np.zeros((self.scenario.n_pedestrians, 4))] * m  # set by _observe
         self._metrics = None
         self._vehicle_metrics = None
@@ -230,6 +226,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             for k in range(self.scenario.n_pedestrians)
         ]
         self._persona_table = np.stack(self._personas)
+        self._views.personas = self._personas
         silent = deliver(
             self._gating_table,
             self._world.zones,
@@ -284,9 +281,13 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         per_vehicle = contacts(world, self.scenario)
         touch = combined(per_vehicle)
-        self._track(world, per_vehicle)
+        self._tracker.update(
+            world.time, world.vehicles[:, 2].tolist(),
+            [each.soonest for each in per_vehicle], [each.closest for each in per_vehicle],
+            [each.collided for each in per_vehicle], [each.passed for each in per_vehicle],
+        )
         self._world = world
-        terminated = touch.collided or None not in self._passed_at
+        terminated = touch.collided or self._tracker.all_passed
         truncated = not terminated and world.step >= self._max_steps
         if self._observers:
             record = StepRecord(
@@ -327,7 +328,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             if self._window is not None:
                 self._window.show(self._draw())
         if terminated or truncated:
-            self._metrics, self._vehicle_metrics = self._finish(world, truncated)
+            self._metrics, self._vehicle_metrics = self._tracker.result(world.time, truncated)
             if not isinstance(self.rewards.vehicle, DenseVehicleReward):
                 for name, metrics in self._vehicle_metrics.items():
                     rewards[name] = metrics.j_overall
@@ -447,21 +448,12 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 signals, VehicleState(x, speed, acceleration), self._seen[m], self.scenario
             )
             if shield.overridden:
-                self._trackers[m].count_shield(REASON_NAMES[shield.reason], shield.emergency)
+                self._tracker.trackers[m].count_shield(
+                    REASON_NAMES[shield.reason], shield.emergency
+                )
             vehicles.append(vehicle)
             shields.append(shield)
         return tuple(vehicles), tuple(shields)
-
-    def _track(self, world: WorldState, per_vehicle: tuple[Contact, ...]) -> None:
-        """Fold the step into each vehicle's metrics until it has passed everybody."""
-        accelerations = world.vehicles[:, 2].tolist()
-        for m, touch in enumerate(per_vehicle):
-            self._collided[m] = self._collided[m] or touch.collided
-            if self._passed_at[m] is not None:
-                continue  # its part of the episode is over
-            self._trackers[m].update(touch.soonest, accelerations[m], touch.closest)
-            if touch.passed:
-                self._passed_at[m] = world.time
 
     def _dense_rewards(
         self, before: WorldState, after: WorldState, touch: Contact,
@@ -481,29 +473,6 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             rewards.update(zip(self.pedestrian_agents, values.tolist(), strict=True))
         return rewards
 
-    def _finish(
-        self, world: WorldState, truncated: bool
-    ) -> tuple[EpisodeMetrics, dict[str, EpisodeMetrics]]:
-        """The episode's metrics and each vehicle's (its part ends when it has passed)."""
-        each = {
-            name: tracker.result(
-                total_time=world.time if passed_at is None else passed_at,
-                collided=collided,
-                passed=passed_at is not None,
-                truncated=truncated and passed_at is None,
-            )
-            for name, tracker, passed_at, collided in zip(
-                self.vehicle_agents, self._trackers, self._passed_at, self._collided,
-                strict=True,
-            )
-        }
-        if len(each) == 1:
-            return next(iter(each.values())), each
-        metrics = combined_metrics(
-            list(each.values()), world.time, truncated, self.scenario.scoring
-        )
-        return metrics, each
-
     def _sensed(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         """The pedestrian states as the vehicle's sensors see them (scenario noise)."""
         noise = self.scenario.observation_noise
@@ -521,158 +490,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         vehicle_plans: tuple[NDArray[np.float64], ...],
         emergency_brakes: tuple[bool, ...],
     ) -> dict[str, Observation]:
-        # time and every vehicle's state as views of one read-only array (one allocation)
-        clock = np.concatenate(((world.time,), world.vehicles.ravel()))
-        clock.flags.writeable = False
-        time = clock[:1]
-        states = np.concatenate((world.positions, world.velocities), axis=1)
-        states.flags.writeable = False
-        zones = world.zones.copy()
-        zones.flags.writeable = False
-        for delivery in deliveries:
-            delivery.channel_open.flags.writeable = False
-        observations: dict[str, Observation] = {}
-        live = set(self.agents)
-        several = len(deliveries) > 1
-        poses = vehicle_poses(world.vehicles, self.scenario.paths) if several else None
-        if poses is not None:
-            poses.flags.writeable = False
-        for m, name in enumerate(self.vehicle_agents):
-            if name not in live:
-                continue
-            path = self.scenario.paths[m]
-            delivery = deliveries[m]
-            local = path.local_states(states)
-            local.flags.writeable = False
-            self._seen[m] = self._sensed(local)
-            observation = {
-                "time": time,
-                "vehicle": clock[1 + 3 * m : 4 + 3 * m],
-                "pedestrians": self._seen[m],
-                "zones": zones,
-                "channel_open": delivery.channel_open,
-                "intention": delivery.intention,
-                "decision": delivery.pedestrian_decision,
-                "plan": (delivery.pedestrian_plan if path.is_identity
-                         else local_plans(path, delivery)),
-                "plan_length": delivery.pedestrian_plan_length,
-            }
-            if poses is not None:
-                observation["vehicles"] = poses
-            observations[name] = observation
-        if several:
-            assert poses is not None
-            self._observe_pedestrians_of_fleet(
-                observations, time, states, zones, poses, deliveries, vehicle_plans,
-                emergency_brakes,
-            )
-            if self._added:
-                self._observe_added(observations, deliveries)
-            return observations
-        delivery = deliveries[0]
-        vehicle_state = clock[1:]
-        vehicle_plan = vehicle_plans[0]
-        channel_open = delivery.channel_open
-        emergency = int(emergency_brakes[0])
-        # per-pedestrian scalars as Python ints in one call each, not one index per pedestrian
-        zone_codes = zones.tolist()
-        ehmi = delivery.ehmi.tolist()
-        decisions = delivery.vehicle_decision.tolist()
-        tactical = delivery.vehicle_plan_length.tolist()
-        for k, name in enumerate(self.pedestrian_agents):
-            if name not in live:
-                continue
-            observations[name] = {
-                "time": time,
-                "self": states[k],
-                "persona": self._personas[k],
-                "zone": zone_codes[k],
-                "vehicle": vehicle_state,
-                "pedestrians": states,
-                "zones": zones,
-                "channel_open": channel_open[k],
-                "ehmi": ehmi[k],
-                "decision": decisions[k],
-                "plan": vehicle_plan if tactical[k] else self._silent_plan,
-                "plan_length": tactical[k],
-                "emergency_brake": emergency,
-            }
-        if self._added:
-            self._observe_added(observations, deliveries)
+        observations, seen = self._views.observe(
+            world, deliveries, vehicle_plans, emergency_brakes, self.agents, self._sensed
+        )
+        for m, states in seen.items():
+            self._seen[m] = states
         return observations
-
-    def _observe_added(
-        self, observations: dict[str, Observation], deliveries: tuple[Delivery, ...]
-    ) -> None:
-        """The added signals that reached each live agent, under their names.
-
-        With several vehicles a pedestrian receives each vehicle's, stacked over vehicles.
-        """
-        for vehicle, delivery in zip(self.vehicle_agents, deliveries, strict=True):
-            if vehicle in observations:
-                for name in self._added_to_vehicle:
-                    observations[vehicle][name] = delivery.to_vehicle[name]
-        several = len(deliveries) > 1
-        for k, agent in enumerate(self.pedestrian_agents):
-            if agent in observations:
-                for name in self._added_to_pedestrians:
-                    observations[agent][name] = (
-                        np.stack([delivery.to_pedestrians[name][k] for delivery in deliveries])
-                        if several else deliveries[0].to_pedestrians[name][k]
-                    )
-
-    def _observe_pedestrians_of_fleet(
-        self,
-        observations: dict[str, Observation],
-        time: NDArray[np.float64],
-        states: NDArray[np.float64],
-        zones: NDArray[np.int64],
-        poses: NDArray[np.float64],
-        deliveries: tuple[Delivery, ...],
-        vehicle_plans: tuple[NDArray[np.float64], ...],
-        emergency_brakes: tuple[bool, ...],
-    ) -> None:
-        """The pedestrians' views with several vehicles: one entry per vehicle's channel."""
-        channel_open = np.stack([delivery.channel_open for delivery in deliveries])  # (M, N, 4)
-        ehmi = np.stack([delivery.ehmi for delivery in deliveries])  # (M, N)
-        decisions = np.stack([delivery.vehicle_decision for delivery in deliveries])
-        tactical = np.stack([delivery.vehicle_plan_length for delivery in deliveries])
-        plans = np.stack(vehicle_plans)  # (M, H, 2)
-        emergency = np.array(emergency_brakes, dtype=np.int64)
-        for array in (channel_open, ehmi, decisions, tactical, emergency):
-            array.flags.writeable = False
-        zone_codes = zones.tolist()
-        live = set(self.agents)
-        for k, name in enumerate(self.pedestrian_agents):
-            if name not in live:
-                continue
-            received = np.where(tactical[:, k, None, None] > 0, plans, 0.0)
-            received.flags.writeable = False
-            observations[name] = {
-                "time": time,
-                "self": states[k],
-                "persona": self._personas[k],
-                "zone": zone_codes[k],
-                "vehicles": poses,
-                "pedestrians": states,
-                "zones": zones,
-                "channel_open": channel_open[:, k],
-                "ehmi": ehmi[:, k],
-                "decision": decisions[:, k],
-                "plan": received,
-                "plan_length": tactical[:, k],
-                "emergency_brake": emergency,
-            }
-
-
-def local_plans(path: StraightPath, delivery: Delivery) -> NDArray[np.float64]:
-    """``(N, H, 2)`` the pedestrians' delivered plans as rows ``(s, d)`` in ``path``'s frame.
-
-    Rows past each plan's length stay 0, as in the world frame.
-    """
-    plans = delivery.pedestrian_plan
-    horizon = plans.shape[1]
-    valid = np.arange(horizon)[None, :] < delivery.pedestrian_plan_length[:, None]
-    local = np.where(valid[:, :, None], path.local_coordinates(plans), 0.0)
-    local.flags.writeable = False
-    return local

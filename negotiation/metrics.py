@@ -242,3 +242,60 @@ def combined_metrics(
         shield_emergencies=sum(each.shield_emergencies for each in vehicles),
         shield_reasons=reasons,
     )
+
+
+class FleetTracker:
+    """Each vehicle's ``MetricsTracker``; a vehicle's part of the episode ends when it passed.
+
+    A vehicle's kinematic metrics (TTC, clearance, acceleration) stop counting on the
+    step it has passed every pedestrian (its ``total_time``); a later collision still counts.
+    """
+
+    def __init__(self, names: Sequence[str], params: ScoreParams) -> None:
+        """One tracker per vehicle agent name, in order."""
+        self.params = params
+        self.names = tuple(names)
+        self.trackers = [MetricsTracker(params) for _ in self.names]
+        self.passed_at: list[float | None] = [None] * len(self.names)  # [s]
+        self.collided = [False] * len(self.names)
+
+    @property
+    def all_passed(self) -> bool:
+        """Every vehicle has passed every pedestrian (at some step)."""
+        return None not in self.passed_at
+
+    def update(
+        self, time: float, accelerations: Sequence[float], soonest: Sequence[float],
+        closest: Sequence[float], collided: Sequence[bool], passed: Sequence[bool],
+    ) -> None:
+        """Fold one step in: per vehicle, its acceleration [m/s^2] and contact verdicts.
+
+        ``soonest`` [s] and ``closest`` [m] are each vehicle's smallest TTC and gap; ``time``
+        [s] is the time after the step.
+        """
+        for m, tracker in enumerate(self.trackers):
+            self.collided[m] = self.collided[m] or collided[m]
+            if self.passed_at[m] is not None:
+                continue  # its part of the episode is over
+            tracker.update(soonest[m], accelerations[m], closest[m])
+            if passed[m]:
+                self.passed_at[m] = time
+
+    def result(
+        self, total_time: float, truncated: bool
+    ) -> tuple[EpisodeMetrics, dict[str, EpisodeMetrics]]:
+        """The episode's metrics (``combined_metrics``; one vehicle: its own) and each's."""
+        each = {
+            name: tracker.result(
+                total_time=total_time if passed_at is None else passed_at,
+                collided=collided,
+                passed=passed_at is not None,
+                truncated=truncated and passed_at is None,
+            )
+            for name, tracker, passed_at, collided in zip(
+                self.names, self.trackers, self.passed_at, self.collided, strict=True
+            )
+        }
+        if len(each) == 1:
+            return next(iter(each.values())), each
+        return combined_metrics(list(each.values()), total_time, truncated, self.params), each

@@ -62,43 +62,35 @@ class StraightPath:
         return self.origin == (0.0, 0.0) and self.direction == (1.0, 0.0)
 
     def local_coordinates(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``(K, 2)`` world points [m] as ``(s, d)`` [m]: along the path, and to its left."""
+        """``(K, 2)`` world points [m] as ``(s, d)`` [m]: along the path, and to its left.
+
+        On an identity path the input itself is returned (no copy).
+        """
         if self.is_identity:
             return points
         c, s = self.direction
-        x = points[..., 0] - self.origin[0]
-        y = points[..., 1] - self.origin[1]
-        return np.stack((c * x + s * y, c * y - s * x), axis=-1)
+        return _rotated(points - self.origin, c, -s)
 
     def local_velocities(self, velocities: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(K, 2)`` world velocities [m/s] as ``(v_s, v_d)`` [m/s]."""
         if self.is_identity:
             return velocities
         c, s = self.direction
-        vx = velocities[..., 0]
-        vy = velocities[..., 1]
-        return np.stack((c * vx + s * vy, c * vy - s * vx), axis=-1)
+        return _rotated(velocities, c, -s)
 
     def world_coordinates(self, local: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(K, 2)`` local points ``(s, d)`` [m] as world points [m]."""
         if self.is_identity:
             return local
         c, s = self.direction
-        along = local[..., 0]
-        left = local[..., 1]
-        return np.stack(
-            (self.origin[0] + c * along - s * left, self.origin[1] + s * along + c * left),
-            axis=-1,
-        )
+        return _rotated(local, c, s) + self.origin
 
     def world_velocities(self, local: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(K, 2)`` local velocities ``(v_s, v_d)`` [m/s] as world velocities [m/s]."""
         if self.is_identity:
             return local
         c, s = self.direction
-        along = local[..., 0]
-        left = local[..., 1]
-        return np.stack((c * along - s * left, s * along + c * left), axis=-1)
+        return _rotated(local, c, s)
 
     def position(self, s: float) -> tuple[float, float]:
         """World point [m] at arc length ``s`` [m] on the path."""
@@ -115,8 +107,11 @@ class StraightPath:
         )
 
 
-X_AXIS = StraightPath()
-"""Today's path: through ``(0, 0)`` heading +x."""
+def _rotated(vectors: NDArray[np.float64], cos: float, sin: float) -> NDArray[np.float64]:
+    """``(..., 2)`` vectors turned counter-clockwise by the angle of ``(cos, sin)``."""
+    x = vectors[..., 0]
+    y = vectors[..., 1]
+    return np.stack((cos * x - sin * y, sin * x + cos * y), axis=-1)
 
 
 def vehicle_poses(
