@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from negotiation.metrics import ScoreParams, score, time_to_collision
+from negotiation.metrics import FleetTracker, ScoreParams, score, time_to_collision
 
 HALF_LENGTH, HALF_WIDTH, RADIUS = 2.0, 1.0, 0.5
 
@@ -50,3 +50,27 @@ def test_score_penalises_collisions() -> None:
 def test_bad_score_params_are_rejected() -> None:
     with pytest.raises(ValueError, match="ScoreParams.ttc_cap must be a finite number > 0"):
         ScoreParams(ttc_cap=0.0)
+
+
+def test_the_fleet_tracker_ends_a_vehicles_part_when_it_has_passed() -> None:
+    tracker = FleetTracker(("vehicle_0", "vehicle_1"), ScoreParams())
+    tracker.update(0.1, [1.0, -2.0], [5.0, 3.0], [2.0, 1.0], [False, False], [False, True])
+    assert not tracker.all_passed
+    # vehicle 1 has passed: its later steps do not count, a collision still does
+    tracker.update(0.2, [-4.0, 2.0], [4.0, 0.5], [1.5, 0.1], [False, True], [True, False])
+    assert tracker.all_passed
+    metrics, each = tracker.result(0.2, truncated=False)
+    assert each["vehicle_1"].total_time == 0.1 and each["vehicle_1"].ttc_min == 3.0
+    assert each["vehicle_1"].max_abs_acceleration == 2.0 and each["vehicle_1"].collided
+    assert each["vehicle_0"].total_time == 0.2 and each["vehicle_0"].max_abs_acceleration == 4.0
+    assert metrics.total_time == 0.2 and metrics.ttc_min == 3.0 and metrics.collided
+    assert metrics.max_abs_acceleration == 4.0 and metrics.min_clearance == 1.0
+    assert metrics.passed
+    assert metrics.j_overall == pytest.approx(3.0 - 0.2 - 4.0 - 100.0)
+
+
+def test_one_vehicles_fleet_tracker_gives_its_own_metrics() -> None:
+    tracker = FleetTracker(("vehicle",), ScoreParams())
+    tracker.update(0.1, [1.0], [5.0], [2.0], [False], [True])
+    metrics, each = tracker.result(0.1, truncated=False)
+    assert each == {"vehicle": metrics}
