@@ -239,8 +239,12 @@ class ActionCheck:
         self.acceleration = _bounds(rows[Role.VEHICLE, "acceleration"])
         self.speed_limit = _bounds(rows[Role.PEDESTRIAN, "velocity"])[1]
         self.intention = _bounds(rows[Role.PEDESTRIAN, "intention"])
-        self.choices = {key: int(space.n) for key, space in rows.items()
-                        if isinstance(space, spaces.Discrete)}
+        choices = {key: int(space.n) for key, space in rows.items()
+                   if isinstance(space, spaces.Discrete)}
+        self.n_emergency_brake = choices[Role.VEHICLE, "emergency_brake"]
+        self.n_ehmi = choices[Role.VEHICLE, "ehmi"]
+        self.n_vehicle_decisions = choices[Role.VEHICLE, "decision"]
+        self.n_pedestrian_decisions = choices[Role.PEDESTRIAN, "decision"]
         self.vehicle_added = tuple(
             (row, rows[Role.VEHICLE, row.name]) for row in signals.of(Role.VEHICLE)
             if row.name not in BUILT_IN[Role.VEHICLE])
@@ -256,20 +260,18 @@ class ActionCheck:
         The plans of all seats are stacked and checked in one go.
         """
         horizon = self.horizon
-        choices = self.choices
         vehicle = actions[VEHICLE]
         _check_fields(VEHICLE, vehicle, self.vehicle_fields, "acceleration")
         get = vehicle.get
         acceleration = _number(VEHICLE, "acceleration", vehicle["acceleration"],
                                *self.acceleration)
         emergency_brake = bool(_choice(VEHICLE, "emergency_brake", get("emergency_brake", 0),
-                                       choices[Role.VEHICLE, "emergency_brake"]))
-        ehmi = _choice(VEHICLE, "ehmi", get("ehmi", 0), choices[Role.VEHICLE, "ehmi"])
-        decision = _choice(VEHICLE, "decision", get("decision", 0),
-                           choices[Role.VEHICLE, "decision"])
+                                       self.n_emergency_brake))
+        ehmi = _choice(VEHICLE, "ehmi", get("ehmi", 0), self.n_ehmi)
+        decision = _choice(VEHICLE, "decision", get("decision", 0), self.n_vehicle_decisions)
         v_max = self.speed_limit
         low, high = self.intention
-        n_decisions = choices[Role.PEDESTRIAN, "decision"]
+        n_decisions = self.n_pedestrian_decisions
         names = _seat_names(self.n_pedestrians)
         given = [actions[name] for name in names]
         motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
