@@ -225,6 +225,12 @@ class ActionCheck:
                     f"the signal table lacks the {role.value} signals {missing}; "
                     "the env reads them itself"
                 )
+        for row in signals.rows:  # the bus silences the built-in signals by multiplying
+            if row.name in BUILT_IN[row.sender] and row.silent != 0:
+                raise ValueError(
+                    f"the built-in {row.sender.value} signal {row.name} must be silent at 0, "
+                    f"got {row.silent!r}"
+                )
         for role, command in ((Role.VEHICLE, "acceleration"), (Role.PEDESTRIAN, "velocity")):
             if signals.command(role) != command:
                 raise ValueError(

@@ -1,3 +1,4 @@
+import dataclasses
 import re
 
 import pytest
@@ -75,6 +76,11 @@ def test_bad_rows_and_tables_are_rejected() -> None:
     with pytest.raises(ValueError, match=re.escape(
             "the signal table lacks the vehicle signals ['ehmi']; the env reads them itself")):
         ActionCheck(get_scenario("crossing"), without_ehmi)
+    loud = SignalTable(tuple(dataclasses.replace(row, silent=1.0) if row.name == "ehmi" else row
+                             for row in SIGNALS.rows))
+    with pytest.raises(ValueError, match=re.escape(
+            "the built-in vehicle signal ehmi must be silent at 0, got 1.0")):
+        ActionCheck(get_scenario("crossing"), loud)
 
 
 def test_a_space_other_than_box_or_discrete_is_rejected() -> None:
