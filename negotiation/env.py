@@ -156,6 +156,12 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._shown_emergency = False
         self._gating_table = _frozen(scenario.gating.table)
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
+        # everybody's signals at their silent values (the reset's), read-only: built once
+        self._silent = silent_signals(scenario, signals)
+        for sent in self._silent:
+            for value in (*sent, *sent.added.values()):
+                if isinstance(value, np.ndarray):
+                    _frozen(value)
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
         self._rng = np.random.default_rng()
         # (N, 4) the pedestrians' (x, y, vx, vy) as the vehicle last observed them: the shield
@@ -208,7 +214,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         silent = deliver(
             self._gating_table,
             self._world.zones,
-            *silent_signals(self.scenario, self.signals),
+            *self._silent,
             self._added,
         )
         for observer in self._observers:
