@@ -155,6 +155,11 @@ class SignalTable:
         """The rows ``role`` sends on ``level``, in table order."""
         return tuple(row for row in self.of(role) if row.level is level)
 
+    def readers(self, role: Role, level: Level) -> tuple[tuple[str, ReadsAs], ...]:
+        """``(name, reads)`` of the rows with text ``role`` sends on ``level``, in table order."""
+        return tuple((row.name, row.reads) for row in self.on_level(role, level)
+                     if row.reads is not None)
+
     def text(
         self, role: Role, level: Level, value: Callable[[str], Any], scenario: Scenario
     ) -> str:
@@ -162,9 +167,7 @@ class SignalTable:
 
         ``value(name)`` gives the sender's value of the signal ``name``.
         """
-        texts = [row.reads(value(row.name), scenario)
-                 for row in self.on_level(role, level) if row.reads is not None]
-        return ", ".join(text for text in texts if text)
+        return read_out(self.readers(role, level), value, scenario)
 
     @functools.cached_property
     def _by_role(self) -> dict[Role, tuple[Signal, ...]]:
@@ -177,6 +180,17 @@ class SignalTable:
     @functools.cached_property
     def _commands(self) -> dict[Role, str]:
         return {role: next(row.name for row in self.of(role) if row.command) for role in Role}
+
+
+def read_out(
+    readers: tuple[tuple[str, ReadsAs], ...], value: Callable[[str], Any], scenario: Scenario
+) -> str:
+    """The texts of ``readers`` (see ``SignalTable.readers``) for one sender, joined by ", "."""
+    if len(readers) == 1:  # the usual case: one row on the level
+        name, reads = readers[0]
+        return reads(value(name), scenario)
+    texts = [reads(value(name), scenario) for name, reads in readers]
+    return ", ".join([text for text in texts if text])
 
 
 def number_space(low: float, high: float) -> spaces.Box:

@@ -20,7 +20,7 @@ import numpy as np
 
 from negotiation.actions import VEHICLE, pedestrian_name
 from negotiation.levels.signals import Level
-from negotiation.levels.table import SIGNALS, Role, SignalTable
+from negotiation.levels.table import SIGNALS, ReadsAs, Role, SignalTable, read_out
 from negotiation.observers import StepRecord
 from negotiation.recording_layout import Rgba, pedestrian_colour, vehicle_colour
 from negotiation.shield import REASON_NAMES
@@ -117,16 +117,20 @@ SENDERS = {Role.VEHICLE: Owners.VEHICLES, Role.PEDESTRIAN: Owners.PEDESTRIANS}
 """The owners of each role's messages."""
 
 
-def _sent_text(role: Role, level: Level) -> Callable[[StepRecord, int], str]:
-    """What sender ``k`` of ``role`` sent on ``level``, read through the record's signal table."""
-    def content(record: StepRecord, k: int) -> str:
-        if role is Role.VEHICLE:
-            value: Callable[[str], Any] = record.vehicle.value
-        else:
-            def value(name: str) -> Any:
-                return record.pedestrians.value(name, k)
-        return record.signals.text(role, level, value, record.scenario) or "nothing sent"
-    return content
+def _sent_text(
+    role: Role, readers: tuple[tuple[str, ReadsAs], ...]
+) -> Callable[[StepRecord, int], str]:
+    """What sender ``k`` of ``role`` sent, read by ``readers`` (``SignalTable.readers``)."""
+    def vehicle(record: StepRecord, k: int) -> str:
+        return read_out(readers, record.vehicle.value, record.scenario) or "nothing sent"
+
+    def pedestrian(record: StepRecord, k: int) -> str:
+        pedestrians = record.pedestrians
+
+        def value(name: str) -> Any:
+            return pedestrians.value(name, k)
+        return read_out(readers, value, record.scenario) or "nothing sent"
+    return vehicle if role is Role.VEHICLE else pedestrian
 
 
 _SHIELD_REASONS = {"on_path": "a pedestrian is in the path band",
@@ -156,9 +160,8 @@ def messages(signals: SignalTable) -> tuple[Message, ...]:
     note comes last.
     """
     sent = tuple(
-        Message(level, SENDERS[role], _sent_text(role, level))
-        for level in Level for role in Role
-        if any(row.reads is not None for row in signals.on_level(role, level))
+        Message(level, SENDERS[role], _sent_text(role, signals.readers(role, level)))
+        for level in Level for role in Role if signals.readers(role, level)
     )
     return (*sent, SHIELD_MESSAGE)
 
