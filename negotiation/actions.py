@@ -233,6 +233,12 @@ class ActionCheck:
                     f"the signal table lacks the {role.value} signals {missing}; "
                     "the env reads them itself"
                 )
+        for row in signals.rows:  # the bus silences the built-in signals by multiplying
+            if row.name in BUILT_IN[row.sender] and row.silent != 0:
+                raise ValueError(
+                    f"the built-in {row.sender.value} signal {row.name} must be silent at 0, "
+                    f"got {row.silent!r}"
+                )
         for role, command in ((Role.VEHICLE, "acceleration"), (Role.PEDESTRIAN, "velocity")):
             if signals.command(role) != command:
                 raise ValueError(
@@ -248,8 +254,12 @@ class ActionCheck:
         self.acceleration = _bounds(rows[Role.VEHICLE, "acceleration"])
         self.speed_limit = _bounds(rows[Role.PEDESTRIAN, "velocity"])[1]
         self.intention = _bounds(rows[Role.PEDESTRIAN, "intention"])
-        self.choices = {key: int(space.n) for key, space in rows.items()
-                        if isinstance(space, spaces.Discrete)}
+        choices = {key: int(space.n) for key, space in rows.items()
+                   if isinstance(space, spaces.Discrete)}
+        self.n_emergency_brake = choices[Role.VEHICLE, "emergency_brake"]
+        self.n_ehmi = choices[Role.VEHICLE, "ehmi"]
+        self.n_vehicle_decisions = choices[Role.VEHICLE, "decision"]
+        self.n_pedestrian_decisions = choices[Role.PEDESTRIAN, "decision"]
         self.vehicle_added = tuple(
             (row, rows[Role.VEHICLE, row.name]) for row in signals.of(Role.VEHICLE)
             if row.name not in BUILT_IN[Role.VEHICLE])
@@ -276,10 +286,9 @@ class ActionCheck:
         vehicles = self.vehicles
         m = len(vehicles)
         scalars = [self._vehicle_scalars(name, actions[name]) for name in vehicles]
-        choices = self.choices
         v_max = self.speed_limit
         low, high = self.intention
-        n_decisions = choices[Role.PEDESTRIAN, "decision"]
+        n_decisions = self.n_pedestrian_decisions
         names = _seat_names(self.n_pedestrians, vehicles)
         given = [actions[name] for name in names]
         motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
@@ -315,16 +324,14 @@ class ActionCheck:
 
     def _vehicle_scalars(self, name: str, vehicle: Any) -> tuple[float, bool, int, int]:
         """The checked acceleration, emergency flag, eHMI and decision of one vehicle."""
-        choices = self.choices
         _check_fields(name, vehicle, self.vehicle_fields, "acceleration")
         get = vehicle.get
         acceleration = _number(name, "acceleration", vehicle["acceleration"],
                                *self.acceleration)
         emergency_brake = bool(_choice(name, "emergency_brake", get("emergency_brake", 0),
-                                       choices[Role.VEHICLE, "emergency_brake"]))
-        ehmi = _choice(name, "ehmi", get("ehmi", 0), choices[Role.VEHICLE, "ehmi"])
-        decision = _choice(name, "decision", get("decision", 0),
-                           choices[Role.VEHICLE, "decision"])
+                                       self.n_emergency_brake))
+        ehmi = _choice(name, "ehmi", get("ehmi", 0), self.n_ehmi)
+        decision = _choice(name, "decision", get("decision", 0), self.n_vehicle_decisions)
         return acceleration, emergency_brake, ehmi, decision
 
     def _vehicle_added(self, name: str, action: Mapping[str, Any]) -> Mapping[str, Any]:

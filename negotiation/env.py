@@ -172,6 +172,12 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
         self._views = Views(scenario, self.vehicle_agents, self.pedestrian_agents,
                             self._added_to_vehicle, self._added_to_pedestrians)
+        # everybody's signals at their silent values (the reset's), read-only: built once
+        self._silent = silent_signals(scenario, signals)
+        for sent in self._silent:
+            for value in (*sent, *sent.added.values()):
+                if isinstance(value, np.ndarray):
+                    _frozen(value)
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
         self._rng = np.random.default_rng()
         # per vehicle, (N, 4) the pedestrians' (s, d, v_s, v_d) in its path frame as it last
@@ -230,7 +236,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         silent = deliver(
             self._gating_table,
             self._world.zones,
-            *silent_signals(self.scenario, self.signals),
+            *self._silent,
             self._added,
         )
         for observer in self._observers:
