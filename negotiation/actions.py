@@ -300,10 +300,10 @@ class ActionCheck:
                 (vx, vy, _number(name, "intention", action.get("intention", 0.0), low, high))
             )
             decisions.append(_choice(name, "decision", action.get("decision", 0), n_decisions))
-        vehicle_added = [
-            self._vehicle_added(name, actions[name]) if self.vehicle_added else NO_SIGNALS
-            for name in vehicles
-        ]
+        vehicle_added = (
+            [self._vehicle_added(name, actions[name]) for name in vehicles]
+            if self.vehicle_added else [NO_SIGNALS] * m
+        )
         pedestrian_added = (self._pedestrian_added(names[m:], given[m:])
                             if self.pedestrian_added else NO_SIGNALS)
         lengths = [
@@ -314,10 +314,10 @@ class ActionCheck:
         motion = np.array(motions)
         codes = np.array((decisions, lengths[m:]), dtype=np.int64)
         return (
-            tuple(
+            tuple([
                 VehicleSignals(*scalars[i], plans[i], lengths[i], vehicle_added[i])
                 for i in range(m)
-            ),
+            ]),
             PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[m:], codes[1],
                               pedestrian_added),
         )

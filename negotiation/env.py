@@ -287,11 +287,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         per_vehicle = contacts(world, self.scenario)
         touch = combined(per_vehicle)
-        self._tracker.update(
-            world.time, world.vehicles[:, 2].tolist(),
-            [each.soonest for each in per_vehicle], [each.closest for each in per_vehicle],
-            [each.collided for each in per_vehicle], [each.passed for each in per_vehicle],
-        )
+        self._tracker.update(world.time, world.vehicles[:, 2].tolist(), per_vehicle)
         self._world = world
         terminated = touch.collided or self._tracker.all_passed
         truncated = not terminated and world.step >= self._max_steps

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -244,6 +245,26 @@ def combined_metrics(
     )
 
 
+class Verdicts(Protocol):
+    """A vehicle's contact verdicts of one step (``negotiation.world.Contact`` has them)."""
+
+    @property
+    def soonest(self) -> float:
+        """Smallest TTC with any pedestrian [s]."""
+
+    @property
+    def closest(self) -> float:
+        """Smallest gap to any pedestrian [m]."""
+
+    @property
+    def collided(self) -> bool:
+        """It touches a pedestrian."""
+
+    @property
+    def passed(self) -> bool:
+        """It has passed every pedestrian."""
+
+
 class FleetTracker:
     """Each vehicle's ``MetricsTracker``; a vehicle's part of the episode ends when it passed.
 
@@ -265,20 +286,19 @@ class FleetTracker:
         return None not in self.passed_at
 
     def update(
-        self, time: float, accelerations: Sequence[float], soonest: Sequence[float],
-        closest: Sequence[float], collided: Sequence[bool], passed: Sequence[bool],
+        self, time: float, accelerations: Sequence[float], verdicts: Sequence[Verdicts]
     ) -> None:
         """Fold one step in: per vehicle, its acceleration [m/s^2] and contact verdicts.
 
-        ``soonest`` [s] and ``closest`` [m] are each vehicle's smallest TTC and gap; ``time``
-        [s] is the time after the step.
+        ``time`` [s] is the time after the step.
         """
-        for m, tracker in enumerate(self.trackers):
-            self.collided[m] = self.collided[m] or collided[m]
+        for m, (tracker, touch) in enumerate(zip(self.trackers, verdicts, strict=True)):
+            if touch.collided:
+                self.collided[m] = True
             if self.passed_at[m] is not None:
                 continue  # its part of the episode is over
-            tracker.update(soonest[m], accelerations[m], closest[m])
-            if passed[m]:
+            tracker.update(touch.soonest, accelerations[m], touch.closest)
+            if touch.passed:
                 self.passed_at[m] = time
 
     def result(

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -41,6 +41,9 @@ class StraightPath:
 
     origin: tuple[float, float] = (0.0, 0.0)  # [m]
     heading: float = 0.0  # [rad]
+    # derived once in __post_init__: the transforms run several times per env step
+    _direction: tuple[float, float] = field(init=False, repr=False, compare=False)
+    _identity: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.origin, tuple) and len(self.origin) == 2):
@@ -50,16 +53,20 @@ class StraightPath:
         require_finite("StraightPath.origin[0]", self.origin[0], "m")
         require_finite("StraightPath.origin[1]", self.origin[1], "m")
         require_finite("StraightPath.heading", self.heading, "rad")
+        direction = (_exact(math.cos(self.heading)), _exact(math.sin(self.heading)))
+        object.__setattr__(self, "_direction", direction)
+        object.__setattr__(self, "_identity",
+                           self.origin == (0.0, 0.0) and direction == (1.0, 0.0))
 
     @property
     def direction(self) -> tuple[float, float]:
         """Unit vector of travel ``(cos, sin)`` [-], exact at multiples of pi/2."""
-        return _exact(math.cos(self.heading)), _exact(math.sin(self.heading))
+        return self._direction
 
     @property
     def is_identity(self) -> bool:
         """The local coordinates are the world's (origin ``(0, 0)``, heading +x)."""
-        return self.origin == (0.0, 0.0) and self.direction == (1.0, 0.0)
+        return self._identity
 
     def local_coordinates(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(K, 2)`` world points [m] as ``(s, d)`` [m]: along the path, and to its left.

@@ -81,7 +81,7 @@ class Views:
 
         """
         # time and every vehicle's state as views of one read-only array (one allocation)
-        clock = np.concatenate(((world.time,), world.vehicles.ravel()))
+        clock = np.array((world.time, *world.vehicles.ravel().tolist()))
         clock.flags.writeable = False
         time = clock[:1]
         states = np.concatenate((world.positions, world.velocities), axis=1)

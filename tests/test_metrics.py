@@ -1,3 +1,5 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -52,12 +54,18 @@ def test_bad_score_params_are_rejected() -> None:
         ScoreParams(ttc_cap=0.0)
 
 
+def verdicts(soonest: float, closest: float, collided: bool, passed: bool) -> SimpleNamespace:
+    return SimpleNamespace(soonest=soonest, closest=closest, collided=collided, passed=passed)
+
+
 def test_the_fleet_tracker_ends_a_vehicles_part_when_it_has_passed() -> None:
     tracker = FleetTracker(("vehicle_0", "vehicle_1"), ScoreParams())
-    tracker.update(0.1, [1.0, -2.0], [5.0, 3.0], [2.0, 1.0], [False, False], [False, True])
+    tracker.update(0.1, [1.0, -2.0],
+                   [verdicts(5.0, 2.0, False, False), verdicts(3.0, 1.0, False, True)])
     assert not tracker.all_passed
     # vehicle 1 has passed: its later steps do not count, a collision still does
-    tracker.update(0.2, [-4.0, 2.0], [4.0, 0.5], [1.5, 0.1], [False, True], [True, False])
+    tracker.update(0.2, [-4.0, 2.0],
+                   [verdicts(4.0, 1.5, False, True), verdicts(0.5, 0.1, True, False)])
     assert tracker.all_passed
     metrics, each = tracker.result(0.2, truncated=False)
     assert each["vehicle_1"].total_time == 0.1 and each["vehicle_1"].ttc_min == 3.0
@@ -71,6 +79,6 @@ def test_the_fleet_tracker_ends_a_vehicles_part_when_it_has_passed() -> None:
 
 def test_one_vehicles_fleet_tracker_gives_its_own_metrics() -> None:
     tracker = FleetTracker(("vehicle",), ScoreParams())
-    tracker.update(0.1, [1.0], [5.0], [2.0], [False], [True])
+    tracker.update(0.1, [1.0], [verdicts(5.0, 2.0, False, True)])
     metrics, each = tracker.result(0.1, truncated=False)
     assert each == {"vehicle": metrics}
