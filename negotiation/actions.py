@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
-from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -29,8 +28,8 @@ VEHICLE = "vehicle"
 VEHICLE_FIELDS = SIGNALS.fields(Role.VEHICLE)
 PEDESTRIAN_FIELDS = SIGNALS.fields(Role.PEDESTRIAN)
 
-NO_SIGNALS: Mapping[str, Any] = MappingProxyType({})
-"""The ``added`` signals of a table that adds none."""
+NO_SIGNALS: Mapping[str, Any] = {}
+"""The ``added`` signals of a table that adds none (typed read-only; a plain dict pickles)."""
 
 
 def pedestrian_name(index: int) -> str:
