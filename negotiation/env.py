@@ -28,7 +28,7 @@ from negotiation.actions import (
     silent_signals,
     vehicle_names,
 )
-from negotiation.bus import Delivery, deliver, deliver_each
+from negotiation.bus import deliver, deliver_each
 from negotiation.dynamics import VehicleState
 from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.metrics import EpisodeMetrics, FleetTracker
@@ -241,8 +241,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         for observer in self._observers:
             observer.on_reset(self.scenario, self._world)
-        observations = self._observe(
-            self._world, (silent,) * m, (self._silent_plan,) * m, (False,) * m
+        observations = self._views.observe(
+            self._world, (silent,) * m, (self._silent_plan,) * m, (False,) * m, self.agents,
+            self._sensed, self._seen,
         )
         if self._window is not None:
             self._window.show(self._draw())
@@ -278,10 +279,11 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         sent_world = world
         sent_zones = world.zones
+        emergencies = tuple([vehicle.emergency_brake for vehicle in vehicles])
         world = world_step(
             world,
             [vehicle.acceleration for vehicle in vehicles],
-            [vehicle.emergency_brake for vehicle in vehicles],
+            emergencies,
             pedestrians.velocity,
             self.scenario,
         )
@@ -315,8 +317,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         plans = tuple(vehicle.plan for vehicle in vehicles)
         for plan in plans:
             plan.flags.writeable = False
-        emergencies = tuple(vehicle.emergency_brake for vehicle in vehicles)
-        observations = self._observe(world, deliveries, plans, emergencies)
+        observations = self._views.observe(
+            world, deliveries, plans, emergencies, self.agents, self._sensed, self._seen
+        )
         rewards = (
             self._dense_rewards(sent_world, world, touch, per_vehicle) if self._dense
             else dict.fromkeys(agents, 0.0)
@@ -443,13 +446,12 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         """Every vehicle's signals through the shield, on what it saw; overrides counted."""
         vehicles = []
         shields = []
-        for m, ((x, speed, acceleration), signals) in enumerate(
-            zip(world.vehicles.tolist(), sent, strict=True)
-        ):
+        seen = self._seen
+        for m, (row, signals) in enumerate(zip(world.vehicles.tolist(), sent, strict=True)):
             vehicle, shield = apply_shield(
-                signals, VehicleState(x, speed, acceleration), self._seen[m], self.scenario
+                signals, VehicleState._make(row), seen[m], self.scenario
             )
-            if shield.overridden:
+            if shield.reason:  # overridden (NONE is 0)
                 self._tracker.trackers[m].count_shield(
                     REASON_NAMES[shield.reason], shield.emergency
                 )
@@ -484,17 +486,3 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         seen = states + std * self._rng.standard_normal(states.shape)
         seen.flags.writeable = False
         return seen
-
-    def _observe(
-        self,
-        world: WorldState,
-        deliveries: tuple[Delivery, ...],
-        vehicle_plans: tuple[NDArray[np.float64], ...],
-        emergency_brakes: tuple[bool, ...],
-    ) -> dict[str, Observation]:
-        observations, seen = self._views.observe(
-            world, deliveries, vehicle_plans, emergency_brakes, self.agents, self._sensed
-        )
-        for m, states in seen.items():
-            self._seen[m] = states
-        return observations

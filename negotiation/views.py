@@ -50,6 +50,7 @@ class Views:
         self.pedestrian_agents = tuple(pedestrian_agents)
         self.added_to_vehicle = tuple(added_to_vehicle)
         self.added_to_pedestrians = tuple(added_to_pedestrians)
+        self.adds = bool(self.added_to_vehicle or self.added_to_pedestrians)  # a table adds rows
         self.silent_plan = np.zeros((scenario.plan_horizon, 2))
         self.silent_plan.flags.writeable = False
         # (6,) per pedestrian: what it knows of itself (``negotiation.spaces.Persona``)
@@ -63,8 +64,9 @@ class Views:
         emergency_brakes: tuple[bool, ...],
         agents: Sequence[str],
         sense: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-    ) -> tuple[dict[str, Observation], dict[int, NDArray[np.float64]]]:
-        """Every live agent's observation, and what each live vehicle's sensors saw.
+        seen: list[NDArray[np.float64]],
+    ) -> dict[str, Observation]:
+        """Every live agent's observation; what each live vehicle's sensors saw into ``seen``.
 
         Args:
             world: the state to observe.
@@ -74,10 +76,11 @@ class Views:
             agents: the live agents.
             sense: the vehicles' sensors: ``(N, 4)`` true pedestrian states in a vehicle's
                 frame -> what it observes (noise included).
+            seen: per vehicle, set for each live one to the ``(N, 4)`` pedestrian states
+                ``(s, d, v_s, v_d)`` its observation holds.
 
         Returns:
-            the observations by agent name, and by vehicle index the ``(N, 4)`` pedestrian
-            states ``(s, d, v_s, v_d)`` its observation holds.
+            the observations by agent name.
 
         """
         # time and every vehicle's state as views of one read-only array (one allocation)
@@ -91,7 +94,6 @@ class Views:
         for delivery in deliveries:
             delivery.channel_open.flags.writeable = False
         observations: dict[str, Observation] = {}
-        seen: dict[int, NDArray[np.float64]] = {}
         live = set(agents)
         several = len(deliveries) > 1
         poses = vehicle_poses(world.vehicles, self.scenario.paths) if several else None
@@ -102,9 +104,12 @@ class Views:
                 continue
             path = self.scenario.paths[m]
             delivery = deliveries[m]
-            local = path.local_states(states)
-            local.flags.writeable = False
-            seen[m] = sense(local)
+            if path.is_identity:
+                seen[m] = sense(states)
+            else:
+                local = path.local_states(states)
+                local.flags.writeable = False
+                seen[m] = sense(local)
             observation = {
                 "time": time,
                 "vehicle": clock[1 + 3 * m : 4 + 3 * m],
@@ -126,8 +131,9 @@ class Views:
                 observations, live, time, states, zones, poses, deliveries, vehicle_plans,
                 emergency_brakes,
             )
-            self._observe_added(observations, deliveries)
-            return observations, seen
+            if self.adds:
+                self._observe_added(observations, deliveries)
+            return observations
         delivery = deliveries[0]
         vehicle_state = clock[1:]
         vehicle_plan = vehicle_plans[0]
@@ -156,8 +162,9 @@ class Views:
                 "plan_length": tactical[k],
                 "emergency_brake": emergency,
             }
-        self._observe_added(observations, deliveries)
-        return observations, seen
+        if self.adds:
+            self._observe_added(observations, deliveries)
+        return observations
 
     def _observe_added(
         self, observations: dict[str, Observation], deliveries: tuple[Delivery, ...]
@@ -166,8 +173,6 @@ class Views:
 
         With several vehicles a pedestrian receives each vehicle's, stacked over vehicles.
         """
-        if not (self.added_to_vehicle or self.added_to_pedestrians):
-            return
         for vehicle, delivery in zip(self.vehicle_agents, deliveries, strict=True):
             if vehicle in observations:
                 for name in self.added_to_vehicle:

@@ -117,8 +117,8 @@ def world_step(
     dt = scenario.dt
     params = scenario.vehicle
     rows = [
-        vehicle_step(VehicleState(x, speed, applied), acceleration, emergency, params, dt)
-        for (x, speed, applied), acceleration, emergency in zip(
+        vehicle_step(VehicleState._make(row), acceleration, emergency, params, dt)
+        for row, acceleration, emergency in zip(
             world.vehicles.tolist(), accelerations, emergency_brakes, strict=True
         )
     ]
@@ -148,19 +148,14 @@ def contact(world: WorldState, scenario: Scenario) -> Contact:
 
 def contacts(world: WorldState, scenario: Scenario) -> tuple[Contact, ...]:
     """Each vehicle's contact with the pedestrians, in its own path frame (one per vehicle)."""
-    result = []
-    for path, (x, speed, acceleration) in zip(
-        scenario.paths, world.vehicles.tolist(), strict=True
-    ):
-        result.append(
-            vehicle_contact(
-                VehicleState(x, speed, acceleration),
-                path.local_coordinates(world.positions),
-                path.local_velocities(world.velocities),
-                scenario,
-            )
-        )
-    return tuple(result)
+    positions, velocities = world.positions, world.velocities
+    of = contact_scalar if positions.shape[0] <= SCALAR_CONTACT_MAX else contact_vectorised
+    return tuple([
+        of(VehicleState._make(row), positions, velocities, scenario) if path.is_identity
+        else of(VehicleState._make(row), path.local_coordinates(positions),
+                path.local_velocities(velocities), scenario)
+        for path, row in zip(scenario.paths, world.vehicles.tolist(), strict=True)
+    ])
 
 
 def combined(per_vehicle: Sequence[Contact]) -> Contact:

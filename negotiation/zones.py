@@ -86,7 +86,9 @@ class ZoneGeometry:
             zone codes (``Zone`` values), shape ``(N,)``.
 
         """
-        return self.zones_of(self.centreline.local_coordinates(positions)[:, 1])
+        centreline = self.centreline
+        lateral = positions if centreline.is_identity else centreline.local_coordinates(positions)
+        return self.zones_of(lateral[:, 1])
 
     def zones_of(self, y: NDArray[np.float64]) -> NDArray[np.int64]:
         """Zones of many lateral offsets from the centreline.
