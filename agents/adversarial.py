@@ -30,6 +30,7 @@ import numpy as np
 from negotiation.agents.protocol import Action, pedestrian_action, straight_path
 from negotiation.levels.signals import PedestrianDecision
 from negotiation.scenarios.base import Scenario
+from negotiation.seeding import offset_seed
 
 KERB_WAIT_OFFSET = (0.2, 0.6)  # [m] a waiting walker stands this far behind its kerb
 FAR_SIDE = 3.5  # [m] progress at which a walker has crossed and stops
@@ -317,7 +318,7 @@ class RandomAdversary:
         """Draw the policy, then reset it from the same seed."""
         rng = np.random.default_rng(seed)
         self.current = self.policies[int(rng.integers(len(self.policies)))]
-        self.current.reset(None if seed is None else seed + 7919)
+        self.current.reset(offset_seed(seed, 7919))
 
     def act(self, observation: Mapping[str, Any]) -> Action:
         """The drawn policy's action."""

@@ -37,6 +37,7 @@ from negotiation.rewards import (
 )
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
+from negotiation.seeding import episode_generator
 from negotiation.shield import PASS, REASON_NAMES, ShieldVerdict, apply_shield
 from negotiation.spaces import (
     pedestrian_action_space,
@@ -155,7 +156,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         self._gating_table = _frozen(scenario.gating.table)
         self._silent_plan = _frozen(np.zeros((scenario.plan_horizon, 2)))
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
-        self._rng = np.random.default_rng()
+        self._rng = episode_generator(None)
         # (N, 4) the pedestrians' (x, y, vx, vy) as the vehicle last observed them: the shield
         # acts on what the vehicle's sensors see, noise included
         self._seen: NDArray[np.float64] | None = None
@@ -178,7 +179,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     ) -> tuple[dict[str, Observation], dict[str, dict[str, Any]]]:
         """Start an episode; every random draw comes from the generator seeded here."""
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
+            self._rng = episode_generator(seed)
         initial = self.scenario.sample(self._rng)
         self._initial = initial
         self._world = initial_world(initial, self.scenario)

@@ -13,6 +13,7 @@ from negotiation.agents.protocol import Agent, BeliefHolder
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
+from negotiation.seeding import start_episode
 
 
 def build_agents(
@@ -41,7 +42,8 @@ def run_episode(
     Args:
         env: the env; its recorder, if any, records the episode.
         agents: one agent for every seat in ``env.possible_agents``.
-        seed: seeds the env and every agent (``None``: fresh entropy).
+        seed: the episode seed of the env and every agent (``negotiation.seeding``;
+            ``None``: fresh entropy).
 
     A vehicle controller may count the steps on which it fell back to a safe
     plan in an attribute ``fallbacks``; it is copied into the metrics. A controller
@@ -52,9 +54,7 @@ def run_episode(
     missing = [name for name in env.possible_agents if name not in agents]
     if missing:
         raise ValueError(f"no agent for the seats {missing}")
-    observations, _ = env.reset(seed=seed)
-    for offset, name in enumerate(env.possible_agents):
-        agents[name].reset(None if seed is None else seed + offset)
+    observations = start_episode(env, agents, seed)
     act_times: dict[str, list[float]] = {name: [] for name in env.possible_agents}
     clock = time.perf_counter
     vehicle = agents[VEHICLE]

@@ -41,6 +41,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.render import Image
 from negotiation.rewards import RewardSpec
 from negotiation.scenarios import Scenario
+from negotiation.seeding import agent_seeds
 
 OUT_OF_BOX = ("raise", "clip")
 
@@ -348,8 +349,8 @@ class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
     """The vehicle learns alone; the pedestrians are driven by a registered policy.
 
     Observation and action are the vehicle's flat view (``FlatBoxEnv``); rewards follow
-    the env's ``rewards``. Episode ``seed`` seeds the env, pedestrian ``k`` gets
-    ``seed + 1 + k`` (as ``negotiation.rollout.run_episode``), so a seeded episode
+    the env's ``rewards``. Episode ``seed`` seeds the env and the pedestrians as
+    ``negotiation.seeding.agent_seeds`` (as ``negotiation run``), so a seeded episode
     meets the same pedestrians as ``negotiation run --seed``.
     """
 
@@ -389,8 +390,9 @@ class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
         n = len(self.pedestrians)
         base = seed if seed is not None else int(self.np_random.integers(2**31 - 1 - n))
         self._observations, infos = self.shared.reset(seed=base, options=options)
-        for k, agent in enumerate(self.pedestrians.values()):
-            agent.reset(base + 1 + k)
+        seeds = agent_seeds(base, self.shared.possible_agents)
+        for name, agent in self.pedestrians.items():
+            agent.reset(seeds[name])
         return self.flat.flatten(VEHICLE, self._observations[VEHICLE]), infos[VEHICLE]
 
     def step(

@@ -93,8 +93,8 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
     from negotiation.actions import VEHICLE
     from negotiation.agents.registry import pedestrian_factory
     from negotiation.env import SharedSpaceEnv
-    from negotiation.experiments.evaluation import episode_seed
     from negotiation.scenarios import get_scenario
+    from negotiation.seeding import episode_seed, start_episode
 
     cfg = config or CorpusConfig()
     states: list[dict[str, Any]] = []
@@ -111,11 +111,8 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
             policy = pedestrian_factory(scenario.pedestrian_model)
             for run in range(cfg.runs):
                 seed = episode_seed(cfg.seed, run)
-                observations, _ = env.reset(seed=seed)
-                vehicle.reset(seed)
                 walkers = {n: policy(n, scenario) for n in env.pedestrian_agents}
-                for offset, walker in enumerate(walkers.values(), start=1):
-                    walker.reset(seed + offset)
+                observations = start_episode(env, {VEHICLE: vehicle, **walkers}, seed)
                 hard_steps = 0
                 while env.agents:
                     obs = observations[VEHICLE]

@@ -24,6 +24,7 @@ from negotiation.agents.protocol import Agent
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents
 from negotiation.scenarios import get_scenario
+from negotiation.seeding import start_episode
 
 COUNTS = (1, 5, 10, 20, 50, 100)
 """[-] crowd sizes of ``bench scale``."""
@@ -65,9 +66,7 @@ def _timed_steps(
     env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int, max_steps: int | None
 ) -> list[float]:
     """Play from ``reset(seed)`` for at most ``max_steps`` steps; each full step's time [s]."""
-    observations, _ = env.reset(seed=seed)
-    for offset, name in enumerate(env.possible_agents):
-        agents[name].reset(seed + offset)
+    observations = start_episode(env, agents, seed)
     clock = time.perf_counter
     times: list[float] = []
     while env.agents and (max_steps is None or len(times) < max_steps):

@@ -1,10 +1,8 @@
 """Monte-Carlo evaluation: one scenario x vehicle controllers x runs, over worker processes.
 
 Seeds (paired comparison): run ``i`` of base seed ``s`` is always the episode seeded with
-``episode_seed(s, i)``, the first 32-bit word of ``numpy.random.SeedSequence(s,
-spawn_key=(i,))``, and every controller plays the same episode seeds. Spawned seeds are
-statistically independent, so ``run_episode``'s agent seeds ``seed + 1, …`` never replay
-another run's episode. ``negotiation run --seed SEED`` replays any row of the runs table.
+``episode_seed(s, i)`` (``negotiation.seeding``), and every controller plays the same episode
+seeds. ``negotiation run --seed SEED`` replays any row of the runs table.
 
 Work: the runs are cut into chunks of ``chunk_size`` consecutive runs of one controller; a
 chunk builds its env and agents inside the worker from names, seeds and the scenario
@@ -50,13 +48,8 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.experiments.executors import process_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
+from negotiation.seeding import episode_seed, start_episode
 from negotiation.shield import REASON_NAMES
-
-
-def episode_seed(base_seed: int, run: int) -> int:
-    """Seed of run ``run`` of base seed ``base_seed`` (the same for every controller)."""
-    sequence = np.random.SeedSequence(base_seed, spawn_key=(run,))
-    return int(sequence.generate_state(1, np.uint32)[0])
 
 
 @dataclass(frozen=True, slots=True)
@@ -475,9 +468,7 @@ def warm_up(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> floa
     cold), CasADi's first solve — that say nothing about the per-step compute time, so it
     is played once here, before the timed runs, whose ``run_episode`` resets env and agents.
     """
-    observations, _ = env.reset(seed=seed)
-    for offset, name in enumerate(env.possible_agents):
-        agents[name].reset(seed + offset)
+    observations = start_episode(env, agents, seed)
     elapsed = 0.0
     for name in env.agents:
         start = time.perf_counter()

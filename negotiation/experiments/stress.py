@@ -57,11 +57,11 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.experiments.evaluation import (
     TimedVehicle,
     check_controllers,
-    episode_seed,
     worker_pool,
 )
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
+from negotiation.seeding import episode_seed
 from negotiation.shield import ShieldParams, entry_time, pass_time, stopping_distance
 
 

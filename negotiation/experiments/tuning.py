@@ -41,7 +41,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import optuna
 from optuna.study import MaxTrialsCallback
 from optuna.trial import FrozenTrial, TrialState
@@ -56,12 +55,10 @@ from negotiation.experiments.evaluation import (
 )
 from negotiation.experiments.stress import StressConfig, stress
 from negotiation.scenarios.base import Scenario
+from negotiation.seeding import sampler_seed, training_base_seed
 
 AVOIDABLE_CONSTRAINT = "avoidable_stress_collisions"
 """Name of the trial constraint: the avoidable stress collisions (feasible when 0)."""
-
-TRAIN_SEED_OFFSET = 1000
-"""Training episodes use base seed ``seed + TRAIN_SEED_OFFSET``; held-out ones ``seed``."""
 
 DEFAULT_STORAGE_FOLDER = Path("results") / "tuning"
 """Where the default SQLite studies live, relative to the working directory."""
@@ -110,7 +107,7 @@ class TuningConfig:
     @property
     def train_seed(self) -> int:
         """Base seed of the training episodes."""
-        return self.seed + TRAIN_SEED_OFFSET
+        return training_base_seed(self.seed)
 
     @property
     def workers(self) -> int:
@@ -225,8 +222,8 @@ def open_storage(url: str) -> optuna.storages.RDBStorage:
 
 
 def _sampler(seed: int, existing_trials: int) -> optuna.samplers.TPESampler:
-    derived = int(np.random.SeedSequence([seed, existing_trials]).generate_state(1)[0])
-    return optuna.samplers.TPESampler(seed=derived, constant_liar=True)
+    return optuna.samplers.TPESampler(seed=sampler_seed(seed, existing_trials),
+                                      constant_liar=True)
 
 
 def open_study(
