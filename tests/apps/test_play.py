@@ -1,6 +1,5 @@
 """The play app, headless: key events are posted, frames stepped without real-time sleeping."""
 
-import json
 import math
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -15,6 +14,7 @@ from negotiation.apps.cli import main
 from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
 from negotiation.scenarios import Scenario
 from negotiation.zones import Zone
+from tests.apps.test_play_session import assert_replays
 
 pygame = pytest.importorskip("pygame")
 play = pytest.importorskip("negotiation.apps.play")
@@ -158,13 +158,7 @@ def test_vehicle_slows_when_the_pedestrian_heads_for_the_road_with_high_intentio
     argv = ["run", "--scenario", "crossing", "--seed", "0", "--vehicle", CONTROLLER,
             "--pedestrians", "1", "--pedestrian", f"replay:{saved.inputs}", "--json"]
     assert saved.replay_command == "negotiation " + " ".join(argv)
-    capsys.readouterr()
-    assert main(argv) == 0
-    replayed = json.loads(capsys.readouterr().out)
-    recorded = dict(saved.metrics)
-    for metrics in (replayed, recorded):
-        metrics.pop("compute_time")
-    assert replayed == recorded
+    assert_replays(argv, saved.metrics, capsys)
 
     # the recording and the Fig. 4 plot
     assert saved.recording.stat().st_size > 1000

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,19 @@ from negotiation.apps.play_session import PlaySession
 from negotiation.levels.signals import PedestrianDecision
 
 CONTROLLER = "tests.apps.test_play:BrakingVehicle"
+
+
+def assert_replays(
+    argv: list[str], metrics: Mapping[str, object], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``negotiation`` with ``argv`` prints ``metrics`` (the compute times aside)."""
+    capsys.readouterr()
+    assert main(argv) == 0
+    replayed = json.loads(capsys.readouterr().out)
+    recorded = dict(metrics)
+    for run in (replayed, recorded):
+        run.pop("compute_time")
+    assert replayed == recorded
 
 
 def test_the_session_module_does_not_import_pygame() -> None:
@@ -39,13 +53,7 @@ def test_a_session_plays_saves_and_replays_without_a_window(
     assert session.trace().time.shape == (len(session.attempt.records),)
     argv = saved.replay_command.split()[1:]
     assert argv[:4] == ["run", "--scenario", "crossing", "--seed"] and argv[4] == "4"
-    capsys.readouterr()
-    assert main(argv) == 0
-    replayed = json.loads(capsys.readouterr().out)
-    recorded = dict(saved.metrics)
-    for metrics in (replayed, recorded):
-        metrics.pop("compute_time")
-    assert replayed == recorded
+    assert_replays(argv, saved.metrics, capsys)
 
 
 def test_restart_numbers_attempts_and_close_saves_the_last(tmp_path: Path) -> None:
