@@ -29,6 +29,12 @@ if TYPE_CHECKING:
     from negotiation.agents.protocol import Agent
     from negotiation.env import Observation, SharedSpaceEnv
 
+SEED_CONVENTION = (
+    "run i of base seed s plays the episode seeded with the first 32-bit word of "
+    "numpy.random.SeedSequence(s, spawn_key=(i,)); every controller plays the same seeds"
+)
+"""``episode_seed`` in words, for reports and ``summary.json``."""
+
 TRAIN_SEED_OFFSET = 1000
 """Training episodes use base seed ``seed + TRAIN_SEED_OFFSET``; held-out ones ``seed``."""
 

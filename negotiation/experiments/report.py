@@ -26,6 +26,7 @@ from negotiation.experiments.plots import (
     plot_trajectories,
 )
 from negotiation.experiments.result_folder import atomic_path
+from negotiation.seeding import SEED_CONVENTION
 
 RUNS_CSV = "runs.csv"
 SUMMARY_JSON = "summary.json"
@@ -35,10 +36,6 @@ J_PNG = "j_distribution.png"
 TRAJECTORIES_PNG = "trajectories.png"
 SPEEDS_PNG = "speed_profiles.png"
 
-SEED_CONVENTION = (
-    "run i of base seed s plays the episode seeded with the first 32-bit word of "
-    "numpy.random.SeedSequence(s, spawn_key=(i,)); every controller plays the same seeds"
-)
 INTERVAL_METHOD = "two-sided Student-t interval: mean ± t(1 - a/2, n - 1) s / sqrt(n)"
 COMPUTE_TIME_DEFINITION = (
     "wall time of the vehicle controller's act() per step [s], pooled over every step of "
