@@ -19,9 +19,9 @@ from negotiation.render import (
     PLAN,
     ROAD,
     SAFE_ZONE,
-    VEHICLE,
     Colour,
 )
+from negotiation.render import VEHICLE as VEHICLE_COLOUR
 from negotiation.validation import require_positive, require_rgb_fields
 from negotiation.zones import Zone
 
@@ -50,7 +50,7 @@ class PlayParams:
     near_zone: Colour = NEAR_ZONE
     road: Colour = ROAD
     lane_marking: Colour = LANE_MARKING
-    vehicle: Colour = VEHICLE
+    vehicle: Colour = VEHICLE_COLOUR
     emergency: Colour = EMERGENCY
     ehmi_ready: Colour = (60, 230, 230)
     plan: Colour = PLAN
