@@ -8,7 +8,7 @@ given seat in the env.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -38,6 +38,23 @@ class BeliefHolder(Protocol):
     @property
     def belief(self) -> tuple[tuple[str, ...], np.ndarray]:
         """Hypothesis names and the ``(N, H)`` probabilities, one row per pedestrian."""
+
+
+@runtime_checkable
+class Diagnostics(Protocol):
+    """A vehicle controller that reports how its decisions went since its last ``reset``.
+
+    Declared by a controller that solves a problem each step (both MPCs); the evaluation,
+    stress suite and benchmarks read these instead of probing attributes.
+    """
+
+    @property
+    def fallbacks(self) -> int:
+        """Steps on which it fell back to a safe plan (failed or unusable solve) [steps]."""
+
+    @property
+    def solve_times(self) -> Sequence[float]:
+        """Wall time of each solve [s]."""
 
 
 AgentFactory = Callable[[str, Scenario], Agent]

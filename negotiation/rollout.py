@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Mapping
 
 import numpy as np
@@ -13,6 +12,7 @@ from negotiation.agents.protocol import Agent, BeliefHolder
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
+from negotiation.timing import fallback_count, timed, unwrapped
 
 
 def build_agents(
@@ -43,37 +43,33 @@ def run_episode(
         agents: one agent for every seat in ``env.possible_agents``.
         seed: seeds the env and every agent (``None``: fresh entropy).
 
-    A vehicle controller may count the steps on which it fell back to a safe
-    plan in an attribute ``fallbacks``; it is copied into the metrics. A controller
-    that keeps a belief over the pedestrians' behaviour (``BeliefHolder``) has it
-    recorded every step, when the env records.
+    Every seat plays through a ``TimedAgent`` (``negotiation.timing``; an agent given as
+    one is used as it is, so its caller reads the act times after the episode). A vehicle
+    controller that declares ``Diagnostics`` has its fallback count copied into the
+    metrics; one that keeps a belief over the pedestrians' behaviour (``BeliefHolder``) has
+    it recorded every step, when the env records.
 
     """
     missing = [name for name in env.possible_agents if name not in agents]
     if missing:
         raise ValueError(f"no agent for the seats {missing}")
+    seats = {name: timed(agents[name]) for name in env.possible_agents}
     observations, _ = env.reset(seed=seed)
     for offset, name in enumerate(env.possible_agents):
-        agents[name].reset(None if seed is None else seed + offset)
-    act_times: dict[str, list[float]] = {name: [] for name in env.possible_agents}
-    clock = time.perf_counter
-    vehicle = agents[VEHICLE]
+        seats[name].reset(None if seed is None else seed + offset)
+    vehicle = unwrapped(seats[VEHICLE])
     believer = vehicle if isinstance(vehicle, BeliefHolder) else None
     while env.agents:
-        actions = {}
-        for name in env.agents:
-            start = clock()
-            actions[name] = agents[name].act(observations[name])
-            act_times[name].append(clock() - start)
+        actions = {name: seats[name].act(observations[name]) for name in env.agents}
         if believer is not None and env.recorder is not None:
             env.recorder.log_belief(env.world.time, *believer.belief)
         observations, *_ = env.step(actions)
     metrics = env.episode_metrics
     assert metrics is not None  # the loop ends only when the episode has ended
     compute = {
-        name: (float(np.mean(times)), float(np.percentile(times, 99)))
-        for name, times in act_times.items()
-        if times
+        name: (float(np.mean(seat.act_times)), float(np.percentile(seat.act_times, 99)))
+        for name, seat in seats.items()
+        if seat.act_times
     }
-    fallbacks = int(getattr(agents[VEHICLE], "fallbacks", 0))
+    fallbacks = fallback_count(vehicle)
     return dataclasses.replace(metrics, compute_time=compute, fallbacks=fallbacks)

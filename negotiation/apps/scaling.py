@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from negotiation.actions import VEHICLE
+from negotiation.agents.mpc.controller import MpcVehicle
 from negotiation.agents.protocol import Agent
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents
@@ -176,7 +177,8 @@ def crowd_episodes(
         times = _timed_steps(env, agents, seed, None)
         metrics = env.episode_metrics
         assert metrics is not None
-        relevance = getattr(agents[VEHICLE], "relevance", None)
+        vehicle = agents[VEHICLE]
+        relevance = vehicle.relevance if isinstance(vehicle, MpcVehicle) else None
         ms = np.array(times) * 1e3
         rows.append(EpisodeRow(
             controller, seed, len(ms), float(np.median(ms)), float(np.percentile(ms, 99)),

@@ -25,8 +25,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from negotiation.experiments.evaluation import EvaluationResult, RunResult, Trajectory
+from negotiation.experiments.evaluation import EvaluationResult
 from negotiation.experiments.result_folder import atomic_path
+from negotiation.experiments.results import RunResult, Trajectory
 
 
 @dataclass(frozen=True, slots=True)

@@ -14,18 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from negotiation.experiments.evaluation import (
-    ControllerSummary,
-    EvaluationResult,
-    RunResult,
-    paired_differences,
-)
+from negotiation.experiments.evaluation import EvaluationResult, paired_differences
 from negotiation.experiments.plots import (
     plot_j_distribution,
     plot_speed_profiles,
     plot_trajectories,
 )
 from negotiation.experiments.result_folder import atomic_path
+from negotiation.experiments.results import ControllerSummary, RunResult
 
 RUNS_CSV = "runs.csv"
 SUMMARY_JSON = "summary.json"

@@ -54,15 +54,11 @@ from tqdm import tqdm
 from negotiation.actions import VEHICLE
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
-from negotiation.experiments.evaluation import (
-    TimedVehicle,
-    check_controllers,
-    episode_seed,
-    worker_pool,
-)
+from negotiation.experiments.evaluation import check_controllers, episode_seed, worker_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
 from negotiation.shield import ShieldParams, entry_time, pass_time, stopping_distance
+from negotiation.timing import TimedAgent
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,7 +202,7 @@ def threat_room(
 
 
 def classify(
-    watcher: TimedVehicle, env: SharedSpaceEnv, reaction_time: float
+    watcher: TimedAgent, env: SharedSpaceEnv, reaction_time: float
 ) -> tuple[str, float, float, bool, float, float, float]:
     """(hit, impact speed, pedestrian speed, avoidable, onset time, gap, stopping distance)."""
     scenario = env.scenario
@@ -218,16 +214,18 @@ def classify(
     speed = world.vehicle.speed
     standing = speed <= scenario.scoring.speed_floor
     # before the contact step (one step of driving may push the front past the body's centre)
-    _, vehicle_before, pedestrians_before = watcher.observed[-1]
+    before = watcher.observations[-1]
+    vehicle_before, pedestrians_before = before["vehicle"], before["pedestrians"]
     beside = float(pedestrians_before[k, 0]) < float(vehicle_before[0]) + vehicle.half_length
     walking_into_front = -float(world.velocities[k, 0]) >= speed  # along x, towards the car
     hit = (PEDESTRIAN_INTO_SIDE if beside  # moving or standing across the walker's line
            else PEDESTRIAN_INTO_STANDING if standing
            else PEDESTRIAN_INTO_FRONT if walking_into_front else VEHICLE_INTO_PEDESTRIAN)
     onset: tuple[float, float, float] | None = None
-    for t, observed_vehicle, pedestrians in reversed(watcher.observed):
-        x, v, _ = observed_vehicle.tolist()
-        room = threat_room(x, v, pedestrians[k].tolist(), scenario)
+    for observation in reversed(watcher.observations):
+        t = float(observation["time"][0])
+        x, v, _ = observation["vehicle"].tolist()
+        room = threat_room(x, v, observation["pedestrians"][k].tolist(), scenario)
         if room is None:
             break
         onset = (t, room, v * reaction_time + stopping_distance(v, vehicle.emergency_deceleration))
@@ -254,8 +252,8 @@ def play_stress_chunk(chunk: StressChunk) -> list[StressEpisode]:
     """Play a chunk's episodes in order (the function a pool maps)."""
     env = SharedSpaceEnv(chunk.scenario, n_pedestrians=chunk.case.n_pedestrians)
     agents = build_agents(env, chunk.controller, chunk.case.pedestrian)
-    watcher = TimedVehicle(agents[VEHICLE])  # keeps the states it observed before every step
-    watcher.keep_trajectory = True
+    # keeps what the vehicle observed before every step
+    watcher = TimedAgent(agents[VEHICLE], keep_observations=True)
     agents[VEHICLE] = watcher
     episodes = []
     for run, seed in chunk.runs:

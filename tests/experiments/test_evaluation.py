@@ -13,16 +13,17 @@ from negotiation.apps.cli import main
 from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
-    RunResult,
     episode_seed,
     evaluate,
-    mean_confidence_interval,
     paired_differences,
-    student_t_cdf,
-    student_t_quantile,
-    summarise,
 )
 from negotiation.experiments.report import markdown_table, paired_table, write_report
+from negotiation.experiments.results import RunResult, summarise
+from negotiation.experiments.statistics import (
+    mean_confidence_interval,
+    student_t_cdf,
+    student_t_quantile,
+)
 from negotiation.scenarios import Scenario, get_scenario
 
 # A second controller for comparisons, reached as module:attribute from the worker processes.

@@ -1,13 +1,7 @@
 import numpy as np
 import pytest
 
-from negotiation.experiments.evaluation import (
-    EvaluationConfig,
-    EvaluationResult,
-    RunResult,
-    Trajectory,
-    summarise,
-)
+from negotiation.experiments.evaluation import EvaluationConfig, EvaluationResult
 from negotiation.experiments.plots import (
     crossing_positions,
     interacts,
@@ -15,6 +9,7 @@ from negotiation.experiments.plots import (
     pedestrian_labels,
     plotted_runs,
 )
+from negotiation.experiments.results import RunResult, Trajectory, summarise
 from negotiation.scenarios import Scenario, get_scenario
 
 

@@ -34,6 +34,10 @@ class Trace:
     def fallbacks(self) -> int:
         return self.agent.fallbacks
 
+    @property
+    def solve_times(self) -> list[float]:
+        return self.agent.solve_times
+
     def reset(self, seed: int | None = None) -> None:
         self.agent.reset(seed)
 
