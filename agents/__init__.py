@@ -4,8 +4,9 @@ from negotiation.agents.protocol import (
     Action,
     Agent,
     AgentFactory,
+    Seat,
     pedestrian_action,
     vehicle_action,
 )
 
-__all__ = ["Action", "Agent", "AgentFactory", "pedestrian_action", "vehicle_action"]
+__all__ = ["Action", "Agent", "AgentFactory", "Seat", "pedestrian_action", "vehicle_action"]

@@ -2,13 +2,14 @@
 
 An agent is any object with ``reset(seed)`` and ``act(observation) -> action``:
 an MPC, a rule set, a social-force walker, a script, a person at a keyboard or a
-user's plug-in. A factory ``(agent_name, scenario) -> Agent`` builds one for a
-given seat in the env.
+user's plug-in. A factory ``factory(seat) -> Agent`` builds one for a seat of the env
+(``Seat``: the agent's name, the running scenario and its parameters from the set-up).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -57,8 +58,25 @@ class Diagnostics(Protocol):
         """Wall time of each solve [s]."""
 
 
-AgentFactory = Callable[[str, Scenario], Agent]
-"""Builds an agent for the seat ``agent_name`` of an env running ``scenario``."""
+@dataclass(frozen=True, slots=True)
+class Seat:
+    """What a factory builds an agent for: one seat of an env.
+
+    Attributes:
+        name: the agent's name in the env (``vehicle``, ``pedestrian_0``, …).
+        scenario: the scenario the env runs.
+        config: the parameters the experiment set-up gives this agent (e.g. a
+            ``RuleParams``; ``negotiation.scenarios.setup``); ``None``: the agent's defaults.
+
+    """
+
+    name: str
+    scenario: Scenario
+    config: object | None = None
+
+
+AgentFactory = Callable[[Seat], Agent]
+"""Builds the agent of one seat: ``factory(seat)`` (a class with that constructor works too)."""
 
 
 def vehicle_action(

@@ -4,21 +4,23 @@ A name resolves, in this order, to a factory in the built-in registry, to an
 entry point of the group (``negotiation.vehicles`` or ``negotiation.pedestrians``),
 to a built-in agent with an argument (pedestrians: ``scripted:PATH`` or
 ``replay:PATH``, a script in TOML), or, if it contains a colon, to
-``module:attribute``. The attribute is a factory ``(agent_name, scenario) -> Agent``
-(a class with that constructor works too).
+``module:attribute``. Every factory is called as ``factory(seat) -> Agent`` with a
+``Seat`` (the agent's name, the scenario, the set-up's parameters for it; a class with
+that constructor works too). A built-in controller takes its parameter object of
+``CONFIG_TYPES`` from ``seat.config`` (``None``: the defaults).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import inspect
 from collections.abc import Callable
 from importlib.metadata import entry_points
+from typing import TypeVar
 
 from negotiation.agents.adversarial import ADVERSARIES, RandomAdversary
-from negotiation.agents.mpc.controller import MpcVehicle
-from negotiation.agents.protocol import Agent, AgentFactory
+from negotiation.agents.mpc.config import MpcConfig, build_mpc
+from negotiation.agents.protocol import Agent, AgentFactory, Seat
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
 from negotiation.agents.sfm_pedestrian import MixedPedestrian, SocialForcePedestrian
@@ -29,23 +31,43 @@ VEHICLE_GROUP = "negotiation.vehicles"
 PEDESTRIAN_GROUP = "negotiation.pedestrians"
 
 
-def _cruise(agent_name: str, scenario: Scenario) -> CruiseVehicle:
-    params = dataclasses.replace(CruiseParams(), **scenario.overrides_for("cruise"))
-    return CruiseVehicle(scenario, params)
+T = TypeVar("T")
 
 
-def _constant_speed(agent_name: str, scenario: Scenario) -> ConstantSpeedPedestrian:
-    return ConstantSpeedPedestrian(scenario)
+def config_of(seat: Seat, kind: type[T]) -> T:
+    """The seat's parameters, a ``kind`` (``None``: ``kind()``, the defaults)."""
+    if seat.config is None:
+        return kind()
+    if not isinstance(seat.config, kind):
+        raise ValueError(f"the agent of seat {seat.name!r} takes a {kind.__name__} as its "
+                         f"parameters, got {type(seat.config).__name__} {seat.config!r}")
+    return seat.config
 
 
-def _rule_based(agent_name: str, scenario: Scenario) -> RuleBasedVehicle:
-    params = dataclasses.replace(RuleParams(), **scenario.overrides_for("rule-based"))
-    return RuleBasedVehicle(scenario, params)
+def _cruise(seat: Seat) -> CruiseVehicle:
+    return CruiseVehicle(seat.scenario, config_of(seat, CruiseParams))
+
+
+def _rule_based(seat: Seat) -> RuleBasedVehicle:
+    return RuleBasedVehicle(seat.scenario, config_of(seat, RuleParams))
 
 
 def _mpc(kind: str) -> AgentFactory:
-    def factory(agent_name: str, scenario: Scenario) -> MpcVehicle:
-        return MpcVehicle.from_scenario(scenario, kind)
+    def factory(seat: Seat) -> Agent:
+        return build_mpc(seat.scenario, kind, config_of(seat, MpcConfig))
+
+    return factory
+
+
+def _constant_speed(seat: Seat) -> ConstantSpeedPedestrian:
+    return ConstantSpeedPedestrian(seat.scenario)
+
+
+def _by_name(build: Callable[[str, Scenario], Agent]) -> AgentFactory:
+    """The factory of an agent class constructed as ``build(agent_name, scenario)``."""
+
+    def factory(seat: Seat) -> Agent:
+        return build(seat.name, seat.scenario)
 
     return factory
 
@@ -56,10 +78,15 @@ VEHICLES: dict[str, AgentFactory] = {
     "explicit-mpc": _mpc("explicit"),
     "implicit-mpc": _mpc("implicit"),
 }
-"""Built-in vehicle controllers by name. Each reads its overrides from the scenario;
-an MPC's overrides are ``MpcParams`` and ``MpcControllerParams`` fields plus ``mixed``
-(1: also keep the distance against a constant-speed prediction, the paper's second
-evaluation)."""
+"""Built-in vehicle controllers by name."""
+
+CONFIG_TYPES: dict[str, type] = {
+    "cruise": CruiseParams,
+    "rule-based": RuleParams,
+    "explicit-mpc": MpcConfig,
+    "implicit-mpc": MpcConfig,
+}
+"""Per built-in controller, the type of its parameters in an experiment set-up."""
 
 TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
     "cruise": {"gain": (0.1, 5.0, True)},
@@ -88,10 +115,10 @@ TUNING_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
 
 PEDESTRIANS: dict[str, AgentFactory] = {
     "constant-speed": _constant_speed,
-    "social-force": SocialForcePedestrian,
-    "mixed": MixedPedestrian,
-    **ADVERSARIES,
-    "adversary": RandomAdversary,
+    "social-force": _by_name(SocialForcePedestrian),
+    "mixed": _by_name(MixedPedestrian),
+    **{name: _by_name(adversary) for name, adversary in ADVERSARIES.items()},
+    "adversary": _by_name(RandomAdversary),
 }
 """Built-in pedestrian policies by name (the adversarial ones: ``agents/adversarial.py``)."""
 
@@ -99,8 +126,8 @@ PEDESTRIANS: dict[str, AgentFactory] = {
 def _scripted(path: str) -> AgentFactory:
     script = load_script(path)
 
-    def factory(agent_name: str, scenario: Scenario) -> ScriptedPedestrian:
-        return ScriptedPedestrian(scenario, script)
+    def factory(seat: Seat) -> ScriptedPedestrian:
+        return ScriptedPedestrian(seat.scenario, script)
 
     return factory
 
@@ -149,28 +176,28 @@ def resolve(
 
 
 def checked_factory(name: str, factory: object) -> AgentFactory:
-    """``factory`` if it can be called as ``factory(agent_name, scenario)`` and builds an agent.
+    """``factory`` if it can be called as ``factory(seat)`` and builds an agent.
 
     The signature is checked now (``os:getcwd`` fails here, before any episode); what the
     factory returns is checked when it is called: an object with ``reset`` and ``act``.
     """
-    expected = "a factory or class called as factory(agent_name, scenario)"
+    expected = "a factory or class called as factory(seat) with a negotiation.agents.Seat"
     if not callable(factory):
         raise ValueError(f"{name!r} is not callable; expected {expected}")
     try:
-        inspect.signature(factory).bind("vehicle", None)
+        inspect.signature(factory).bind(None)
     except TypeError:
-        raise ValueError(f"{name!r} is not an agent factory: it cannot be called with two "
-                         f"arguments; expected {expected}") from None
+        raise ValueError(f"{name!r} is not an agent factory: it cannot be called with one "
+                         f"argument; expected {expected}") from None
     except ValueError:  # no signature to inspect (some built-ins): the call tells
         pass
 
-    def build(agent_name: str, scenario: Scenario) -> Agent:
+    def build(seat: Seat) -> Agent:
         try:
-            agent = factory(agent_name, scenario)
-        except TypeError as error:  # e.g. operator:add, which takes two values of one kind
+            agent = factory(seat)
+        except TypeError as error:  # e.g. operator:neg, which takes a number
             raise ValueError(f"{name!r} is not an agent factory: calling it as "
-                             f"factory(agent_name, scenario) failed: {error}") from None
+                             f"factory(seat) failed: {error}") from None
         missing = [method for method in ("reset", "act")
                    if not callable(getattr(agent, method, None))]
         if missing:

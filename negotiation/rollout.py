@@ -8,28 +8,37 @@ from collections.abc import Mapping
 import numpy as np
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.protocol import Agent, BeliefHolder
+from negotiation.agents.protocol import Agent, BeliefHolder, Seat
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
+from negotiation.scenarios.setup import Setup
 from negotiation.timing import fallback_count, timed, unwrapped
 
 
 def build_agents(
-    env: SharedSpaceEnv, vehicle: str, pedestrian: str | None = None
+    env: SharedSpaceEnv, vehicle: str, pedestrian: str | None = None,
+    setup: Setup | None = None,
 ) -> dict[str, Agent]:
     """One agent per seat: the vehicle controller ``vehicle`` and the pedestrian policy.
 
     Args:
-        env: the env whose seats to fill.
+        env: the env whose seats to fill (each agent is built for ``env.scenario``).
         vehicle: vehicle controller name (registry, entry point or ``module:attribute``).
-        pedestrian: pedestrian policy name; default: the scenario's ``pedestrian_model``.
+        pedestrian: pedestrian policy name; default: the set-up's ``pedestrian_model``.
+        setup: the experiment set-up whose pedestrian model and agents' parameters to use;
+            default: ``Setup(env.scenario)`` (constant-speed pedestrians, default
+            parameters). ``negotiation.scenarios.setup.get_setup(name)`` gives a named one.
     """
+    setup = setup or Setup(env.scenario)
+    pedestrian = pedestrian or setup.pedestrian_model
     scenario = env.scenario
-    agents: dict[str, Agent] = {VEHICLE: vehicle_factory(vehicle)(VEHICLE, scenario)}
-    policy = pedestrian_factory(pedestrian or scenario.pedestrian_model)
+    agents: dict[str, Agent] = {
+        VEHICLE: vehicle_factory(vehicle)(Seat(VEHICLE, scenario, setup.config_for(vehicle)))
+    }
+    policy = pedestrian_factory(pedestrian)
     for name in env.pedestrian_agents:
-        agents[name] = policy(name, scenario)
+        agents[name] = policy(Seat(name, scenario, setup.config_for(pedestrian)))
     return agents
 
 

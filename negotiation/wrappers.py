@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from pettingzoo.utils import BaseParallelWrapper
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.protocol import Agent
+from negotiation.agents.protocol import Agent, Seat
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.render import Image
@@ -375,7 +375,7 @@ class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
         self.render_mode = render_mode
         factory = pedestrian_factory(self.params.pedestrian)
         self.pedestrians: dict[str, Agent] = {
-            name: factory(name, shared.scenario) for name in shared.pedestrian_agents
+            name: factory(Seat(name, shared.scenario)) for name in shared.pedestrian_agents
         }
         self.observation_space = self.flat.observation_space(VEHICLE)
         self.action_space = self.flat.action_space(VEHICLE)

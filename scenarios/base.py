@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -129,7 +128,11 @@ class InitialState:
 
 @dataclass(frozen=True, slots=True)
 class Scenario:
-    """Everything that defines an episode apart from the agents' decisions."""
+    """Physics and the distribution of initial states of an episode.
+
+    Which pedestrian model plays and the agents' parameters are an experiment's choice:
+    ``negotiation.scenarios.setup.Setup``.
+    """
 
     name: str
     description: str = ""
@@ -144,10 +147,7 @@ class Scenario:
     gating: GatingRule = field(default_factory=GatingRule)
     scoring: ScoreParams = field(default_factory=ScoreParams)
     shield: ShieldParams = field(default_factory=ShieldParams)  # the env's safety shield
-    pedestrian_model: str = "constant-speed"  # registry name of the simulated pedestrians
     observation_noise: ObservationNoise = field(default_factory=ObservationNoise)
-    controller_overrides: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
-    """Per vehicle-controller name, parameter values (e.g. tuned weights) replacing defaults."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_pedestrians, int) or self.n_pedestrians < 1:
@@ -163,10 +163,6 @@ class Scenario:
             raise ValueError(
                 f"Scenario.plan_horizon must be an integer >= 1, got {self.plan_horizon!r}"
             )
-
-    def overrides_for(self, controller: str) -> dict[str, float]:
-        """Parameter overrides of ``controller`` in this scenario (empty if none)."""
-        return dict(self.controller_overrides.get(controller, {}))
 
     @property
     def max_steps(self) -> int:

@@ -35,48 +35,22 @@ def crossing_deterministic() -> Scenario:
 
 
 def paper_sfm() -> Scenario:
-    """The paper's first evaluation (Table I): pedestrians follow the social force model."""
+    """The crossing of the paper's first evaluation (Table I; set-up: ``paper-sfm``)."""
     return Scenario(
         name="paper-sfm",
         description="Table I: the crossing with SFM pedestrians and the paper's perturbations.",
-        pedestrian_model="social-force",
-        # tuned: negotiation tune --controller NAME --scenario paper-sfm --trials 50 --seed 0
-        controller_overrides={
-            "explicit-mpc": {"w_acc": 0.3378684968835466, "w_speed": 0.08283466420360791,
-                             "w_dist": 131.81439290831884},
-            "implicit-mpc": {"w_acc": 0.45134018206952436, "w_speed": 0.05825597698606011,
-                             "w_dist": 62.8634439476438},
-            "rule-based": {"target_speed": 5.706222403459903, "high_intention": 0.9947481037335199,
-                           "medium_intention": 0.18138335035897551,
-                           "stop_gain": 2.3128059433797348},
-        },
     )
 
 
 def paper_mixed() -> Scenario:
-    """The paper's second evaluation (Table II): SFM or constant-speed pedestrian per episode."""
+    """The crossing of the paper's second evaluation (Table II; set-up: ``paper-mixed``).
+
+    Half the pedestrians walk at constant speed, drawn per seat and episode.
+    """
     return Scenario(
         name="paper-mixed",
         description="Table II: per episode an SFM pedestrian or a constant-speed walker.",
-        pedestrian_model="mixed",
         initial=InitialStateDistribution(constant_speed_probability=0.5),
-        # both MPCs keep a contingency branch against a constant-speed prediction of each
-        # pedestrian the belief still holds plausibly non-reactive (paper Sec. IV-B). Weights:
-        # paper-sfm's (a 10-trial re-tune on paper-mixed training seeds did not beat them);
-        # comfort bound and an emergency-stop contingency for unlikely non-reactive pedestrians
-        # chosen on training seeds (base 1000, 40 runs: explicit -4.95 -> -4.49, implicit
-        # -6.30 -> -6.14)
-        controller_overrides={
-            "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
-                             "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
-                             "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
-            "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
-                             "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438,
-                             "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
-            "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
-                           "medium_intention": 0.025071179278694886,
-                           "stop_gain": 3.243823443301982},
-        },
     )
 
 

@@ -9,7 +9,7 @@ CROWD_SIZE = 50
 
 
 def crowd() -> Scenario:
-    """50 SFM pedestrians in two opposing flows crossing in front of one vehicle.
+    """50 pedestrians in two opposing flows crossing in front of one vehicle (set-up: SFM).
 
     Every second seat starts on the far side (``opposite_side_share`` 0.5); each flow
     queues up behind its first walker, 2.5 m per pedestrian (one walker about every 2 s),
@@ -21,13 +21,6 @@ def crowd() -> Scenario:
         description="50 SFM pedestrians in two opposing flows cross in front of the vehicle.",
         n_pedestrians=CROWD_SIZE,
         time_limit=60.0,
-        pedestrian_model="social-force",
-        # the MPCs hold at most 6 pedestrians (agents/mpc/relevance.py): the solve time grows
-        # with every pedestrian block, and real time (dt = 0.1 s) needs few of them
-        controller_overrides={
-            "explicit-mpc": {"max_pedestrians": 6.0},
-            "implicit-mpc": {"max_pedestrians": 6.0},
-        },
         initial=InitialStateDistribution(
             pedestrian_x_std=1.0,
             pedestrian_spacing=0.0,

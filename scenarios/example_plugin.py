@@ -8,7 +8,8 @@ or copy it into your own package and expose it through an entry point::
     bold = "mypkg.policies:BoldPedestrian"
 
 Any object with ``reset(seed)`` and ``act(observation) -> action`` can drive a
-pedestrian; a factory (or class) is called as ``factory(agent_name, scenario)``.
+pedestrian; a factory (or class) is called as ``factory(seat)`` with a
+``negotiation.agents.Seat``: the agent's name, the scenario and the set-up's parameters.
 """
 
 from __future__ import annotations
@@ -16,9 +17,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from negotiation.agents.protocol import Action, pedestrian_action, straight_path
+from negotiation.agents.protocol import Action, Seat, pedestrian_action, straight_path
 from negotiation.levels.signals import PedestrianDecision
-from negotiation.scenarios.base import Scenario
 
 
 class BoldPedestrian:
@@ -26,9 +26,9 @@ class BoldPedestrian:
 
     speed = 1.8  # [m/s] brisk walking
 
-    def __init__(self, agent_name: str, scenario: Scenario) -> None:
-        self.agent_name = agent_name
-        self.scenario = scenario
+    def __init__(self, seat: Seat) -> None:
+        self.agent_name = seat.name
+        self.scenario = seat.scenario
 
     def reset(self, seed: int | None = None) -> None:
         """Nothing to forget."""

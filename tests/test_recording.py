@@ -156,11 +156,12 @@ def test_recording_off_is_the_default(n_pedestrians: int) -> None:
 
 def test_the_vehicles_belief_is_recorded_per_pedestrian_and_hypothesis(tmp_path: Path) -> None:
     from negotiation.rollout import build_agents
+    from negotiation.scenarios.setup import get_setup
 
     path = tmp_path / "run.rrd"
     recorder = Recorder.to_file(path)
     env = SharedSpaceEnv("paper-mixed", recorder=recorder)
-    run_episode(env, build_agents(env, "explicit-mpc"), seed=3)
+    run_episode(env, build_agents(env, "explicit-mpc", setup=get_setup("paper-mixed")), seed=3)
     recorder.close()
     steps = env.world.step
     assert entity_rows(path)["/series/belief"] == steps  # one row per decision

@@ -8,6 +8,7 @@ from gymnasium.spaces import unflatten
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
+from negotiation.agents.protocol import Seat
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.experiments.stress import unshielded
@@ -125,7 +126,7 @@ def test_vehicle_env_matches_the_shared_env_with_the_same_agents() -> None:
     env = VehicleEnv(params=VehicleEnvParams(pedestrian="social-force"))
     observation, _ = env.reset(seed=5)
     shared = SharedSpaceEnv()
-    pedestrian = pedestrian_factory("social-force")("pedestrian_0", shared.scenario)
+    pedestrian = pedestrian_factory("social-force")(Seat("pedestrian_0", shared.scenario))
     observations, _ = shared.reset(seed=5)
     pedestrian.reset(6)
     done = False

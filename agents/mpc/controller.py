@@ -126,33 +126,17 @@ class MpcControllerParams:
         )
 
 
-CONTROLLER_FIELDS = frozenset(f.name for f in dataclasses.fields(MpcControllerParams))
-
-
-def controller_params_for(overrides: Mapping[str, float]) -> MpcControllerParams:
-    """Controller parameters with the overrides that name ``MpcControllerParams`` fields."""
-    chosen: dict[str, Any] = {k: v for k, v in overrides.items() if k in CONTROLLER_FIELDS}
-    return MpcControllerParams(**chosen)
-
-
-def mpc_params_for(scenario: Scenario, overrides: Mapping[str, float]) -> MpcParams:
-    """MPC parameters synced with the scenario's step and vehicle limits, then overridden."""
+def mpc_params_for(scenario: Scenario, params: MpcParams | None = None) -> MpcParams:
+    """``params`` (default ``MpcParams()``) with the scenario's step and vehicle limits."""
     v = scenario.vehicle
-    base = MpcParams(
+    return dataclasses.replace(
+        params or MpcParams(),
         dt=scenario.dt,
         v_min=v.min_speed,
         v_max=v.max_speed,
         a_min=v.min_acceleration,
         a_max=v.max_acceleration,
     )
-    overrides = {k: v for k, v in overrides.items() if k not in CONTROLLER_FIELDS}
-    unknown = set(overrides) - {f.name for f in dataclasses.fields(MpcParams)}
-    if unknown:
-        raise ValueError(
-            f"unknown MPC parameters {sorted(unknown)}; allowed: "
-            f"{[f.name for f in dataclasses.fields(MpcParams)] + sorted(CONTROLLER_FIELDS)}"
-        )
-    return dataclasses.replace(base, **overrides)
 
 
 class MpcVehicle:
@@ -195,7 +179,7 @@ class MpcVehicle:
             raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
         self.scenario = scenario
         self.kind = kind
-        self.params = params or mpc_params_for(scenario, {})
+        self.params = params or mpc_params_for(scenario)
         self.controller = controller or MpcControllerParams()
         self.safety = safety or SafetyParams()
         self.prediction = synced_params(prediction or SocialForceParams(), scenario)
@@ -230,31 +214,6 @@ class MpcVehicle:
     def belief(self) -> tuple[tuple[str, ...], NDArray[np.float64]]:
         """The current belief: hypothesis names and read-only ``(N, 3)`` probabilities."""
         return HYPOTHESES, self._belief.probabilities
-
-    @classmethod
-    def from_scenario(
-        cls, scenario: Scenario, kind: str, solver: str = "fast", tuned: bool = True
-    ) -> MpcVehicle:
-        """The ``<kind>-mpc`` controller with the scenario's overrides.
-
-        Args:
-            scenario: the scenario; its overrides give ``mixed``, ``max_pedestrians``
-                (``RelevanceParams``), controller choices and,
-                if ``tuned``, the tuned ``MpcParams`` (weights).
-            kind: ``"explicit"`` or ``"implicit"``.
-            solver: ``"fast"`` or ``"reference"``.
-            tuned: use the scenario's ``MpcParams`` overrides; False keeps the defaults.
-        """
-        overrides = scenario.overrides_for(f"{kind}-mpc")
-        mixed = bool(overrides.pop("mixed", False))
-        slots = overrides.pop("max_pedestrians", None)
-        relevance = None if slots is None else RelevanceParams(max_pedestrians=int(slots))
-        if not tuned:
-            overrides = {k: v for k, v in overrides.items() if k in CONTROLLER_FIELDS}
-        return cls(
-            scenario, kind, mixed=mixed, params=mpc_params_for(scenario, overrides),
-            controller=controller_params_for(overrides), solver=solver, relevance=relevance,
-        )
 
     def reset(self, seed: int | None = None) -> None:
         """Forget plans, warm starts and counters."""

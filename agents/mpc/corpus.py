@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.controller import mpc_params_for
+from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs
 from negotiation.agents.mpc.reference import ReferenceOptiProblem
 
@@ -91,29 +92,34 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
             config: CorpusConfig | None = None) -> list[dict[str, Any]]:
     """Log hard states of closed loops and solve each with the Ipopt reference from cold."""
     from negotiation.actions import VEHICLE
+    from negotiation.agents.mpc.config import MpcConfig, build_mpc
+    from negotiation.agents.protocol import Seat
     from negotiation.agents.registry import pedestrian_factory
     from negotiation.env import SharedSpaceEnv
     from negotiation.experiments.evaluation import episode_seed
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
     cfg = config or CorpusConfig()
     states: list[dict[str, Any]] = []
     for scenario_name in scenario_names:
-        scenario = get_scenario(scenario_name)
+        setup = get_setup(scenario_name)
+        scenario = setup.scenario
         for kind in kinds:
-            vehicle = MpcVehicle.from_scenario(scenario, kind)
-            overrides = scenario.overrides_for(f"{kind}-mpc")
-            weights = {k: overrides[k] for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
-                       if k in overrides}
+            tuned = setup.config_as(f"{kind}-mpc", MpcConfig).params
+            vehicle = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
+            weights = {k: getattr(tuned, k) for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
+                       if getattr(tuned, k) != getattr(MpcParams(), k)}
             reference = ReferenceOptiProblem(
                 vehicle.params, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
             env = SharedSpaceEnv(scenario)
-            policy = pedestrian_factory(scenario.pedestrian_model)
+            model = setup.pedestrian_model
+            policy = pedestrian_factory(model)
             for run in range(cfg.runs):
                 seed = episode_seed(cfg.seed, run)
                 observations, _ = env.reset(seed=seed)
                 vehicle.reset(seed)
-                walkers = {n: policy(n, scenario) for n in env.pedestrian_agents}
+                walkers = {n: policy(Seat(n, scenario, setup.config_for(model)))
+                           for n in env.pedestrian_agents}
                 for offset, walker in enumerate(walkers.values(), start=1):
                     walker.reset(seed + offset)
                 hard_steps = 0
@@ -164,7 +170,7 @@ def check(states: Sequence[Mapping[str, Any]], config: CorpusConfig | None = Non
         key = (state["scenario"], state["kind"], state["mixed"],
                tuple(sorted(state["weights"].items())))
         if key not in problems:
-            params = mpc_params_for(scenario, dict(state["weights"]))
+            params = mpc_params_for(scenario, MpcParams(**state["weights"]))
             problems[key] = MpcProblem(params, str(state["kind"]), scenario.n_pedestrians,
                                        mixed=bool(state["mixed"]))
         problem = problems[key]

@@ -157,9 +157,11 @@ def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> l
     configuration plays the same ``seeds`` episodes; the solve time is the wall
     time of the MPC's ``solve`` (all its multistart attempts) per step.
     """
-    from negotiation.agents.mpc.controller import MpcVehicle
+    from negotiation.agents.mpc.config import MpcConfig, build_mpc
+    from negotiation.agents.protocol import Seat
     from negotiation.agents.registry import pedestrian_factory
     from negotiation.rollout import run_episode
+    from negotiation.scenarios.setup import get_setup
 
     solvers = ("fast", "reference") if reference else ("fast",)
     configurations = [
@@ -169,10 +171,13 @@ def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> l
     ]
     rows = []
     for variant, scenario_name, solver in configurations:
-        env = SharedSpaceEnv(get_scenario(scenario_name))
-        vehicle = MpcVehicle.from_scenario(env.scenario, "explicit", solver=solver, tuned=tuned)
-        pedestrian = pedestrian_factory(env.scenario.pedestrian_model)(
-            "pedestrian_0", env.scenario
+        setup = get_setup(scenario_name)
+        env = SharedSpaceEnv(setup.scenario)
+        vehicle = build_mpc(env.scenario, "explicit", setup.config_as("explicit-mpc", MpcConfig),
+                            solver=solver, tuned=tuned)
+        model = setup.pedestrian_model
+        pedestrian = pedestrian_factory(model)(
+            Seat("pedestrian_0", env.scenario, setup.config_for(model))
         )
         times: list[float] = []
         scores = []
@@ -225,13 +230,15 @@ def bench_recording(
     import tempfile
 
     from negotiation.rollout import build_agents
+    from negotiation.scenarios.setup import get_setup
 
     targets = {"explicit-mpc": 1.2} if targets is None else targets
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-recording-") as folder:
         for controller in controllers:
-            env = SharedSpaceEnv(get_scenario(scenario))
-            agents = build_agents(env, controller)
+            setup = get_setup(scenario)
+            env = SharedSpaceEnv(setup.scenario)
+            agents = build_agents(env, controller, setup=setup)
 
             folder_path = Path(folder)
             _unrecorded(env, agents, 10_000)

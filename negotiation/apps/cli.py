@@ -22,17 +22,18 @@ T = TypeVar("T")
 def _run(args: argparse.Namespace) -> int:
     from negotiation.env import SharedSpaceEnv
     from negotiation.rollout import build_agents, run_episode
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
-    scenario = get_scenario(args.scenario)
+    setup = get_setup(args.scenario)
+    scenario = setup.scenario
     if args.no_shield:
         from negotiation.experiments.stress import unshielded
 
         scenario = unshielded(scenario)
-    pedestrian_name = args.pedestrian or scenario.pedestrian_model
+    pedestrian_name = args.pedestrian or setup.pedestrian_model
     _check_recording_target(args)
     env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians)
-    agents = build_agents(env, args.vehicle, pedestrian_name)
+    agents = build_agents(env, args.vehicle, pedestrian_name, setup)
     recorder = None
     if args.rrd or args.spawn:
         from negotiation.recording import Recorder
@@ -257,24 +258,24 @@ def _evaluate(args: argparse.Namespace) -> int:
         write_report,
     )
     from negotiation.experiments.result_folder import StagedFolder
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
     config = EvaluationConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
                               trajectory_runs=args.trajectories, progress=not args.quiet)
-    scenario = get_scenario(args.scenario)
+    setup = get_setup(args.scenario)
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
-    out = Path(args.out or Path("results") / scenario.name)
+    out = Path(args.out or Path("results") / setup.name)
     folder = StagedFolder.open(out, force=args.force)  # before any episode is played
 
     def produce(staging: Path) -> tuple[EvaluationResult, ReportFiles, dict[str, Path]]:
         with ray_executor(args.ray, config.workers) as executor:
-            result = evaluate(scenario, controllers, config, executor=executor)
+            result = evaluate(setup, controllers, config, executor=executor)
         files = write_report(result, staging)
         recordings: dict[str, Path] = {}
         if args.record:
             from negotiation.experiments.evaluation import record_representative_runs
 
-            recordings = record_representative_runs(result, scenario, staging)
+            recordings = record_representative_runs(result, staging)
         return result, files, recordings
 
     made = _staged(folder, produce)
@@ -321,18 +322,18 @@ def _tune(args: argparse.Namespace) -> int:
 
     from negotiation.experiments.report import markdown_table, table_caption
     from negotiation.experiments.tuning import TuningConfig, tune, tune_command
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
     config = TuningConfig(trials=args.trials, train_runs=args.train_runs,
                           holdout_runs=args.holdout_runs, seed=args.seed,
                           sampler_seed=args.sampler_seed, storage=args.storage,
                           study_name=args.study_name, timeout=args.timeout, jobs=args.jobs,
                           progress=not args.quiet, stress_runs=args.stress_runs)
-    scenario = get_scenario(args.scenario)
-    command = tune_command(args.controller, scenario.name, config)
+    setup = get_setup(args.scenario)
+    command = tune_command(args.controller, setup.name, config)
     optuna.logging.set_verbosity(optuna.logging.WARNING if args.quiet else optuna.logging.INFO)
     try:
-        result = tune(scenario, args.controller, config)
+        result = tune(setup, args.controller, config)
     except KeyboardInterrupt:
         print(f"negotiation: interrupted; finished trials are kept. Resume with:\n  {command}",
               file=sys.stderr)
@@ -344,8 +345,8 @@ def _tune(args: argparse.Namespace) -> int:
     print(f"held-out evaluation of the best parameters: {table_caption(result.holdout)}")
     print()
     print(markdown_table(result.holdout))
-    print("paste into the scenario:")
-    print(f"    {result.overrides_snippet()},")
+    print("paste into the set-up (scenarios/setup.py):")
+    print(f"    {result.configs_snippet()},")
     print("command:")
     print(f"    {command}")
     return 0
@@ -505,11 +506,12 @@ def _stress(args: argparse.Namespace) -> int:
         unshielded,
         write_stress_report,
     )
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
-    scenario = get_scenario(args.scenario)
+    setup = get_setup(args.scenario)
     if args.no_shield:
-        scenario = unshielded(scenario)
+        setup = unshielded(setup)
+    scenario = setup.scenario
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
     cases = STRESS_CASES
     if args.cases:
@@ -524,7 +526,7 @@ def _stress(args: argparse.Namespace) -> int:
     from negotiation.experiments.executors import ray_executor
 
     with ray_executor(args.ray, config.jobs) as executor:
-        result = stress(scenario, controllers, config, cases, executor=executor)
+        result = stress(setup, controllers, config, cases, executor=executor)
     out = Path(args.out or Path("results") / "stress" / scenario.name)
     csv_path, md_path = write_stress_report(result, out)
     shield = "on" if scenario.shield.enabled else "OFF"
@@ -581,26 +583,26 @@ def _sweep(args: argparse.Namespace) -> int:
         sweep_command,
         write_sweep,
     )
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
-    scenario = get_scenario(args.scenario)
+    setup = get_setup(args.scenario)
     controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
     knobs = [parse_knob(text) for text in args.knob] if args.knob else list(KNOBS)
     config = SweepConfig(runs=args.runs, seed=args.seed, jobs=args.jobs, progress=not args.quiet)
     out = Path(args.out)
     folder = StagedFolder.open(out, force=args.force)  # before any episode is played
-    command = sweep_command(scenario.name, controllers, knobs, config, args.ray, args.out)
+    command = sweep_command(setup.name, controllers, knobs, config, args.ray, args.out)
 
     def produce(staging: Path) -> tuple[SweepResult, SweepFiles]:
         with ray_executor(args.ray, config.jobs) as executor:
-            result = sweep(scenario, controllers, knobs, config, executor=executor)
+            result = sweep(setup, controllers, knobs, config, executor=executor)
         return result, write_sweep(result, staging, command)
 
     made = _staged(folder, produce)
     if made is None:
         return 130
     result, files = made
-    print(f"sweep on {scenario.name}: {result.evaluations} points x {len(result.controllers)} "
+    print(f"sweep on {setup.name}: {result.evaluations} points x {len(result.controllers)} "
           f"controllers x {config.runs} runs ({result.wall_time:.1f} s)")
     print(f"report {out / files.report_md.name}; points {out / files.points_csv.name}; paired "
           f"{out / files.paired_csv.name}; plots "

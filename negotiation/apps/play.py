@@ -29,7 +29,7 @@ import numpy as np
 
 from negotiation.actions import VEHICLE, pedestrian_name
 from negotiation.agents.keyboard import KeyboardPedestrian
-from negotiation.agents.protocol import Agent
+from negotiation.agents.protocol import Agent, Seat
 from negotiation.agents.registry import vehicle_factory
 from negotiation.agents.scripted import save_script
 from negotiation.apps.fig4 import Fig4Trace, plot_fig4
@@ -49,7 +49,7 @@ from negotiation.render import (
     Colour,
 )
 from negotiation.render import VEHICLE as VEHICLE_COLOUR
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 from negotiation.validation import require_positive, require_rgb_fields
 from negotiation.zones import Zone
 
@@ -269,7 +269,8 @@ class PlayApp:
             require_positive("max_seconds", max_seconds, "s")
         self.controller = controller
         self.scenario_name = scenario
-        self.scenario = get_scenario(scenario)
+        self.setup = get_setup(scenario)
+        self.scenario = self.setup.scenario
         self.vehicle_factory = vehicle_factory(controller)
         self.seed = seed
         self.out = Path(out) if out is not None else (
@@ -394,7 +395,9 @@ class PlayApp:
         folder.mkdir(parents=True, exist_ok=True)
         recorder = _TappedRecorder(Recorder.to_file(folder / "run.rrd"))
         env = SharedSpaceEnv(self.scenario, n_pedestrians=1, recorder=recorder)
-        vehicle = self.vehicle_factory(VEHICLE, env.scenario)
+        vehicle = self.vehicle_factory(
+            Seat(VEHICLE, env.scenario, self.setup.config_for(self.controller))
+        )
         observations, _ = env.reset(seed=self.seed)
         # seeds as in negotiation.rollout.run_episode, so a replay matches exactly
         vehicle.reset(self.seed)

@@ -24,7 +24,7 @@ from negotiation.agents.mpc.controller import MpcVehicle
 from negotiation.agents.protocol import Agent
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 
 COUNTS = (1, 5, 10, 20, 50, 100)
 """[-] crowd sizes of ``bench scale``."""
@@ -94,12 +94,12 @@ def bench_scale(
     """
     if not isinstance(steps, int) or steps < 1:
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
-    base = get_scenario("crowd")
+    base = get_setup("crowd")
     rows = []
     for controller in controllers:
         for n in counts:
-            env = SharedSpaceEnv(dataclasses.replace(base, n_pedestrians=n))
-            agents = build_agents(env, controller)
+            env = SharedSpaceEnv(dataclasses.replace(base.scenario, n_pedestrians=n))
+            agents = build_agents(env, controller, setup=base)
             _timed_steps(env, agents, seed, 1)  # warm-up
             times: list[float] = []
             episode = seed
@@ -169,9 +169,9 @@ def crowd_episodes(
 ) -> list[EpisodeRow]:
     """Whole episodes of the 50-pedestrian ``crowd`` scenario, every step timed."""
     rows = []
-    scenario = get_scenario("crowd")
-    env = SharedSpaceEnv(scenario)
-    agents = build_agents(env, controller)
+    setup = get_setup("crowd")
+    env = SharedSpaceEnv(setup.scenario)
+    agents = build_agents(env, controller, setup=setup)
     _timed_steps(env, agents, 0, 1)  # warm-up
     for seed in seeds:
         times = _timed_steps(env, agents, seed, None)
@@ -225,7 +225,7 @@ def bench_ray(
 
     if not isinstance(rounds, int) or rounds < 1:
         raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")
-    chosen = get_scenario(scenario)
+    chosen = get_setup(scenario)
     config = EvaluationConfig(runs=runs, seed=seed, jobs=jobs, progress=False)
     times: dict[str, list[float]] = {"local": [], "ray": []}
     outcomes = []

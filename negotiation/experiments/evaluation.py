@@ -1,4 +1,4 @@
-"""Monte-Carlo evaluation: one scenario x vehicle controllers x runs, over worker processes.
+"""Monte-Carlo evaluation: one set-up x vehicle controllers x runs, over worker processes.
 
 Seeds (paired comparison): run ``i`` of base seed ``s`` is always the episode seeded with
 ``episode_seed(s, i)``, the first 32-bit word of ``numpy.random.SeedSequence(s,
@@ -7,7 +7,7 @@ statistically independent, so ``run_episode``'s agent seeds ``seed + 1, …`` ne
 another run's episode. ``negotiation run --seed SEED`` replays any row of the runs table.
 
 Work: the runs are cut into chunks of ``chunk_size`` consecutive runs of one controller; a
-chunk builds its env and agents inside the worker from names, seeds and the scenario
+chunk builds its env and agents inside the worker from names, seeds and the set-up
 dataclass (CasADi functions are never pickled) and plays its runs in order. The chunk layout
 depends only on the run count, never on ``jobs``, so ``jobs=1`` and ``jobs=2`` give the same
 episodes even for a controller that carried state from one run to the next. Workers start
@@ -48,6 +48,7 @@ from negotiation.experiments.results import (
 )
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
+from negotiation.scenarios.setup import Setup
 from negotiation.timing import TimedAgent
 
 
@@ -95,12 +96,17 @@ class EvaluationConfig:
 class EvaluationResult:
     """Every run and the per-controller summaries of one evaluation."""
 
-    scenario: Scenario
+    setup: Setup
     controllers: tuple[str, ...]
     config: EvaluationConfig
     runs: tuple[RunResult, ...]  # ordered by controller (as given), then run index
     summaries: tuple[ControllerSummary, ...]  # in the order of ``controllers``
     wall_time: float  # [s] of the whole evaluation
+
+    @property
+    def scenario(self) -> Scenario:
+        """The set-up's scenario."""
+        return self.setup.scenario
 
     def summary(self, controller: str) -> ControllerSummary:
         """The summary of ``controller``."""
@@ -136,7 +142,7 @@ def paired_differences(result: EvaluationResult) -> tuple[PairedDifference, ...]
 class _Chunk:
     """What a worker needs to play consecutive runs of one controller: data, no solvers."""
 
-    scenario: Scenario
+    setup: Setup
     controller: str
     runs: tuple[tuple[int, int], ...]  # (run index, episode seed)
     trajectory_runs: int
@@ -177,8 +183,8 @@ def warm_up(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> floa
 
 def _play_chunk(chunk: _Chunk) -> list[RunResult]:
     """Build the env and agents here, in the worker, and play the chunk's runs in order."""
-    env = SharedSpaceEnv(chunk.scenario)
-    agents = build_agents(env, chunk.controller)
+    env = SharedSpaceEnv(chunk.setup.scenario)
+    agents = build_agents(env, chunk.controller, setup=chunk.setup)
     warmup = warm_up(env, agents, chunk.runs[0][1])
     vehicle = TimedAgent(agents[VEHICLE])
     agents[VEHICLE] = vehicle
@@ -251,17 +257,17 @@ def check_controllers(controllers: Sequence[str]) -> tuple[str, ...]:
 
 
 def evaluate(
-    scenario: Scenario,
+    setup: Setup,
     controllers: Sequence[str],
     config: EvaluationConfig | None = None,
     *,
     executor: Executor | None = None,
 ) -> EvaluationResult:
-    """Play ``config.runs`` episodes of ``scenario`` with every controller and summarise them.
+    """Play ``config.runs`` episodes of ``setup`` with every controller and summarise them.
 
     Args:
-        scenario: the scenario; its ``controller_overrides`` set each controller's parameters
-            and ``pedestrian_model`` names the pedestrians' policy.
+        setup: the scenario, the pedestrians' policy (``pedestrian_model``) and each
+            controller's parameters (``configs``).
         controllers: vehicle controller registry names (or entry points, module:attribute).
         config: runs, seeds and processes.
         executor: a pool to reuse (e.g. ``worker_pool``); ``None`` makes one for this call,
@@ -271,18 +277,19 @@ def evaluate(
         Every run (ordered by controller, then run index) and a summary per controller.
 
     """
-    if not isinstance(scenario, Scenario):
-        hint = f"get_scenario({scenario!r})" if isinstance(scenario, str) else "get_scenario(name)"
-        raise TypeError(f"scenario must be a Scenario (negotiation.scenarios.{hint}), got "
-                        f"{type(scenario).__name__} {scenario!r}")
+    if not isinstance(setup, Setup):
+        hint = f"get_setup({setup!r})" if isinstance(setup, str) else "get_setup(name)"
+        wrap = "; a Scenario alone is Setup(scenario)" if isinstance(setup, Scenario) else ""
+        raise TypeError(f"setup must be a Setup (negotiation.scenarios.setup.{hint}{wrap}), "
+                        f"got {type(setup).__name__} {setup!r}")
     if config is not None and not isinstance(config, EvaluationConfig):
         raise TypeError(f"config must be an EvaluationConfig, got {type(config).__name__}")
     config = config or EvaluationConfig()
     names = check_controllers(controllers)
-    pedestrian_factory(scenario.pedestrian_model)
+    pedestrian_factory(setup.pedestrian_model)
     seeds = [(run, episode_seed(config.seed, run)) for run in range(config.runs)]
     chunks = [
-        _Chunk(scenario, name, tuple(seeds[start : start + config.chunk_size]),
+        _Chunk(setup, name, tuple(seeds[start : start + config.chunk_size]),
                config.trajectory_runs)
         for name in names
         for start in range(0, config.runs, config.chunk_size)
@@ -290,7 +297,7 @@ def evaluate(
     started = time.perf_counter()
     bar = tqdm(
         total=config.runs * len(names),
-        desc=f"evaluate {scenario.name}",
+        desc=f"evaluate {setup.name}",
         unit="run",
         file=sys.stderr,
         disable=not config.progress or not sys.stderr.isatty(),
@@ -304,7 +311,7 @@ def evaluate(
         for name in names
     )
     return EvaluationResult(
-        scenario=scenario,
+        setup=setup,
         controllers=names,
         config=config,
         runs=tuple(played),
@@ -356,9 +363,7 @@ def representative_run(result: EvaluationResult, controller: str) -> RunResult:
     return runs[(len(runs) - 1) // 2]
 
 
-def record_representative_runs(
-    result: EvaluationResult, scenario: Scenario, out_dir: str | Path
-) -> dict[str, Path]:
+def record_representative_runs(result: EvaluationResult, out_dir: str | Path) -> dict[str, Path]:
     """Replay each controller's representative run into ``<out_dir>/<controller>.rrd``."""
     from negotiation.recording import Recorder
 
@@ -367,8 +372,8 @@ def record_representative_runs(
         run = representative_run(result, controller)
         path = Path(out_dir) / f"{controller.replace(':', '_')}.rrd"
         recorder = Recorder.to_file(path)
-        env = SharedSpaceEnv(scenario, recorder=recorder)
-        run_episode(env, build_agents(env, controller), seed=run.seed)
+        env = SharedSpaceEnv(result.scenario, recorder=recorder)
+        run_episode(env, build_agents(env, controller, setup=result.setup), seed=run.seed)
         recorder.close()
         paths[controller] = path
     return paths

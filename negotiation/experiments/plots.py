@@ -193,7 +193,7 @@ def _is_constant_speed(trajectory: Trajectory, k: int) -> bool:
 
 def pedestrian_labels(result: EvaluationResult, trajectory: Trajectory) -> list[str]:
     """Per pedestrian: which model walked (mixed: SFM or constant speed) and its intent."""
-    model = result.scenario.pedestrian_model
+    model = result.setup.pedestrian_model
     labels = []
     for k in range(trajectory.pedestrians.shape[1]):
         if model == "mixed":
@@ -298,7 +298,7 @@ def plot_trajectories(result: EvaluationResult, path: Path) -> Path:
         Line2D([], [], **CROSSING, label="crossing: pedestrian's x on stepping onto the road"),
         Patch(color=ROAD, label="road"),
     ]
-    if result.scenario.pedestrian_model == "mixed":
+    if result.setup.pedestrian_model == "mixed":
         legend += [Line2D([], [], color="0.3", label="SFM pedestrian"),
                    Line2D([], [], color="0.3", linestyle=CONSTANT_SPEED_STYLE,
                           label="constant-speed walker")]

@@ -22,6 +22,7 @@ from negotiation.experiments.plots import (
 )
 from negotiation.experiments.result_folder import atomic_path
 from negotiation.experiments.results import ControllerSummary, RunResult
+from negotiation.scenarios.setup import as_code, plain
 
 RUNS_CSV = "runs.csv"
 SUMMARY_JSON = "summary.json"
@@ -69,15 +70,15 @@ def write_runs_csv(result: EvaluationResult, path: Path) -> Path:
 
 def summary_document(result: EvaluationResult) -> dict[str, object]:
     """The summary as plain data: settings, definitions and one entry per controller."""
-    scenario = result.scenario
+    setup = result.setup
     config = result.config
     return {
-        "scenario": scenario.name,
-        "pedestrian_model": scenario.pedestrian_model,
-        "n_pedestrians": scenario.n_pedestrians,
+        "scenario": setup.name,
+        "pedestrian_model": setup.pedestrian_model,
+        "n_pedestrians": setup.scenario.n_pedestrians,
         "controllers": list(result.controllers),
-        "controller_overrides": {
-            name: scenario.overrides_for(name) for name in result.controllers
+        "controller_parameters": {
+            name: plain(setup.config_for(name)) for name in result.controllers
         },
         "runs": config.runs,
         "base_seed": config.seed,
@@ -165,10 +166,10 @@ def paired_table(result: EvaluationResult) -> str:
 
 def table_caption(result: EvaluationResult) -> str:
     """One line saying what the table shows."""
-    scenario = result.scenario
+    setup = result.setup
     return (
-        f"Scenario `{scenario.name}` (pedestrians: `{scenario.pedestrian_model}` "
-        f"x{scenario.n_pedestrians}): {result.config.runs} runs per controller, base seed "
+        f"Scenario `{setup.name}` (pedestrians: `{setup.pedestrian_model}` "
+        f"x{setup.scenario.n_pedestrians}): {result.config.runs} runs per controller, base seed "
         f"{result.config.seed}, the same episodes for every controller."
     )
 
@@ -222,9 +223,10 @@ def report_markdown(result: EvaluationResult) -> str:
         "- Higher J is better: J = k1 TTC_min - k2 t_tot - k3 |a_max| - penalty x collided.",
         f"- Wall time of the evaluation: {result.wall_time:.1f} s.",
     ]
-    overrides = {name: scenario.overrides_for(name) for name in result.controllers}
-    if any(overrides.values()):
-        lines.append(f"- Controller parameters (scenario overrides): `{overrides}`.")
+    configs = {name: result.setup.config_for(name) for name in result.controllers}
+    tuned = {name: as_code(config) for name, config in configs.items() if config is not None}
+    if tuned:
+        lines.append(f"- Controller parameters (the set-up's): `{tuned}`.")
     bad = [
         run
         for name in result.controllers
@@ -233,9 +235,9 @@ def report_markdown(result: EvaluationResult) -> str:
     if bad:
         lines += ["", "## Runs that collided or hit the time limit (up to 5 per controller)", ""]
         lines += _replay_lines(result, bad)
-        if any(overrides.values()):
+        if tuned:
             lines.append("")
-            lines.append("(`negotiation run` uses the registered scenario's parameters.)")
+            lines.append("(`negotiation run` uses the registered set-up's parameters.)")
     return "\n".join(lines) + "\n"
 
 

@@ -31,7 +31,7 @@ already behind the car's front face; the car moving or standing across its line)
 car along x at least as fast as the car drives), else ``vehicle into pedestrian``.
 
 Episodes are played in chunks of consecutive runs of one controller and case, each chunk
-built inside the worker from names and the scenario (no solver is pickled), over the
+built inside the worker from names and the set-up (no solver is pickled), over the
 evaluation's forkserver pool (``negotiation.experiments.evaluation.worker_pool``);
 ``play_stress_chunk`` is the function a pool maps.
 """
@@ -47,6 +47,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from tqdm import tqdm
@@ -57,6 +58,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.experiments.evaluation import check_controllers, episode_seed, worker_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
+from negotiation.scenarios.setup import Setup
 from negotiation.shield import ShieldParams, entry_time, pass_time, stopping_distance
 from negotiation.timing import TimedAgent
 
@@ -241,7 +243,7 @@ def classify(
 class StressChunk:
     """Consecutive runs of one controller and case: data only, built into agents in a worker."""
 
-    scenario: Scenario
+    setup: Setup
     controller: str
     case: StressCase
     runs: tuple[tuple[int, int], ...]  # (run index, episode seed)
@@ -250,8 +252,8 @@ class StressChunk:
 
 def play_stress_chunk(chunk: StressChunk) -> list[StressEpisode]:
     """Play a chunk's episodes in order (the function a pool maps)."""
-    env = SharedSpaceEnv(chunk.scenario, n_pedestrians=chunk.case.n_pedestrians)
-    agents = build_agents(env, chunk.controller, chunk.case.pedestrian)
+    env = SharedSpaceEnv(chunk.setup.scenario, n_pedestrians=chunk.case.n_pedestrians)
+    agents = build_agents(env, chunk.controller, chunk.case.pedestrian, chunk.setup)
     # keeps what the vehicle observed before every step
     watcher = TimedAgent(agents[VEHICLE], keep_observations=True)
     agents[VEHICLE] = watcher
@@ -278,7 +280,7 @@ def play_stress_chunk(chunk: StressChunk) -> list[StressEpisode]:
 
 
 def stress(
-    scenario: Scenario,
+    setup: Setup,
     controllers: Sequence[str],
     config: StressConfig | None = None,
     cases: Sequence[StressCase] = STRESS_CASES,
@@ -298,14 +300,14 @@ def stress(
         pedestrian_factory(case.pedestrian)
     seeds = [(run, episode_seed(config.seed, run)) for run in range(config.runs)]
     chunks = [
-        StressChunk(scenario, name, case, tuple(seeds[start : start + config.chunk_size]),
+        StressChunk(setup, name, case, tuple(seeds[start : start + config.chunk_size]),
                     config.reaction_time)
         for name in names
         for case in cases
         for start in range(0, config.runs, config.chunk_size)
     ]
     started = time.perf_counter()
-    bar = tqdm(total=len(chunks), desc=f"stress {scenario.name}", unit="chunk",
+    bar = tqdm(total=len(chunks), desc=f"stress {setup.name}", unit="chunk",
                file=sys.stderr, disable=not config.progress or not sys.stderr.isatty())
     played: list[StressEpisode] = []
     with bar:
@@ -323,14 +325,19 @@ def stress(
                     played.extend(episodes)
                     bar.update(1)
     return StressResult(
-        scenario=scenario, controllers=names, cases=tuple(cases), config=config,
+        scenario=setup.scenario, controllers=names, cases=tuple(cases), config=config,
         episodes=tuple(played), wall_time=time.perf_counter() - started,
     )
 
 
-def unshielded(scenario: Scenario) -> Scenario:
-    """``scenario`` with the env's safety shield switched off (for comparisons)."""
-    return dataclasses.replace(scenario, shield=ShieldParams(enabled=False))
+ScenarioOrSetup = TypeVar("ScenarioOrSetup", Scenario, Setup)
+
+
+def unshielded(world: ScenarioOrSetup) -> ScenarioOrSetup:
+    """A scenario or set-up with the env's safety shield switched off (for comparisons)."""
+    if isinstance(world, Setup):
+        return dataclasses.replace(world, scenario=unshielded(world.scenario))
+    return dataclasses.replace(world, shield=ShieldParams(enabled=False))
 
 
 STRESS_CSV = "episodes.csv"

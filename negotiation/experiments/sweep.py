@@ -11,11 +11,11 @@ every point and every controller play the same episode seeds (common random numb
 differences between points come from the knob, and the explicit-vs-implicit difference at
 a point is a paired interval. A level equal to the base value reuses the base evaluation.
 
-A point changes the setup through ``dataclasses.replace`` on the scenario: the simulated
-side (``Scenario.initial``, ``pedestrian_model``, ``observation_noise``) and/or the
-controllers' model (``Scenario.controller_overrides`` of ``explicit-mpc`` and
-``implicit-mpc``, which the MPCs read as ``MpcParams`` fields). :data:`KNOBS` states, per
-knob, which side it changes.
+A point changes the experiment set-up (``negotiation.scenarios.setup.Setup``) through
+``dataclasses.replace``: the simulated side (the scenario's ``initial`` and
+``observation_noise``, the set-up's ``pedestrian_model``) and/or the controllers' model
+(the ``MpcParams`` of the ``explicit-mpc`` and ``implicit-mpc`` configurations).
+:data:`KNOBS` states, per knob, which side it changes.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from negotiation.agents.mpc.config import MpcConfig
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.experiments.evaluation import (
     EvaluationConfig,
@@ -43,58 +44,63 @@ from negotiation.experiments.evaluation import (
     worker_pool,
 )
 from negotiation.scenarios.base import ObservationNoise, Scenario
+from negotiation.scenarios.setup import Setup
 
 MPC_CONTROLLERS = ("explicit-mpc", "implicit-mpc")
-"""The controllers whose model the ``controller_overrides`` knobs change."""
+"""The controllers whose model the MPC knobs change."""
 
 BOTH = "simulated pedestrians and controllers' model"
 SIDES = ("controllers' model", "simulated pedestrians", BOTH, "vehicle's sensors and belief")
 
 
-def with_mpc_parameter(scenario: Scenario, name: str, value: float) -> Scenario:
-    """``scenario`` with the ``MpcParams`` field ``name`` set to ``value`` for both MPCs."""
-    overrides = {key: dict(values) for key, values in scenario.controller_overrides.items()}
+def with_mpc_parameter(setup: Setup, name: str, value: float) -> Setup:
+    """``setup`` with the ``MpcParams`` field ``name`` set to ``value`` for both MPCs."""
     for controller in MPC_CONTROLLERS:
-        overrides.setdefault(controller, {})[name] = value
-    return dataclasses.replace(scenario, controller_overrides=overrides)
+        setup = setup.with_values(controller, {name: value})
+    return setup
 
 
-def _mpc_value(scenario: Scenario, name: str) -> float:
-    default = float(getattr(MpcParams(), name))
-    return float(scenario.overrides_for("explicit-mpc").get(name, default))
+def _with_scenario(setup: Setup, **changes: object) -> Setup:
+    return dataclasses.replace(setup, scenario=dataclasses.replace(setup.scenario, **changes))
 
 
-def _set_character(scenario: Scenario, value: float) -> Scenario:
-    return with_mpc_parameter(scenario, "ped_character", value)
+def _mpc_value(setup: Setup, name: str) -> float:
+    config = setup.config_for("explicit-mpc")
+    params = config.params if isinstance(config, MpcConfig) else MpcParams()
+    return float(getattr(params, name))
 
 
-def _set_pedestrian_speed(scenario: Scenario, value: float) -> Scenario:
-    initial = dataclasses.replace(scenario.initial, pedestrian_speed_mean=value)
-    return dataclasses.replace(with_mpc_parameter(scenario, "ped_v_ref", value), initial=initial)
+def _set_character(setup: Setup, value: float) -> Setup:
+    return with_mpc_parameter(setup, "ped_character", value)
 
 
-def _set_distance(scenario: Scenario, value: float) -> Scenario:
-    return with_mpc_parameter(scenario, "d_min", value)
+def _set_pedestrian_speed(setup: Setup, value: float) -> Setup:
+    initial = dataclasses.replace(setup.scenario.initial, pedestrian_speed_mean=value)
+    return _with_scenario(with_mpc_parameter(setup, "ped_v_ref", value), initial=initial)
 
 
-def _set_constant_speed_share(scenario: Scenario, value: float) -> Scenario:
-    if scenario.pedestrian_model not in ("social-force", "mixed"):
+def _set_distance(setup: Setup, value: float) -> Setup:
+    return with_mpc_parameter(setup, "d_min", value)
+
+
+def _set_constant_speed_share(setup: Setup, value: float) -> Setup:
+    if setup.pedestrian_model not in ("social-force", "mixed"):
         raise ValueError(f"the constant-speed share needs SFM pedestrians (pedestrian_model "
-                         f"'social-force' or 'mixed'), scenario {scenario.name!r} has "
-                         f"{scenario.pedestrian_model!r}")
-    initial = dataclasses.replace(scenario.initial, constant_speed_probability=value)
-    model = "mixed" if value > 0.0 else scenario.pedestrian_model
-    return dataclasses.replace(scenario, initial=initial, pedestrian_model=model)
+                         f"'social-force' or 'mixed'), scenario {setup.name!r} has "
+                         f"{setup.pedestrian_model!r}")
+    initial = dataclasses.replace(setup.scenario.initial, constant_speed_probability=value)
+    model = "mixed" if value > 0.0 else setup.pedestrian_model
+    return dataclasses.replace(_with_scenario(setup, initial=initial), pedestrian_model=model)
 
 
-def _set_intention_noise(scenario: Scenario, value: float) -> Scenario:
-    initial = dataclasses.replace(scenario.initial, intention_noise_std=value)
-    return dataclasses.replace(scenario, initial=initial)
+def _set_intention_noise(setup: Setup, value: float) -> Setup:
+    initial = dataclasses.replace(setup.scenario.initial, intention_noise_std=value)
+    return _with_scenario(setup, initial=initial)
 
 
-def _set_observation_noise(scenario: Scenario, value: float) -> Scenario:
+def _set_observation_noise(setup: Setup, value: float) -> Setup:
     noise = ObservationNoise(position_std=value, velocity_std=value)
-    return dataclasses.replace(scenario, observation_noise=noise)
+    return _with_scenario(setup, observation_noise=noise)
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,8 +111,8 @@ class Knob:
     unit: str
     side: str  # one of SIDES
     levels: tuple[float, ...]
-    apply: Callable[[Scenario, float], Scenario]  # the scenario of one level
-    base_value: Callable[[Scenario], float]  # the value the base scenario holds
+    apply: Callable[[Setup, float], Setup]  # the set-up of one level
+    base_value: Callable[[Setup], float]  # the value the base set-up holds
     label: str = ""  # axis label of the plots
 
     def __post_init__(self) -> None:
@@ -129,19 +135,19 @@ KNOBS: tuple[Knob, ...] = (
          _set_character, lambda s: _mpc_value(s, "ped_character"),
          "pedestrian character c [s] (MPC model)"),
     Knob("v_ped_ref", "m/s", BOTH, (1.0, 1.2, 1.4, 1.6, 1.8),
-         _set_pedestrian_speed, lambda s: s.initial.pedestrian_speed_mean,
+         _set_pedestrian_speed, lambda s: s.scenario.initial.pedestrian_speed_mean,
          "v_ped_ref [m/s] (walkers' mean speed and MPC model)"),
     Knob("d_min", "m", "controllers' model", (2.0, 2.5, 3.0, 3.5, 4.0),
          _set_distance, lambda s: _mpc_value(s, "d_min"), "MPC d_min [m]"),
     Knob("constant_speed_share", "-", "simulated pedestrians", (0.0, 0.25, 0.5, 0.75, 1.0),
-         _set_constant_speed_share, lambda s: s.initial.constant_speed_probability,
+         _set_constant_speed_share, lambda s: s.scenario.initial.constant_speed_probability,
          "share of constant-speed walkers [-]"),
     Knob("intention_noise", "-", "simulated pedestrians", (0.0, 0.1, 0.2, 0.3, 0.5),
-         _set_intention_noise, lambda s: s.initial.intention_noise_std,
+         _set_intention_noise, lambda s: s.scenario.initial.intention_noise_std,
          "noise std on signalled intention [-]"),
     Knob("observation_noise", "m, m/s", "vehicle's sensors and belief",
          (0.0, 0.05, 0.1, 0.2, 0.3), _set_observation_noise,
-         lambda s: s.observation_noise.position_std,
+         lambda s: s.scenario.observation_noise.position_std,
          "observation noise std [m, m/s]"),
 )
 """The six knobs with their default levels (the base scenario's value among them)."""
@@ -201,7 +207,7 @@ class SweepPoint:
 class SweepResult:
     """Every point of a sweep, knob by knob in level order."""
 
-    scenario: Scenario
+    setup: Setup
     controllers: tuple[str, ...]
     config: SweepConfig
     knobs: tuple[Knob, ...]
@@ -209,13 +215,18 @@ class SweepResult:
     evaluations: int  # [-] distinct points evaluated
     wall_time: float  # [s]
 
+    @property
+    def scenario(self) -> Scenario:
+        """The base set-up's scenario."""
+        return self.setup.scenario
+
     def of(self, name: str) -> list[SweepPoint]:
         """The points of knob ``name`` in level order."""
         return [point for point in self.points if point.knob.name == name]
 
 
 def sweep(
-    scenario: Scenario,
+    setup: Setup,
     controllers: Sequence[str],
     knobs: Sequence[Knob] = KNOBS,
     config: SweepConfig | None = None,
@@ -225,7 +236,7 @@ def sweep(
     """Evaluate every controller at every level of every knob (one at a time).
 
     Args:
-        scenario: the base scenario; a knob's other levels are ``knob.apply`` of it.
+        setup: the base set-up; a knob's other levels are ``knob.apply`` of it.
         controllers: vehicle controller names.
         knobs: the knobs and their levels.
         config: runs, seed, jobs.
@@ -236,29 +247,29 @@ def sweep(
     names = check_controllers(controllers)
     if not knobs:
         raise ValueError("no knobs to sweep; name at least one")
-    plan = [(item, value, item.apply(scenario, value)) for item in knobs for value in item.levels]
-    base_values = {item.name: item.base_value(scenario) for item in knobs}
+    plan = [(item, value, item.apply(setup, value)) for item in knobs for value in item.levels]
+    base_values = {item.name: item.base_value(setup) for item in knobs}
     evaluation = EvaluationConfig(runs=config.runs, seed=config.seed, jobs=config.jobs,
                                   trajectory_runs=0, confidence=config.confidence,
                                   progress=False)
     distinct = 1 + sum(1 for item, value, _ in plan if value != base_values[item.name])
     started = time.perf_counter()
-    bar = tqdm(total=distinct * len(names) * config.runs, desc=f"sweep {scenario.name}",
+    bar = tqdm(total=distinct * len(names) * config.runs, desc=f"sweep {setup.name}",
                unit="run", file=sys.stderr,
                disable=not config.progress or not sys.stderr.isatty())
     points = []
     with bar, _executor_or(executor, config.jobs) as pool:
 
-        def run(setup: Scenario) -> EvaluationResult:
-            result = evaluate(setup, names, evaluation, executor=pool)
+        def run(point: Setup) -> EvaluationResult:
+            result = evaluate(point, names, evaluation, executor=pool)
             bar.update(config.runs * len(names))
             return result
 
-        base = run(scenario)
-        for item, value, setup in plan:
+        base = run(setup)
+        for item, value, point in plan:
             is_base = value == base_values[item.name]
-            points.append(SweepPoint(item, value, is_base, base if is_base else run(setup)))
-    return SweepResult(scenario, names, config, tuple(knobs), tuple(points), distinct,
+            points.append(SweepPoint(item, value, is_base, base if is_base else run(point)))
+    return SweepResult(setup, names, config, tuple(knobs), tuple(points), distinct,
                        time.perf_counter() - started)
 
 

@@ -1,7 +1,8 @@
 """Tune a vehicle controller's parameters with Optuna on training seeds; report on held-out seeds.
 
 - Search space: ``TUNING_SPACES[controller]``, parameter -> (low, high, log scale); a trial's
-  values reach the controller as ``scenario.controller_overrides[controller]``.
+  values replace fields of the controller's parameters in the set-up
+  (``Setup.with_values``: ``RuleParams``, ``CruiseParams``, an ``MpcConfig``'s ``MpcParams``).
 - Objective: mean ``J_overall`` (maximised) over ``train_runs`` Monte-Carlo runs of base seed
   ``seed + 1000``; every trial plays the same training episodes (paired comparison).
 - Constraint (safety cannot buy score): each trial also plays ``stress_runs`` episodes of
@@ -12,6 +13,9 @@
 - Held-out: the best parameters are evaluated on ``holdout_runs`` runs of base seed ``seed``,
   the base seed ``negotiation evaluate --seed`` uses, so the reported figures never come from
   tuning episodes (``episode_seed`` of different base seeds are independent draws).
+- Identity: a study records its controller, set-up name, training seeds and run counts, the
+  search space and a digest of the set-up's contents (scenario, pedestrian model, every
+  agent's parameters but the searched ones); a run with any of them changed is refused.
 - Storage: an embedded SQLite file ``results/tuning/<controller>-<scenario>.db`` by default,
   or any Optuna storage URL (``postgresql://user:password@host/db``) so that processes on
   several machines share one study. Every finished trial is committed at once, so an
@@ -27,14 +31,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import importlib.util
 import math
 import os
 import re
 import shlex
 import socket
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from contextlib import nullcontext
 from dataclasses import dataclass
@@ -55,7 +58,7 @@ from negotiation.experiments.evaluation import (
     worker_pool,
 )
 from negotiation.experiments.stress import StressConfig, stress
-from negotiation.scenarios.base import Scenario
+from negotiation.scenarios.setup import Setup, as_code
 
 AVOIDABLE_CONSTRAINT = "avoidable_stress_collisions"
 """Name of the trial constraint: the avoidable stress collisions (feasible when 0)."""
@@ -135,10 +138,10 @@ class TuningResult:
     train_runs: int  # [-]
     holdout: EvaluationResult  # best parameters on the held-out runs
 
-    def overrides_snippet(self) -> str:
-        """The best parameters as a ``Scenario(controller_overrides=...)`` argument."""
-        values = ", ".join(f"{name!r}: {value!r}" for name, value in self.best_params.items())
-        return f"controller_overrides={{{self.controller!r}: {{{values}}}}}"
+    def configs_snippet(self) -> str:
+        """The best parameters as a ``Setup(configs=...)`` argument (Python source)."""
+        config = self.holdout.setup.config_for(self.controller)
+        return f"configs={{{self.controller!r}: {as_code(config)}}}"
 
 
 def _safe_name(text: str) -> str:
@@ -182,13 +185,6 @@ def search_space(controller: str) -> dict[str, tuple[float, float, bool]]:
     return dict(space)
 
 
-def with_overrides(scenario: Scenario, controller: str, params: Mapping[str, float]) -> Scenario:
-    """``scenario`` with ``params`` replacing (or adding to) ``controller``'s overrides."""
-    overrides = {name: dict(values) for name, values in scenario.controller_overrides.items()}
-    overrides[controller] = {**overrides.get(controller, {}), **params}
-    return dataclasses.replace(scenario, controller_overrides=overrides)
-
-
 def open_storage(url: str) -> optuna.storages.RDBStorage:
     """The Optuna storage at ``url``, or a ``ValueError`` naming the URL (password hidden).
 
@@ -230,7 +226,7 @@ def _sampler(seed: int, existing_trials: int) -> optuna.samplers.TPESampler:
 
 
 def open_study(
-    controller: str, scenario: Scenario, config: TuningConfig
+    controller: str, setup: Setup, config: TuningConfig
 ) -> tuple[optuna.Study, str]:
     """Create or load the study; check it was made for the same controller and seeds.
 
@@ -238,21 +234,25 @@ def open_study(
         The study (its sampler seeded as the module docstring says) and the storage URL.
 
     """
-    url = config.storage or default_storage(controller, scenario.name)
-    name = config.study_name or default_study_name(controller, scenario.name)
+    url = config.storage or default_storage(controller, setup.name)
+    name = config.study_name or default_study_name(controller, setup.name)
     storage = open_storage(url)
     study = optuna.create_study(
         storage=storage, study_name=name, direction="maximize", load_if_exists=True
     )
     if study.direction != optuna.study.StudyDirection.MAXIMIZE:
         raise ValueError(f"study {name!r} in {hide_password(url)!r} minimises; J is maximised")
+    space = search_space(controller)
+    # the searched values are the trials' own: the digest covers everything else
+    searched = setup.with_values(controller, {key: low for key, (low, _, _) in space.items()})
     identity: dict[str, Any] = {
         "controller": controller,
-        "scenario": scenario.name,
+        "scenario": setup.name,
+        "setup_digest": searched.digest(),
         "train_seed": config.train_seed,
         "train_runs": config.train_runs,
         "stress_runs": config.stress_runs,
-        "search_space": {key: list(value) for key, value in search_space(controller).items()},
+        "search_space": {key: list(value) for key, value in space.items()},
     }
     recorded = study.user_attrs
     for key, value in identity.items():
@@ -275,7 +275,7 @@ def finished_trials(study: optuna.Study) -> int:
 
 
 def tune(
-    scenario: Scenario,
+    setup: Setup,
     controller: str,
     config: TuningConfig | None = None,
     *,
@@ -285,7 +285,7 @@ def tune(
     """Search the controller's parameters, then evaluate the best on the held-out seeds.
 
     Args:
-        scenario: the scenario to tune on; its other overrides stay as they are.
+        setup: the set-up to tune on; every other agent's parameters stay as they are.
         controller: vehicle controller name with an entry in ``TUNING_SPACES``.
         config: trials, seeds, storage.
         callbacks: Optuna callbacks called after each finished trial (an exception they
@@ -300,7 +300,7 @@ def tune(
     config = config or TuningConfig()
     check_controllers([controller])
     space = search_space(controller)
-    study, url = open_study(controller, scenario, config)
+    study, url = open_study(controller, setup, config)
     pool_context = (
         worker_pool(config.workers)
         if executor is None and config.workers > 1
@@ -317,7 +317,7 @@ def tune(
             trial.set_user_attr("worker_pid", os.getpid())
             trial.set_user_attr("worker_host", socket.gethostname())
             result = evaluate(
-                with_overrides(scenario, controller, params),
+                setup.with_values(controller, params),
                 [controller],
                 EvaluationConfig(runs=config.train_runs, seed=config.train_seed,
                                  jobs=config.workers, trajectory_runs=0, progress=False),
@@ -329,7 +329,7 @@ def tune(
             trial.set_user_attr("j_ci", [summary.j_ci_low, summary.j_ci_high])
             if config.stress_runs:
                 avoidable, total = stress(
-                    with_overrides(scenario, controller, params), [controller],
+                    setup.with_values(controller, params), [controller],
                     StressConfig(runs=config.stress_runs, seed=config.train_seed,
                                  jobs=config.workers, progress=False),
                     executor=pool,
@@ -361,7 +361,7 @@ def tune(
                 "avoidable stress collisions"
             ) from None
         holdout = evaluate(
-            with_overrides(scenario, controller, best.params),
+            setup.with_values(controller, best.params),
             [controller],
             EvaluationConfig(runs=config.holdout_runs, seed=config.seed, jobs=config.workers,
                              progress=config.progress),
@@ -370,7 +370,7 @@ def tune(
     assert best.value is not None  # a complete trial has a value
     return TuningResult(
         controller=controller,
-        scenario=scenario.name,
+        scenario=setup.name,
         study_name=study.study_name,
         storage=hide_password(url),
         finished_trials=finished_trials(study),

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from negotiation.agents.adversarial import ADVERSARIES
+from negotiation.agents.protocol import Seat
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.levels import PedestrianDecision
@@ -20,7 +21,7 @@ def test_every_adversary_is_registered_and_replays_from_its_seed(name: str) -> N
 def test_the_liar_signals_wait_and_walks() -> None:
     env = SharedSpaceEnv("crossing")
     observations, _ = env.reset(seed=1)
-    liar = pedestrian_factory("liar")("pedestrian_0", env.scenario)
+    liar = pedestrian_factory("liar")(Seat("pedestrian_0", env.scenario))
     liar.reset(1)
     actions = [liar.act(observations["pedestrian_0"]) for _ in range(12)]
     assert all(a["decision"] == PedestrianDecision.WAIT for a in actions)

@@ -17,8 +17,8 @@ PLUGIN = textwrap.dedent(
 
 
     class Bold:
-        def __init__(self, agent_name, scenario):
-            self.horizon = scenario.plan_horizon
+        def __init__(self, seat):
+            self.horizon = seat.scenario.plan_horizon
 
         def reset(self, seed=None):
             pass

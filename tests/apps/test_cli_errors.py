@@ -48,12 +48,12 @@ TIMELINE_AS_TABLE = "[timeline]\nt = 0.0\nvelocity = [0.0, 1.4]\nintention = 0.9
     ("argv", "message"),
     [
         (["run", "--vehicle", "os:getcwd"],
-         "'os:getcwd' is not an agent factory: it cannot be called with two arguments"),
-        (["run", "--pedestrian", "operator:is_"],
-         "'operator:is_' built a bool, not an agent: it has no reset() and no act() method"),
-        (["run", "--vehicle", "operator:add"],
-         "'operator:add' is not an agent factory: calling it as factory(agent_name, scenario) "
-         "failed: can only concatenate str"),
+         "'os:getcwd' is not an agent factory: it cannot be called with one argument"),
+        (["run", "--pedestrian", "operator:not_"],
+         "'operator:not_' built a bool, not an agent: it has no reset() and no act() method"),
+        (["run", "--vehicle", "operator:neg"],
+         "'operator:neg' is not an agent factory: calling it as factory(seat) failed: bad "
+         "operand type for unary -: 'Seat'"),
         (["run", "--pedestrian", "scripted:walk.toml"],
          "walk.toml: 'timeline' must be an array of tables, one [[timeline]] header per "
          "entry; got a single table [timeline]"),
@@ -171,13 +171,18 @@ def test_evaluate_refuses_a_folder_with_other_content_even_with_force(tmp_path: 
 def test_evaluate_python_api_rejects_a_string_of_controllers() -> None:
     from negotiation.experiments.evaluation import evaluate
     from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
 
     with pytest.raises(TypeError, match=r"controllers must be a list of names, e.g. "
                                         r"\['rule-based'\], not the string 'rule-based'"):
-        evaluate(get_scenario("crossing"), "rule-based")
-    with pytest.raises(TypeError, match=r"scenario must be a Scenario \(negotiation.scenarios."
-                                        r"get_scenario\('crossing'\)\), got str 'crossing'"):
+        evaluate(get_setup("crossing"), "rule-based")
+    with pytest.raises(TypeError, match=r"setup must be a Setup \(negotiation.scenarios.setup."
+                                        r"get_setup\('crossing'\)\), got str 'crossing'"):
         evaluate("crossing", ["cruise"])
+    with pytest.raises(TypeError, match=r"setup must be a Setup \(negotiation.scenarios.setup."
+                                        r"get_setup\(name\); a Scenario alone is "
+                                        r"Setup\(scenario\)\), got Scenario"):
+        evaluate(get_scenario("crossing"), ["cruise"])
 
 
 def test_ctrl_c_during_evaluate_leaves_no_partial_output(tmp_path: Path) -> None:

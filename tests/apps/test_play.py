@@ -9,11 +9,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from negotiation.agents.protocol import Action, vehicle_action
+from negotiation.agents.protocol import Action, Seat, vehicle_action
 from negotiation.agents.scripted import load_script
 from negotiation.apps.cli import main
 from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
-from negotiation.scenarios import Scenario
 from negotiation.zones import Zone
 
 pygame = pytest.importorskip("pygame")
@@ -26,8 +25,8 @@ class BrakingVehicle:
     """Test controller: cruises at 6 m/s, brakes while a pedestrian that shows a high
     intention is near or on the road and has not yet cleared it."""
 
-    def __init__(self, agent_name: str, scenario: Scenario) -> None:
-        self.scenario = scenario
+    def __init__(self, seat: Seat) -> None:
+        self.scenario = seat.scenario
 
     def reset(self, seed: int | None = None) -> None:
         pass

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from negotiation.agents.protocol import Seat
 from negotiation.agents.simple import CruiseParams, CruiseVehicle
 from negotiation.apps.cli import main
 from negotiation.experiments.evaluation import (
@@ -24,19 +25,19 @@ from negotiation.experiments.statistics import (
     student_t_cdf,
     student_t_quantile,
 )
-from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.setup import Setup, get_setup
 
 # A second controller for comparisons, reached as module:attribute from the worker processes.
 GENTLE = "tests.experiments.test_evaluation:gentle_cruise"
 
 
-def gentle_cruise(agent_name: str, scenario: Scenario) -> CruiseVehicle:
-    return CruiseVehicle(scenario, CruiseParams(target_speed=3.0, gain=2.0))
+def gentle_cruise(seat: Seat) -> CruiseVehicle:
+    return CruiseVehicle(seat.scenario, CruiseParams(target_speed=3.0, gain=2.0))
 
 
 @pytest.fixture(scope="module")
-def crossing() -> Scenario:
-    return get_scenario("crossing")
+def crossing() -> Setup:
+    return get_setup("crossing")
 
 
 def test_episode_seeds_are_fixed_and_base_seeds_disjoint() -> None:
@@ -47,7 +48,7 @@ def test_episode_seeds_are_fixed_and_base_seeds_disjoint() -> None:
     assert not held_out & training, "base seeds 0 and 1000 must not share an episode"
 
 
-def test_jobs_1_and_jobs_2_play_the_same_episodes(crossing: Scenario) -> None:
+def test_jobs_1_and_jobs_2_play_the_same_episodes(crossing: Setup) -> None:
     config = EvaluationConfig(runs=12, seed=3, chunk_size=5, trajectory_runs=1, progress=False)
     serial = evaluate(crossing, ["cruise", GENTLE], dataclasses.replace(config, jobs=1))
     parallel = evaluate(crossing, ["cruise", GENTLE], dataclasses.replace(config, jobs=2))
@@ -103,7 +104,7 @@ def _run(index: int, j: float, step_times: list[float], collided: bool = False) 
 
 
 def test_paired_difference_is_the_interval_of_per_episode_differences(
-    crossing: Scenario,
+    crossing: Setup,
 ) -> None:
     # episode difficulty shared by both controllers: a wide spread per controller, a steady
     # difference of 1.0 +- 0.1 between them on the same episodes
@@ -113,7 +114,7 @@ def test_paired_difference_is_the_interval_of_per_episode_differences(
     b = [dataclasses.replace(_run(i, j - 1.0 + e, [1e-3]), controller="b")
          for i, (j, e) in enumerate(zip(shared, noise, strict=True))]
     result = EvaluationResult(
-        scenario=crossing, controllers=("a", "b"), config=EvaluationConfig(runs=6),
+        setup=crossing, controllers=("a", "b"), config=EvaluationConfig(runs=6),
         runs=tuple(a + b), summaries=(summarise("a", a), summarise("b", b)), wall_time=0.0)
     (pair,) = paired_differences(result)
     mean, low, high = mean_confidence_interval(
@@ -141,7 +142,7 @@ def test_summary_pools_compute_time_over_all_steps() -> None:
 
 
 def test_outputs_exist_and_the_table_has_the_paper_layout(
-    crossing: Scenario, tmp_path: Path
+    crossing: Setup, tmp_path: Path
 ) -> None:
     result = evaluate(crossing, ["cruise", GENTLE],
                       EvaluationConfig(runs=6, jobs=1, trajectory_runs=2, progress=False))

@@ -6,7 +6,7 @@ import pytest
 from negotiation.apps.cli import main
 from negotiation.experiments.evaluation import EvaluationConfig, EvaluationResult, evaluate
 from negotiation.experiments.executors import RayExecutor, open_executor, process_pool
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 
 RAY_ENV = "NEGOTIATION_TEST_RAY_ADDRESS"
 
@@ -21,7 +21,7 @@ def _outcomes(result: EvaluationResult) -> list[tuple[object, ...]]:
 
 def _evaluate(executor: Executor | None, jobs: int = 1) -> EvaluationResult:
     config = EvaluationConfig(runs=12, seed=3, jobs=jobs, chunk_size=4, progress=False)
-    return evaluate(get_scenario("paper-sfm"), ["rule-based", "cruise"], config,
+    return evaluate(get_setup("paper-sfm"), ["rule-based", "cruise"], config,
                     executor=executor)
 
 

@@ -10,12 +10,12 @@ from negotiation.experiments.plots import (
     plotted_runs,
 )
 from negotiation.experiments.results import RunResult, Trajectory, summarise
-from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.setup import Setup, get_setup
 
 
 @pytest.fixture(scope="module")
-def mixed() -> Scenario:
-    return get_scenario("paper-mixed")
+def mixed() -> Setup:
+    return get_setup("paper-mixed")
 
 
 def trajectory(pedestrian_y: np.ndarray, *, constant_speed: bool = False,
@@ -46,15 +46,15 @@ def run(index: int, j: float, kept: Trajectory | None, collided: bool = False) -
                      trajectory=kept)
 
 
-def result_of(scenario: Scenario, runs: list[RunResult]) -> EvaluationResult:
-    return EvaluationResult(scenario=scenario, controllers=("cruise",),
+def result_of(setup: Setup, runs: list[RunResult]) -> EvaluationResult:
+    return EvaluationResult(setup=setup, controllers=("cruise",),
                             config=EvaluationConfig(runs=len(runs), progress=False),
                             runs=tuple(runs), summaries=(summarise("cruise", runs),),
                             wall_time=1.0)
 
 
 def test_an_interaction_is_a_pedestrian_on_the_road_before_the_vehicle_passed(
-    mixed: Scenario,
+    mixed: Setup,
 ) -> None:
     result = result_of(mixed, [run(0, -3.0, None)])
     assert interacts(result, trajectory(CROSSING))
@@ -62,7 +62,7 @@ def test_an_interaction_is_a_pedestrian_on_the_road_before_the_vehicle_passed(
     assert not interacts(result, trajectory(LATE))
 
 
-def test_plotted_runs_show_interactions_before_waiting_pedestrians(mixed: Scenario) -> None:
+def test_plotted_runs_show_interactions_before_waiting_pedestrians(mixed: Setup) -> None:
     runs = [run(0, -3.0, trajectory(WAITING)), run(1, -3.0, trajectory(LATE)),
             run(2, -3.0, trajectory(CROSSING)), run(3, -3.0, trajectory(WAITING)),
             run(4, -3.0, trajectory(CROSSING, constant_speed=True)), run(5, -3.0, None)]
@@ -71,18 +71,18 @@ def test_plotted_runs_show_interactions_before_waiting_pedestrians(mixed: Scenar
     assert plotted_runs(result, count=3) == [0, 2, 4]  # then the others, by index
 
 
-def test_plotted_runs_prefer_one_of_each_kind_of_pedestrian(mixed: Scenario) -> None:
+def test_plotted_runs_prefer_one_of_each_kind_of_pedestrian(mixed: Setup) -> None:
     runs = [run(0, -3.0, trajectory(CROSSING)), run(1, -3.0, trajectory(CROSSING)),
             run(2, -3.0, trajectory(CROSSING, constant_speed=True))]
     assert plotted_runs(result_of(mixed, runs), count=2) == [0, 2]
 
 
-def test_labels_say_which_model_walked_and_its_intent(mixed: Scenario) -> None:
+def test_labels_say_which_model_walked_and_its_intent(mixed: Setup) -> None:
     result = result_of(mixed, [run(0, -3.0, None)])
     assert pedestrian_labels(result, trajectory(CROSSING)) == ["SFM, means to cross"]
     assert pedestrian_labels(result, trajectory(CROSSING, constant_speed=True, intent=False)) == [
         "constant-speed walker, no crossing intent"]
-    sfm = result_of(get_scenario("paper-sfm"), [run(0, -3.0, None)])
+    sfm = result_of(get_setup("paper-sfm"), [run(0, -3.0, None)])
     assert pedestrian_labels(sfm, trajectory(WAITING)) == ["social-force, means to cross"]
 
 
@@ -94,7 +94,7 @@ def test_the_crossing_is_where_the_pedestrian_steps_onto_the_road() -> None:
     assert crossing_positions(trajectory(WAITING), 1.77) == [0.5]
 
 
-def test_collisions_get_their_own_axis_and_every_marker_a_legend(mixed: Scenario) -> None:
+def test_collisions_get_their_own_axis_and_every_marker_a_legend(mixed: Setup) -> None:
     runs = [run(i, -3.0 - 0.5 * i, None) for i in range(8)] + [run(8, -104.0, None, True)]
     figure = j_distribution_figure(result_of(mixed, runs))
     upper, lower = figure.axes
@@ -106,7 +106,7 @@ def test_collisions_get_their_own_axis_and_every_marker_a_legend(mixed: Scenario
     assert "higher is better" in upper.get_ylabel()
 
 
-def test_without_collisions_one_axis(mixed: Scenario) -> None:
+def test_without_collisions_one_axis(mixed: Setup) -> None:
     figure = j_distribution_figure(result_of(mixed, [run(i, -3.0 - i, None) for i in range(5)]))
     assert len(figure.axes) == 1
 

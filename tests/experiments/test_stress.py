@@ -18,26 +18,27 @@ from negotiation.experiments.stress import (
     unshielded,
     write_stress_report,
 )
-from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.setup import Setup, get_setup
 
 
 @pytest.fixture(scope="module")
-def crossing() -> Scenario:
-    return get_scenario("crossing")
+def crossing() -> Setup:
+    return get_setup("crossing")
 
 
-def test_threat_rule(crossing: Scenario) -> None:
+def test_threat_rule(crossing: Setup) -> None:
+    scenario = crossing.scenario
     # walker at y = -2.5, 1.4 m/s: in the band |y| <= 1.17 m after 0.95 s; the vehicle at
     # 6 m/s with its rear 10.27 m from clearing the body has not passed by then
-    room = threat_room(-8.0, 6.0, (0.0, -2.5, 0.0, 1.4), crossing)
+    room = threat_room(-8.0, 6.0, (0.0, -2.5, 0.0, 1.4), scenario)
     assert room == pytest.approx(0.0 - 0.27 - (-8.0 + 2.0))
-    assert threat_room(-3.0, 6.0, (0.0, -4.4, 0.0, 1.4), crossing) is None  # passes first
-    assert threat_room(-8.0, 6.0, (0.0, -2.5, 0.0, -1.4), crossing) is None  # walks away
-    assert threat_room(-8.0, 0.0, (0.0, -2.5, 0.0, 1.4), crossing) is not None  # standing car
-    assert threat_room(3.0, 6.0, (0.0, -2.5, 0.0, 1.4), crossing) is None  # rear past it
+    assert threat_room(-3.0, 6.0, (0.0, -4.4, 0.0, 1.4), scenario) is None  # passes first
+    assert threat_room(-8.0, 6.0, (0.0, -2.5, 0.0, -1.4), scenario) is None  # walks away
+    assert threat_room(-8.0, 0.0, (0.0, -2.5, 0.0, 1.4), scenario) is not None  # standing car
+    assert threat_room(3.0, 6.0, (0.0, -2.5, 0.0, 1.4), scenario) is None  # rear past it
 
 
-def test_unshielded_cruise_runs_over_the_liar_avoidably(crossing: Scenario) -> None:
+def test_unshielded_cruise_runs_over_the_liar_avoidably(crossing: Setup) -> None:
     result = stress(unshielded(crossing), ["cruise"],
                     StressConfig(runs=3, jobs=1, progress=False), [StressCase("liar")])
     hits = [e for e in result.episodes if e.collided]
@@ -51,7 +52,7 @@ def test_unshielded_cruise_runs_over_the_liar_avoidably(crossing: Scenario) -> N
 
 
 def test_the_shield_spares_the_liar_and_a_lane_walker_hits_a_standing_vehicle(
-    crossing: Scenario,
+    crossing: Setup,
 ) -> None:
     result = stress(crossing, ["cruise"], StressConfig(runs=3, jobs=1, progress=False),
                     [StressCase("liar"), StressCase("lane-walker")])
@@ -65,7 +66,7 @@ def test_the_shield_spares_the_liar_and_a_lane_walker_hits_a_standing_vehicle(
 
 
 def test_report_lists_every_collision_with_a_command_that_replays_it(
-    crossing: Scenario, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    crossing: Setup, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # the collision is the third episode of its chunk: the replay must not depend on the
     # episodes played before it in the same worker
@@ -103,7 +104,7 @@ def test_cli_stress_prints_avoidable_beside_total(
     assert "unknown stress cases ['nobody']" in capsys.readouterr().err
 
 
-def test_a_car_standing_across_the_walkers_line_is_a_side_contact(crossing: Scenario) -> None:
+def test_a_car_standing_across_the_walkers_line_is_a_side_contact(crossing: Setup) -> None:
     # run 0: the rule set brakes late for a liar it would have passed at its speed and
     # stands across the walker's line; the walker walks into its side
     result = stress(crossing, ["rule-based"], StressConfig(runs=1, jobs=1, progress=False),

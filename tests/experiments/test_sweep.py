@@ -9,11 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from negotiation.agents.mpc.config import MpcConfig
+from negotiation.agents.mpc.params import MpcParams
 from negotiation.apps.cli import main
 from negotiation.env import SharedSpaceEnv
 from negotiation.experiments.executors import RayExecutor
 from negotiation.experiments.sweep import KNOBS, SweepConfig, knob, parse_knob, sweep, write_sweep
 from negotiation.scenarios import InitialStateDistribution, get_scenario
+from negotiation.scenarios.setup import Setup, get_setup
 from tests.experiments.test_executors import ray_address  # noqa: F401  (the CI cluster's address)
 
 
@@ -56,31 +59,36 @@ def test_bad_intention_noise_is_rejected() -> None:
 
 
 def test_knobs_change_the_side_they_name() -> None:
-    base = get_scenario("paper-sfm")
+    base = get_setup("paper-sfm")
+
+    def mpc(setup: Setup, name: str) -> MpcParams:
+        return setup.config_as(name, MpcConfig).params
+
     speed = knob("v_ped_ref").apply(base, 1.8)
-    assert speed.initial.pedestrian_speed_mean == 1.8  # the simulated walkers
-    assert speed.overrides_for("explicit-mpc")["ped_v_ref"] == 1.8  # and the MPCs' model
-    assert speed.overrides_for("implicit-mpc")["w_acc"] == base.overrides_for("implicit-mpc")[
-        "w_acc"]  # the tuned weights are kept
+    assert speed.scenario.initial.pedestrian_speed_mean == 1.8  # the simulated walkers
+    assert mpc(speed, "explicit-mpc").ped_v_ref == 1.8  # and the MPCs' model
+    assert mpc(speed, "implicit-mpc").w_acc == mpc(base, "implicit-mpc").w_acc  # tuned weights kept
     character = knob("ped_character").apply(base, 3.0)
-    assert character.initial == base.initial and character.pedestrian_model == base.pedestrian_model
-    assert character.overrides_for("implicit-mpc")["ped_character"] == 3.0
+    assert character.scenario.initial == base.scenario.initial
+    assert character.pedestrian_model == base.pedestrian_model
+    assert mpc(character, "implicit-mpc").ped_character == 3.0
     share = knob("constant_speed_share").apply(base, 0.5)
-    assert share.pedestrian_model == "mixed" and share.initial.constant_speed_probability == 0.5
-    assert share.controller_overrides == base.controller_overrides  # the world only
-    noise = knob("observation_noise").apply(base, 0.1)
+    assert share.pedestrian_model == "mixed"
+    assert share.scenario.initial.constant_speed_probability == 0.5
+    assert share.configs == base.configs  # the world only
+    noise = knob("observation_noise").apply(base, 0.1).scenario
     assert noise.observation_noise.position_std == noise.observation_noise.velocity_std == 0.1
     assert [item.base_value(base) in item.levels for item in KNOBS] == [True] * len(KNOBS)
 
 
 def test_small_sweep_writes_its_outputs_and_a_point_changes_the_episodes(tmp_path: Path) -> None:
     knobs = [knob("constant_speed_share", [0.0, 1.0]), knob("d_min", [2.5, 4.0])]
-    result = sweep(get_scenario("paper-sfm"), ["rule-based"], knobs,
+    result = sweep(get_setup("paper-sfm"), ["rule-based"], knobs,
                    SweepConfig(runs=4, jobs=1, progress=False))
     assert result.evaluations == 3  # the base point is shared by both knobs
     base, walkers = result.of("constant_speed_share")
     assert base.is_base and not walkers.is_base
-    assert walkers.result.scenario.pedestrian_model == "mixed"
+    assert walkers.result.setup.pedestrian_model == "mixed"
     outcomes = [[run.outcome() for run in point.result.runs] for point in (base, walkers)]
     assert outcomes[0] != outcomes[1]  # constant-speed walkers change the episodes
     near, far = result.of("d_min")  # an MPC-only knob leaves the rule-based controller alone
@@ -130,9 +138,9 @@ def test_a_sweep_on_the_ray_cluster_equals_the_local_one(request: pytest.Fixture
     address = request.getfixturevalue("ray_address")  # skipped without a cluster, fails on CI
     knobs = [knob("intention_noise", [0.0, 0.5])]
     config = SweepConfig(runs=4, jobs=1, progress=False)
-    local = sweep(get_scenario("paper-sfm"), ["rule-based"], knobs, config)
+    local = sweep(get_setup("paper-sfm"), ["rule-based"], knobs, config)
     with RayExecutor(address) as executor:
-        remote = sweep(get_scenario("paper-sfm"), ["rule-based"], knobs, config,
+        remote = sweep(get_setup("paper-sfm"), ["rule-based"], knobs, config,
                        executor=executor)
     assert [[run.outcome() for run in point.result.runs] for point in remote.points] == [
         [run.outcome() for run in point.result.runs] for point in local.points]

@@ -1,5 +1,5 @@
-import ast
 import contextlib
+import dataclasses
 import os
 import re
 import subprocess
@@ -13,6 +13,7 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
+from negotiation.agents.simple import CruiseParams
 from negotiation.apps.cli import main
 from negotiation.experiments.evaluation import episode_seed
 from negotiation.experiments.stress import unshielded
@@ -25,7 +26,7 @@ from negotiation.experiments.tuning import (
     open_storage,
     tune,
 )
-from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.setup import Setup, get_setup
 from tests.postgres_server import PostgresUnavailable, private_server
 
 POSTGRES_ENV = "NEGOTIATION_TEST_POSTGRES_URL"
@@ -34,8 +35,8 @@ optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
 @pytest.fixture(scope="module")
-def crossing() -> Scenario:
-    return get_scenario("crossing")
+def crossing() -> Setup:
+    return get_setup("crossing")
 
 
 def small(**changes: object) -> TuningConfig:
@@ -47,7 +48,7 @@ def small(**changes: object) -> TuningConfig:
 
 
 def test_tuning_with_the_default_sqlite_storage(
-    crossing: Scenario, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    crossing: Setup, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.chdir(tmp_path)
     result = tune(crossing, "cruise", small())
@@ -61,10 +62,12 @@ def test_tuning_with_the_default_sqlite_storage(
     held_out = [run.seed for run in result.holdout.runs]
     assert held_out == [episode_seed(0, i) for i in range(3)]
     assert not set(held_out) & {episode_seed(1000, i) for i in range(4)}
-    assert result.holdout.scenario.overrides_for("cruise") == result.best_params
-    snippet = result.overrides_snippet()
-    assert ast.literal_eval(snippet.removeprefix("controller_overrides=")) == {
-        "cruise": result.best_params
+    tuned = result.holdout.setup.config_as("cruise", CruiseParams)
+    assert {"gain": tuned.gain} == result.best_params
+    assert dataclasses.replace(tuned, gain=CruiseParams().gain) == CruiseParams()
+    snippet = result.configs_snippet()
+    assert eval(snippet.removeprefix("configs="), {"CruiseParams": CruiseParams}) == {
+        "cruise": tuned
     }
     # the same call again finds the study complete and runs no trial
     again = tune(crossing, "cruise", small())
@@ -73,7 +76,7 @@ def test_tuning_with_the_default_sqlite_storage(
 
 
 def test_interrupted_tuning_resumes_without_losing_trials(
-    crossing: Scenario, tmp_path: Path
+    crossing: Setup, tmp_path: Path
 ) -> None:
     storage = f"sqlite:///{tmp_path / 'study.db'}"
 
@@ -97,7 +100,7 @@ def test_interrupted_tuning_resumes_without_losing_trials(
 
 
 def test_a_trial_with_an_avoidable_stress_collision_is_infeasible(
-    crossing: Scenario, tmp_path: Path
+    crossing: Setup, tmp_path: Path
 ) -> None:
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     # without the env's shield the cruise vehicle runs over adversaries it could have spared
@@ -116,11 +119,27 @@ def test_a_trial_with_an_avoidable_stress_collision_is_infeasible(
     assert best.user_attrs["stress_collisions"] >= 0
 
 
-def test_a_study_of_other_training_seeds_is_refused(crossing: Scenario, tmp_path: Path) -> None:
+def test_a_study_of_other_training_seeds_is_refused(crossing: Setup, tmp_path: Path) -> None:
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     tune(crossing, "cruise", small(trials=1, storage=storage))
     with pytest.raises(ValueError, match="was made with train_seed=1000, not 1001"):
         tune(crossing, "cruise", small(trials=1, storage=storage, seed=1))
+
+
+def test_a_study_of_another_setup_content_is_refused(crossing: Setup, tmp_path: Path) -> None:
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    tune(crossing, "cruise", small(trials=1, storage=storage))
+    # the searched parameter's own starting value is not part of the study's identity
+    tune(crossing.with_values("cruise", {"gain": 2.0}), "cruise",
+         small(trials=1, storage=storage))
+    slower = dataclasses.replace(crossing.scenario.initial, vehicle_speed_mean=5.0)
+    other_world = dataclasses.replace(
+        crossing, scenario=dataclasses.replace(crossing.scenario, initial=slower))
+    other_gains = crossing.with_values("cruise", {"target_speed": 5.0})
+    for other in (other_world, other_gains):
+        assert other.name == crossing.name and other.digest() != crossing.digest()
+        with pytest.raises(ValueError, match="was made with setup_digest='[0-9a-f]{16}', not"):
+            tune(other, "cruise", small(trials=1, storage=storage))
 
 
 def test_cli_tune_prints_the_overrides_and_the_command(
@@ -133,7 +152,7 @@ def test_cli_tune_prints_the_overrides_and_the_command(
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "2 finished trials (2 by this process)" in out
-    assert re.search(r"controller_overrides=\{'cruise': \{'gain': [0-9.e-]+\}\},", out)
+    assert re.search(r"configs=\{'cruise': CruiseParams\(gain=[0-9.e-]+\)\},", out)
     assert "| mean J_overall [95% CI] |" in out
     assert (f"negotiation tune --controller cruise --scenario crossing --trials 2 --storage "
             f"{storage} --study-name cruise-crossing --train-runs 3 --holdout-runs 2 "

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from negotiation.scenarios import InitialStateDistribution, get_scenario
+from negotiation.scenarios.setup import get_setup
 
 
 def test_the_crowd_is_two_opposing_flows_of_25_queueing_pedestrians() -> None:
     scenario = get_scenario("crowd")
-    assert scenario.n_pedestrians == 50 and scenario.pedestrian_model == "social-force"
+    assert scenario.n_pedestrians == 50 and get_setup("crowd").pedestrian_model == "social-force"
     state = scenario.sample(np.random.default_rng(0))
     far = state.positions[:, 1] > 0.0
     assert far.tolist() == [k % 2 == 1 for k in range(50)]

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.config import MpcConfig
+from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.protocol import Seat
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.agents.sfm_pedestrian import SocialForcePedestrian
 from negotiation.agents.simple import ConstantSpeedPedestrian
@@ -13,6 +15,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
 from negotiation.rollout import run_episode
 from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.setup import get_setup
 
 
 def scenario_with(name: str = "paper-sfm", time_limit: float = 20.0, **initial: object) -> Scenario:
@@ -52,8 +55,8 @@ def play(scenario: Scenario, vehicle: MpcVehicle, pedestrian: str = "social-forc
          seed: int = 0) -> tuple[EpisodeMetrics, Trace]:
     env = SharedSpaceEnv(scenario)
     trace = Trace(vehicle)
-    agents = {VEHICLE: trace, "pedestrian_0": pedestrian_factory(pedestrian)("pedestrian_0",
-                                                                             env.scenario)}
+    agents = {VEHICLE: trace,
+              "pedestrian_0": pedestrian_factory(pedestrian)(Seat("pedestrian_0", env.scenario))}
     return run_episode(env, agents, seed=seed), trace
 
 
@@ -152,10 +155,10 @@ def test_no_collision_over_100_seeds_of_paper_sfm_with_untuned_weights(kind: str
 
 @pytest.mark.parametrize("name", ["explicit-mpc", "implicit-mpc"])
 def test_shipped_controllers_read_the_scenarios_tuned_weights(name: str) -> None:
-    scenario = get_scenario("paper-mixed")
-    vehicle = vehicle_factory(name)(VEHICLE, scenario)
+    setup = get_setup("paper-mixed")
+    vehicle = vehicle_factory(name)(Seat(VEHICLE, setup.scenario, setup.config_for(name)))
     assert isinstance(vehicle, MpcVehicle) and vehicle.problem.mixed
-    assert vehicle.params.w_dist == scenario.controller_overrides[name]["w_dist"]
+    assert vehicle.params.w_dist == setup.config_as(name, MpcConfig).params.w_dist
     assert vehicle.controller.lowering_max_speed == 0.3
 
 
@@ -171,7 +174,7 @@ def test_mixed_variant_keeps_clear_of_a_constant_speed_walker() -> None:
 
 def test_overrides_must_name_mpc_parameters() -> None:
     with pytest.raises(ValueError, match=r"unknown MPC parameters \['w9'\]"):
-        mpc_params_for(get_scenario("paper-sfm"), {"w9": 1.0})
+        get_setup("paper-sfm").with_values("explicit-mpc", {"w9": 1.0})
 
 
 def test_unknown_kind_is_rejected() -> None:

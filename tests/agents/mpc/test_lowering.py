@@ -7,11 +7,13 @@ import pytest
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.belief import HYPOTHESES, NON_REACTIVE, WAITING
+from negotiation.agents.mpc.config import MpcConfig, build_mpc
 from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.simple import ConstantSpeedPedestrian
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import run_episode
 from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 from negotiation.zones import Zone
 
 NEAR = np.array([int(Zone.NEAR)])
@@ -64,8 +66,9 @@ def test_hysteresis_keeps_a_lowered_pedestrian_lowered() -> None:
 
 
 def test_the_vehicle_exposes_its_belief_read_only() -> None:
-    scenario = get_scenario("paper-mixed")
-    v = MpcVehicle.from_scenario(scenario, "explicit")
+    setup = get_setup("paper-mixed")
+    scenario = setup.scenario
+    v = build_mpc(scenario, "explicit", setup.config_as("explicit-mpc", MpcConfig))
     env = SharedSpaceEnv(scenario)
     names, probs = v.belief
     assert names == HYPOTHESES and probs.shape == (1, 3)
@@ -84,8 +87,9 @@ def test_the_vehicle_exposes_its_belief_read_only() -> None:
 
 @pytest.mark.parametrize("kind", ["explicit", "implicit"])
 def test_low_intention_walkers_are_not_hit_with_noise_on(kind: str) -> None:
-    scenario = get_scenario("paper-mixed-noisy")
-    v = MpcVehicle.from_scenario(scenario, kind)
+    setup = get_setup("paper-mixed-noisy")
+    scenario = setup.scenario
+    v = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
     env = SharedSpaceEnv(scenario)
     walker = ConstantSpeedPedestrian(scenario)
     results = [run_episode(env, {VEHICLE: v, "pedestrian_0": walker}, seed) for seed in range(8)]

@@ -12,11 +12,13 @@ from negotiation.agents.mpc.relevance import (
     RelevanceParams,
     earliest_reach,
 )
+from negotiation.agents.protocol import Seat
 from negotiation.agents.registry import vehicle_factory
 from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 
 SCENARIO = get_scenario("crowd")
-PARAMS = mpc_params_for(SCENARIO, {})
+PARAMS = mpc_params_for(SCENARIO)
 MAX_SPEED = SCENARIO.pedestrian.max_speed
 
 
@@ -98,7 +100,7 @@ def test_an_mpc_for_the_50_pedestrian_crowd_solves_with_its_slots(kind: str) -> 
     from negotiation.env import SharedSpaceEnv
 
     env = SharedSpaceEnv(SCENARIO)
-    vehicle = vehicle_factory(kind)(VEHICLE, SCENARIO)
+    vehicle = vehicle_factory(kind)(Seat(VEHICLE, SCENARIO, get_setup("crowd").config_for(kind)))
     assert isinstance(vehicle, MpcVehicle)
     assert vehicle.problem.n_pedestrians == 6
     observations, _ = env.reset(seed=0)
