@@ -200,13 +200,6 @@ CROWD_MPC = MpcConfig(relevance=RelevanceParams(max_pedestrians=6))
 grows with every pedestrian block, and real time (dt = 0.1 s) needs few of them."""
 
 
-def _defaults(name: str) -> Callable[[], Setup]:
-    def setup() -> Setup:
-        return Setup(get_scenario(name))
-
-    return setup
-
-
 def paper_sfm(name: str = "paper-sfm") -> Setup:
     """Table I: SFM pedestrians, the controllers tuned on this set-up."""
     return Setup(get_scenario(name), pedestrian_model="social-force", configs={
@@ -233,23 +226,23 @@ def crowd() -> Setup:
 
 
 SETUPS: dict[str, Callable[[], Setup]] = {
-    "crossing": _defaults("crossing"),
-    "crossing-deterministic": _defaults("crossing-deterministic"),
     "paper-sfm": paper_sfm,
     "paper-mixed": paper_mixed,
     "crowd": crowd,
     "paper-sfm-noisy": lambda: paper_sfm("paper-sfm-noisy"),
     "paper-mixed-noisy": lambda: paper_mixed("paper-mixed-noisy"),
 }
-"""Set-up name (the scenario's name) -> factory."""
+"""Set-up name (the scenario's name) -> factory, for the scenarios whose set-up is not the
+default ``Setup(scenario)`` (constant-speed pedestrians, every agent's default parameters)."""
 
 
 def get_setup(name: str) -> Setup:
-    """The set-up registered under ``name`` (the names ``--scenario`` takes)."""
-    try:
-        factory = SETUPS[name]
-    except KeyError:
-        known = ", ".join(sorted(SETUPS))
-        raise ValueError(f"unknown scenario {name!r}; known scenarios: {known}") from None
-    return factory()
+    """The set-up of the scenario ``name`` (the names ``--scenario`` takes).
+
+    Raises:
+        ValueError: ``name`` is not a registered scenario (the message lists them).
+
+    """
+    scenario = get_scenario(name)
+    return SETUPS[name]() if name in SETUPS else Setup(scenario)
 

@@ -43,7 +43,8 @@ OLD_PEDESTRIANS = {"paper-sfm": "social-force", "paper-mixed": "mixed", "crowd":
 
 
 def test_every_scenario_name_resolves_to_a_setup_of_that_scenario() -> None:
-    assert set(SETUPS) == set(SCENARIOS)
+    assert set(SETUPS) <= set(SCENARIOS)
+    assert get_setup("crossing") == Setup(get_scenario("crossing"))  # the default set-up
     for name in SCENARIOS:
         setup = get_setup(name)
         assert setup.name == name and setup.scenario == get_scenario(name)
