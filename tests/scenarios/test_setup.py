@@ -161,3 +161,33 @@ def test_a_factory_of_the_old_two_argument_signature_is_refused() -> None:
                                          "with one argument; expected a factory or class "
                                          r"called as factory\(seat\)"):
         checked_factory("old", old)
+
+
+class Remembering:
+    """A pedestrian plug-in that keeps the seat it was built for."""
+
+    seats: list[Seat] = []
+
+    def __init__(self, seat: Seat) -> None:
+        Remembering.seats.append(seat)
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def act(self, observation: object) -> dict:
+        return {}
+
+
+def test_build_agents_hands_every_seat_its_parameters_from_the_setup() -> None:
+    env = SharedSpaceEnv("paper-sfm", n_pedestrians=2)
+    plain = build_agents(env, "rule-based")  # default set-up: the agents' defaults
+    assert isinstance(plain[VEHICLE], RuleBasedVehicle) and plain[VEHICLE].params == RuleParams()
+    assert type(plain["pedestrian_0"]).__name__ == "ConstantSpeedPedestrian"
+    plug_in = "tests.scenarios.test_setup:Remembering"
+    setup = get_setup("paper-sfm").with_config(plug_in, {"boldness": 1.0})
+    Remembering.seats.clear()
+    agents = build_agents(env, "rule-based", plug_in, setup)
+    assert agents[VEHICLE].params == setup.config_for("rule-based")
+    assert [(seat.name, seat.config) for seat in Remembering.seats] == [
+        ("pedestrian_0", {"boldness": 1.0}), ("pedestrian_1", {"boldness": 1.0})]
+    assert all(seat.scenario is env.scenario for seat in Remembering.seats)
