@@ -67,6 +67,9 @@ def _by_name(build: Callable[[str, Scenario], Agent]) -> AgentFactory:
     """The factory of an agent class constructed as ``build(agent_name, scenario)``."""
 
     def factory(seat: Seat) -> Agent:
+        if seat.config is not None:
+            raise ValueError(f"the agent of seat {seat.name!r} ({build.__name__}) takes no "
+                             f"parameters from the set-up, got {seat.config!r}")
         return build(seat.name, seat.scenario)
 
     return factory

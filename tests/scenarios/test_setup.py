@@ -111,6 +111,15 @@ def test_a_factory_refuses_parameters_of_another_type() -> None:
         vehicle_factory("rule-based")(seat)
 
 
+def test_a_pedestrian_model_without_parameters_refuses_some() -> None:
+    setup = get_setup("paper-sfm").with_config("social-force", RuleParams())
+    env = SharedSpaceEnv(setup.scenario)
+    with pytest.raises(ValueError, match=r"the agent of seat 'pedestrian_0' "
+                                         r"\(SocialForcePedestrian\) takes no parameters from "
+                                         r"the set-up, got RuleParams\("):
+        build_agents(env, "cruise", setup=setup)
+
+
 def test_values_replace_fields_of_the_typed_parameters() -> None:
     setup = get_setup("paper-mixed")
     tuned = setup.with_values("explicit-mpc", {"w_acc": 2.0, "waiting_belief": 0.6})
