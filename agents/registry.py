@@ -59,17 +59,23 @@ def _mpc(kind: str) -> AgentFactory:
     return factory
 
 
+def without_config(seat: Seat, agent: str) -> Seat:
+    """``seat``, checked to carry no parameters: ``agent`` takes none from the set-up."""
+    if seat.config is not None:
+        raise ValueError(f"the agent of seat {seat.name!r} ({agent}) takes no parameters from "
+                         f"the set-up, got {seat.config!r}")
+    return seat
+
+
 def _constant_speed(seat: Seat) -> ConstantSpeedPedestrian:
-    return ConstantSpeedPedestrian(seat.scenario)
+    return ConstantSpeedPedestrian(without_config(seat, "constant-speed").scenario)
 
 
 def _by_name(build: Callable[[str, Scenario], Agent]) -> AgentFactory:
     """The factory of an agent class constructed as ``build(agent_name, scenario)``."""
 
     def factory(seat: Seat) -> Agent:
-        if seat.config is not None:
-            raise ValueError(f"the agent of seat {seat.name!r} ({build.__name__}) takes no "
-                             f"parameters from the set-up, got {seat.config!r}")
+        without_config(seat, build.__name__)
         return build(seat.name, seat.scenario)
 
     return factory
@@ -130,7 +136,7 @@ def _scripted(path: str) -> AgentFactory:
     script = load_script(path)
 
     def factory(seat: Seat) -> ScriptedPedestrian:
-        return ScriptedPedestrian(seat.scenario, script)
+        return ScriptedPedestrian(without_config(seat, f"script {path}").scenario, script)
 
     return factory
 
