@@ -24,14 +24,14 @@ import numpy as np
 
 from negotiation.actions import VEHICLE, pedestrian_name
 from negotiation.agents.keyboard import KeyboardPedestrian
-from negotiation.agents.protocol import Agent
+from negotiation.agents.protocol import Agent, Seat
 from negotiation.agents.registry import vehicle_factory
 from negotiation.agents.scripted import save_script
 from negotiation.apps.fig4 import Fig4Trace, plot_fig4
 from negotiation.apps.play_params import PlayParams
 from negotiation.env import Observation, SharedSpaceEnv, StepRecord
 from negotiation.recording import Recorder
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 from negotiation.seeding import start_episode
 
 PEDESTRIAN = pedestrian_name(0)
@@ -146,7 +146,8 @@ class PlaySession:
         """
         self.controller = controller
         self.scenario_name = scenario
-        self.scenario = get_scenario(scenario)
+        self.setup = get_setup(scenario)
+        self.scenario = self.setup.scenario
         self.vehicle_factory = vehicle_factory(controller)
         self.seed = seed
         self.out = Path(out) if out is not None else (
@@ -194,7 +195,9 @@ class PlaySession:
         folder.mkdir(parents=True, exist_ok=True)
         recorder = _TappedRecorder(Recorder.to_file(folder / "run.rrd"))
         env = SharedSpaceEnv(self.scenario, n_pedestrians=1, recorder=recorder)
-        vehicle = self.vehicle_factory(VEHICLE, env.scenario)
+        vehicle = self.vehicle_factory(
+            Seat(VEHICLE, env.scenario, self.setup.config_for(self.controller))
+        )
         observations = start_episode(env, {VEHICLE: vehicle, PEDESTRIAN: self.pedestrian},
                                      self.seed)
         return Attempt(number=number, folder=folder, env=env, recorder=recorder, vehicle=vehicle,

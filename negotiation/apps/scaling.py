@@ -20,10 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from negotiation.actions import VEHICLE
+from negotiation.agents.mpc.controller import MpcVehicle
 from negotiation.agents.protocol import Agent
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 from negotiation.seeding import start_episode
 
 COUNTS = (1, 5, 10, 20, 50, 100)
@@ -92,12 +93,12 @@ def bench_scale(
     """
     if not isinstance(steps, int) or steps < 1:
         raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
-    base = get_scenario("crowd")
+    base = get_setup("crowd")
     rows = []
     for controller in controllers:
         for n in counts:
-            env = SharedSpaceEnv(dataclasses.replace(base, n_pedestrians=n))
-            agents = build_agents(env, controller)
+            env = SharedSpaceEnv(dataclasses.replace(base.scenario, n_pedestrians=n))
+            agents = build_agents(env, controller, setup=base)
             _timed_steps(env, agents, seed, 1)  # warm-up
             times: list[float] = []
             episode = seed
@@ -167,15 +168,16 @@ def crowd_episodes(
 ) -> list[EpisodeRow]:
     """Whole episodes of the 50-pedestrian ``crowd`` scenario, every step timed."""
     rows = []
-    scenario = get_scenario("crowd")
-    env = SharedSpaceEnv(scenario)
-    agents = build_agents(env, controller)
+    setup = get_setup("crowd")
+    env = SharedSpaceEnv(setup.scenario)
+    agents = build_agents(env, controller, setup=setup)
     _timed_steps(env, agents, 0, 1)  # warm-up
     for seed in seeds:
         times = _timed_steps(env, agents, seed, None)
         metrics = env.episode_metrics
         assert metrics is not None
-        relevance = getattr(agents[VEHICLE], "relevance", None)
+        vehicle = agents[VEHICLE]
+        relevance = vehicle.relevance if isinstance(vehicle, MpcVehicle) else None
         ms = np.array(times) * 1e3
         rows.append(EpisodeRow(
             controller, seed, len(ms), float(np.median(ms)), float(np.percentile(ms, 99)),
@@ -222,7 +224,7 @@ def bench_ray(
 
     if not isinstance(rounds, int) or rounds < 1:
         raise ValueError(f"rounds must be an integer >= 1, got {rounds!r}")
-    chosen = get_scenario(scenario)
+    chosen = get_setup(scenario)
     config = EvaluationConfig(runs=runs, seed=seed, jobs=jobs, progress=False)
     times: dict[str, list[float]] = {"local": [], "ray": []}
     outcomes = []
