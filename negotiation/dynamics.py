@@ -1,7 +1,9 @@
 """Pure dynamics of the vehicle and the pedestrians.
 
 The vehicle is a double integrator along +x on ``y = 0`` (paper eq. (3), first
-two rows); the same model serves the simulator and the MPC's prediction.
+two rows): ``double_integrator`` is that model, the one function the simulator
+(``vehicle_step``, which adds the limits), the MPC's prediction, its shifted-plan
+fallback and the safety shield integrate the vehicle with.
 Pedestrians are point masses that follow a commanded velocity up to a speed cap.
 """
 
@@ -9,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -73,6 +75,25 @@ class PedestrianParams:
         require_positive("PedestrianParams.max_speed", self.max_speed, "m/s")
 
 
+def double_integrator(position: Any, speed: Any, acceleration: Any, dt: float) -> tuple[Any, Any]:
+    """The vehicle model of paper eq. (3), rows 1-2, over one step ``dt`` [s].
+
+    Plain arithmetic, so the same function serves floats (simulator, fallback, safety
+    check), numpy arrays and CasADi symbols (the MPC's prediction). No clipping: callers
+    bound the acceleration and the speed as their problem asks.
+
+    Args:
+        position: along the path [m].
+        speed: [m/s].
+        acceleration: constant over the step [m/s^2].
+        dt: step [s].
+
+    Returns:
+        position [m] and speed [m/s] after the step.
+    """
+    return position + speed * dt + 0.5 * acceleration * dt * dt, speed + dt * acceleration
+
+
 class VehicleState(NamedTuple):
     """State of the vehicle: position [m], speed [m/s], applied acceleration [m/s^2].
 
@@ -102,9 +123,10 @@ def vehicle_step(
         command = -params.emergency_deceleration
     else:
         command = min(max(acceleration, params.min_acceleration), params.max_acceleration)
-    speed = min(max(state.speed + command * dt, params.min_speed), params.max_speed)
+    _, unclipped = double_integrator(state.x, state.speed, command, dt)
+    speed = min(max(unclipped, params.min_speed), params.max_speed)
     applied = (speed - state.speed) / dt
-    x = state.x + state.speed * dt + 0.5 * applied * dt * dt
+    x, _ = double_integrator(state.x, state.speed, applied, dt)
     return VehicleState(x=x, speed=speed, acceleration=applied)
 
 

@@ -35,15 +35,14 @@ from negotiation.agents.belief import (
     BeliefParams,
     PedestrianBelief,
 )
+from negotiation.agents.mpc.backend import BackendFactory
 from negotiation.agents.mpc.params import MpcParams
-from negotiation.agents.mpc.problem import (
-    MpcProblem,
-    MpcSolution,
-    PedestrianInputs,
-    shifted,
-)
-from negotiation.agents.mpc.reference import ReferenceOptiProblem
+from negotiation.agents.mpc.problem import MpcProblem
+from negotiation.agents.mpc.reference import IpoptBackend
 from negotiation.agents.mpc.relevance import Relevance, RelevanceParams, crossing_heading
+from negotiation.agents.mpc.solution import MpcSolution, PedestrianInputs, shifted
+from negotiation.agents.mpc.spec import ProblemSpec
+from negotiation.agents.mpc.sqp import SqpBackend
 from negotiation.agents.protocol import Action
 from negotiation.agents.safety import SafetyParams, check_command
 from negotiation.agents.sfm_pedestrian import synced_params
@@ -59,7 +58,8 @@ from negotiation.validation import require_in_range, require_positive
 from negotiation.zones import Zone
 
 KINDS = ("explicit", "implicit")
-SOLVERS = ("fast", "reference")
+SOLVERS: dict[str, BackendFactory] = {"fast": SqpBackend, "reference": IpoptBackend}
+"""Solver name -> the backend of the MPC problem."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,9 +68,10 @@ class MpcControllerParams:
 
     intention_lowering: bool = True  # paper eq. (7)-(8) in the near zone
     min_lowered_intention: float = 0.05  # [-] floor on I_ped in eq. (7)-(8): w3 stays > 0
-    # [m] floor on the lowered d_min of eq. (8): half the vehicle's width plus the body radius
-    # (0.9 + 0.27 m) plus 0.2 m, so a lowered plan never grazes a pedestrian who walks on
-    lowered_distance_floor: float = 1.37
+    # [m] the floor on the lowered d_min of eq. (8) is half the vehicle's width plus the body
+    # radius plus this margin (``MpcVehicle.lowered_distance_floor``), so a lowered plan never
+    # grazes a pedestrian who walks on
+    lowered_floor_margin: float = 0.2
     # [m/s] lowering applies only to a pedestrian who could still stand before the road edge
     # decelerating at ``pedestrian_stop_deceleration``, arriving no faster than this (the
     # paper lowers for any motion): a walker heading for the road is never lowered, whatever
@@ -97,7 +98,7 @@ class MpcControllerParams:
             "-",
         )
         require_positive(
-            "MpcControllerParams.lowered_distance_floor", self.lowered_distance_floor, "m"
+            "MpcControllerParams.lowered_floor_margin", self.lowered_floor_margin, "m"
         )
         if not self.lowering_max_speed > 0.0:
             raise ValueError(
@@ -136,15 +137,12 @@ def controller_params_for(overrides: Mapping[str, float]) -> MpcControllerParams
 
 
 def mpc_params_for(scenario: Scenario, overrides: Mapping[str, float]) -> MpcParams:
-    """MPC parameters synced with the scenario's step and vehicle limits, then overridden."""
-    v = scenario.vehicle
-    base = MpcParams(
-        dt=scenario.dt,
-        v_min=v.min_speed,
-        v_max=v.max_speed,
-        a_min=v.min_acceleration,
-        a_max=v.max_acceleration,
-    )
+    """MPC parameters with the overrides that name ``MpcParams`` fields.
+
+    The step and the vehicle limits are not among them: the controller takes them from
+    the scenario (``ProblemSpec.for_scenario``).
+    """
+    base = MpcParams()
     overrides = {k: v for k, v in overrides.items() if k not in CONTROLLER_FIELDS}
     unknown = set(overrides) - {f.name for f in dataclasses.fields(MpcParams)}
     if unknown:
@@ -168,8 +166,7 @@ class MpcVehicle:
         controller: MpcControllerParams | None = None,
         safety: SafetyParams | None = None,
         prediction: SocialForceParams | None = None,
-        fault_injection: str | None = None,
-        solver: str = "fast",
+        solver: str | BackendFactory = "fast",
         belief: BeliefParams | None = None,
         relevance: RelevanceParams | None = None,
     ) -> None:
@@ -180,13 +177,12 @@ class MpcVehicle:
             kind: ``"explicit"`` (sigmoid-of-TTC pedestrian model inside the MPC) or
                 ``"implicit"`` (social-force prediction as parameters).
             mixed: also keep the distance against a constant-speed prediction.
-            params: MPC parameters (default: synced with the scenario).
+            params: MPC parameters (default: ``MpcParams()``; limits and step: the scenario).
             controller: observation and signalling choices.
             safety: margins of the operational safety layer.
             prediction: SFM parameters of the implicit MPC's pedestrian prediction.
-            fault_injection: ``"status"`` or ``"nan"`` makes every solve fail (tests).
-            solver: ``"fast"`` (SQP, built once, warm-started) or ``"reference"`` (the same
-                problem solved by Ipopt, for the benchmark).
+            solver: ``"fast"`` (SQP, built once, warm-started), ``"reference"`` (the same
+                problem solved by Ipopt, for the benchmark) or a backend factory (tests).
             belief: noise model and priors of the behaviour belief.
             relevance: how many pedestrians the problem holds (``agents/mpc/relevance.py``:
                 each step only those that can reach the vehicle within the horizon).
@@ -196,20 +192,24 @@ class MpcVehicle:
         self.scenario = scenario
         self.kind = kind
         self.params = params or mpc_params_for(scenario, {})
+        self.spec = ProblemSpec.for_scenario(scenario, self.params)
         self.controller = controller or MpcControllerParams()
         self.safety = safety or SafetyParams()
         self.prediction = synced_params(prediction or SocialForceParams(), scenario)
-        if solver not in SOLVERS:
-            raise ValueError(f"MPC solver must be one of {SOLVERS}, got {solver!r}")
+        if isinstance(solver, str):
+            if solver not in SOLVERS:
+                raise ValueError(f"MPC solver must be one of {tuple(SOLVERS)}, got {solver!r}")
+            backend = SOLVERS[solver]
+        else:
+            backend = solver
         self.relevance = Relevance(
-            scenario.n_pedestrians, self.params, scenario.pedestrian.max_speed, relevance
+            scenario.n_pedestrians, self.spec, scenario.pedestrian.max_speed, relevance
         )
         slots = self.relevance.slots
-        self.problem: MpcProblem | ReferenceOptiProblem = (
-            MpcProblem(self.params, kind, slots, mixed=mixed, fault_injection=fault_injection)
-            if solver == "fast"
-            else ReferenceOptiProblem(self.params, kind, slots, mixed=mixed)
-        )
+        self.problem = MpcProblem(self.spec, kind, slots, mixed=mixed, backend=backend)
+        # [m] floor on the lowered d_min of eq. (8): W/2 + (r + margin)
+        self.lowered_distance_floor = scenario.vehicle.half_width + (
+            scenario.pedestrian.radius + self.controller.lowered_floor_margin)
         self.solve_times: list[float] = []
         self.fallbacks = 0
         self.overrides = 0
@@ -285,7 +285,7 @@ class MpcVehicle:
         n = zones.shape[0]
         c = self.controller
         if not c.intention_lowering:
-            return np.ones(n), np.full(n, self.params.d_min)
+            return np.ones(n), np.full(n, self.spec.d_min)
         factor = np.maximum(intention, c.min_lowered_intention)
         towards_road = -np.sign(pedestrians[:, 1]) * pedestrians[:, 3]  # [m/s]
         gap = np.maximum(np.abs(pedestrians[:, 1]) - self.scenario.zones.road_half_width, 0.0)
@@ -300,8 +300,8 @@ class MpcVehicle:
             # that the pedestrian keeps waiting (1 - P(waiting))
             factor = np.maximum(np.minimum(factor, 1.0 - p_wait), c.min_lowered_intention)
         scale = np.where(waiting, factor, 1.0)
-        floor = min(self.controller.lowered_distance_floor, self.params.d_min)
-        return scale, np.maximum(self.params.d_min * scale, floor)
+        floor = min(self.lowered_distance_floor, self.spec.d_min)
+        return scale, np.maximum(self.spec.d_min * scale, floor)
 
     def waiting_probability(self, belief: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(N,)`` belief that each pedestrian stays off the road for now.
@@ -341,7 +341,7 @@ class MpcVehicle:
         )
         v = self.scenario.vehicle
         vehicle = VehicleSnapshot(x=x, v=speed, length=v.length, width=v.width)
-        path = predict_positions(state, vehicle, p, self.params.dt, self.params.horizon_steps)
+        path = predict_positions(state, vehicle, p, self.spec.dt, self.params.horizon_steps)
         return np.ascontiguousarray(np.swapaxes(path, 0, 1))
 
     def interactive_velocity(
@@ -354,7 +354,7 @@ class MpcVehicle:
         of eq. (1)-(2) with the vehicle keeping its speed (``vx`` kept).
         """
         if predicted is not None:
-            return (predicted[:, 1, :] - predicted[:, 0, :]) / self.params.dt
+            return (predicted[:, 1, :] - predicted[:, 0, :]) / self.spec.dt
         prm = self.params
         ttc = (pedestrians[:, 0] - x) / math.hypot(speed, prm.ttc_speed_eps) + (
             pedestrians[:, 1] / prm.ped_v_ref
@@ -375,7 +375,7 @@ class MpcVehicle:
         # [steps] until the vehicle's rear passes each pedestrian at the current speed
         behind = pedestrians[:, 0] + self.scenario.pedestrian.radius - x + (
             self.scenario.vehicle.half_length)
-        self._pass_steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.params.dt)
+        self._pass_steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.spec.dt)
         belief = self._belief.update(
             pedestrians[:, 0:2], pedestrians[:, 2:4], intention,
             self.interactive_velocity(x, speed, pedestrians, predicted),
@@ -402,7 +402,7 @@ class MpcVehicle:
     def plan(self, observation: Mapping[str, Any]) -> MpcSolution | None:
         """Solve, or fall back to the shifted previous plan; ``None``: no valid plan."""
         x, speed, _ = observation["vehicle"].tolist()
-        lo, hi = self.params.v_init_range
+        lo, hi = self.spec.v_init_range
         try:
             self.last_inputs = self.inputs(observation)
             solution = self.problem.solve(x, min(max(speed, lo), hi), self.last_inputs)

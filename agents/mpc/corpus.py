@@ -27,8 +27,10 @@ from typing import Any
 import numpy as np
 
 from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
-from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs
-from negotiation.agents.mpc.reference import ReferenceOptiProblem
+from negotiation.agents.mpc.problem import MpcProblem
+from negotiation.agents.mpc.reference import reference_problem
+from negotiation.agents.mpc.solution import PedestrianInputs
+from negotiation.agents.mpc.spec import ProblemSpec
 
 _ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contingency")
 
@@ -105,8 +107,8 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
             overrides = scenario.overrides_for(f"{kind}-mpc")
             weights = {k: overrides[k] for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
                        if k in overrides}
-            reference = ReferenceOptiProblem(
-                vehicle.params, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
+            reference = reference_problem(
+                vehicle.spec, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
             env = SharedSpaceEnv(scenario)
             policy = pedestrian_factory(scenario.pedestrian_model)
             for run in range(cfg.runs):
@@ -131,7 +133,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                         hard_steps += 1
                         if hard_steps % cfg.every == 0:
                             reference.reset()
-                            lo, hi = vehicle.params.v_init_range
+                            lo, hi = vehicle.spec.v_init_range
                             v0 = min(max(speed, lo), hi)
                             ref = reference.solve(x, v0, inputs)
                             states.append({
@@ -165,7 +167,8 @@ def check(states: Sequence[Mapping[str, Any]], config: CorpusConfig | None = Non
                tuple(sorted(state["weights"].items())))
         if key not in problems:
             params = mpc_params_for(scenario, dict(state["weights"]))
-            problems[key] = MpcProblem(params, str(state["kind"]), scenario.n_pedestrians,
+            problems[key] = MpcProblem(ProblemSpec.for_scenario(scenario, params),
+                                       str(state["kind"]), scenario.n_pedestrians,
                                        mixed=bool(state["mixed"]))
         problem = problems[key]
         if not state["ipopt_clean"]:

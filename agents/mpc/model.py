@@ -1,4 +1,8 @@
-"""The paper's models (eq. 1-3) as functions generic over float, CasADi SX and MX."""
+"""The paper's pedestrian model (eq. 1-2) as functions generic over float, CasADi SX and MX.
+
+The vehicle's model, the double integrator of eq. (3), is ``negotiation.dynamics``'s
+``double_integrator``, the one the simulator uses too.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ from typing import Any
 
 import casadi as ca
 
-from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.spec import ProblemSpec
 
 
 # ---------------------------------------------------------------------------
@@ -15,11 +19,6 @@ from negotiation.agents.mpc.params import MpcParams
 def sigmoid(z: Any) -> Any:
     """Numerically safe logistic function 1/(1+exp(-z)) = (1 + tanh(z/2))/2."""
     return 0.5 * (1.0 + ca.tanh(0.5 * z))
-
-
-def vehicle_step(x: Any, v: Any, u: Any, dt: float) -> tuple[Any, Any]:
-    """Double integrator of eq. (3), rows 1-2: position [m], speed [m/s]."""
-    return x + v * dt + 0.5 * u * dt * dt, v + dt * u
 
 
 def pedestrian_step(
@@ -44,7 +43,7 @@ def pedestrian_step(
 
 
 def simulate_pedestrian(
-    params: MpcParams,
+    spec: ProblemSpec,
     x_veh: float,
     v_veh: float,
     x_ped: float,
@@ -55,7 +54,7 @@ def simulate_pedestrian(
     """One step of the explicit pedestrian model (eq. 1-2) in plain floats.
 
     Args:
-        params: MPC parameters (dt, character c, TTC epsilon).
+        spec: the MPC problem (step dt, character c, TTC epsilon).
         x_veh: vehicle position at step i [m].
         v_veh: vehicle speed at step i [m/s].
         x_ped: pedestrian position along the road [m].
@@ -66,8 +65,9 @@ def simulate_pedestrian(
     Returns:
         (y, vy) at step i + 1.
     """
+    params = spec.params
     vr = params.ped_v_ref if v_ref is None else v_ref
     y1, vy1 = pedestrian_step(
-        y, vy, x_veh, v_veh, x_ped, vr, params.ped_character, params.ttc_speed_eps, params.dt
+        y, vy, x_veh, v_veh, x_ped, vr, params.ped_character, params.ttc_speed_eps, spec.dt
     )
     return float(y1), float(vy1)

@@ -9,20 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from negotiation.validation import require_in_range, require_interval, require_ordered
+from negotiation.validation import require_interval
 
 # field name -> (lower, upper, lower inclusive, upper inclusive)
 _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "horizon_steps": (1, 200, True, True),
-    "dt": (0.0, 1.0, False, True),
     "w_acc": (0.0, 1e6, False, True),
     "w_speed": (0.0, 1e6, True, True),
     "w_dist": (0.0, 1e8, True, True),
     "v_ref": (0.0, 30.0, True, True),
-    "v_min": (0.0, 30.0, True, True),
-    "v_max": (0.0, 30.0, False, True),
-    "a_min": (-15.0, 0.0, True, False),
-    "a_max": (0.0, 10.0, False, True),
+    "d_min_margin": (0.0, 10.0, True, True),
     "d_min": (0.0, 20.0, True, True),
     "ped_character": (-10.0, 10.0, True, True),
     "ped_v_ref": (0.0, 5.0, False, True),
@@ -61,8 +57,7 @@ class MpcParams:
     """
 
     # --- horizon -------------------------------------------------------
-    horizon_steps: int = 30  # N [-]: prediction steps (brief: N = 30)
-    dt: float = 0.1  # [s]: step, so the horizon covers 3 s
+    horizon_steps: int = 30  # N [-]: prediction steps (brief: N = 30; 3 s at dt = 0.1 s)
     # --- cost weights, eq. (4)-(5) -------------------------------------
     w_acc: float = 1.0  # w1 [1/(m/s^2)^2]: on u(i)^2, i = 0..N-1
     w_speed: float = 1.0  # w2 [1/(m/s)^2]: on (v(i) - v_ref)^2, i = 1..N
@@ -73,18 +68,18 @@ class MpcParams:
     # --- vehicle -------------------------------------------------------
     # [m/s]: equals the paper's mean initial speed 6.0 m/s (21.6 km/h, a
     # shared-space speed), so an undisturbed vehicle holds its start speed.
+    # (The speed and acceleration limits and the step are the scenario's
+    # ``VehicleParams`` and ``dt``: ``ProblemSpec`` takes them at build time.)
     v_ref: float = 6.0
-    v_min: float = 0.0  # [m/s]: no reversing (models.md, Varga's later MPC)
-    v_max: float = 10.0  # [m/s]: models.md
-    a_min: float = -6.0  # [m/s^2]: full braking, models.md
-    a_max: float = 2.0  # [m/s^2]: comfortable acceleration, models.md
-    # [m]: centre-to-centre minimum distance, eq. (6c).  The vehicle is 4 m x
-    # 1.8 m; a pedestrian (radius 0.27 m) straight ahead touches the bumper at
-    # 2.0 + 0.27 = 2.27 m, so 2.5 m leaves 0.23 m.  Beside the car it is
-    # conservative (0.9 + 0.27 = 1.17 m needed): a pedestrian waiting at the
-    # kerb (|y| = 1.5 m) blocks the vehicle unless intention lowering,
+    # [m]: clearance of the minimum centre distance of eq. (6c) ahead of the bumper:
+    # d_min = L/2 + r + d_min_margin (``ProblemSpec.d_min``; 4 m vehicle, 0.27 m body:
+    # 2.5 m). Beside the car it is conservative (W/2 + r = 1.17 m needed): a pedestrian
+    # waiting at the kerb (|y| = 1.5 m) blocks the vehicle unless intention lowering,
     # eq. (8), scales d_min below 1.5 m, which is the paper's deadlock remedy.
-    d_min: float = 2.5
+    d_min_margin: float = 0.23
+    # [m]: d_min itself, set to override the derived one (the sweep's d_min knob); None:
+    # derived from the vehicle's length and the body radius as above
+    d_min: float | None = None
     # --- explicit pedestrian model, eq. (1)-(2) ------------------------
     # c [s]: the pedestrian walks at half of v_ref when the vehicle arrives
     # 1 s after them (TTC = 1 s); c > 0 is a cautious character.
@@ -159,6 +154,8 @@ class MpcParams:
                 if not isinstance(value, bool):
                     raise ValueError(f"MpcParams.{f.name}={value!r} must be a bool")
                 continue
+            if f.name == "d_min" and value is None:
+                continue
             if f.name in _INT_FIELDS:
                 if isinstance(value, bool) or not isinstance(value, int):
                     raise ValueError(f"MpcParams.{f.name}={value!r} must be an int")
@@ -168,30 +165,3 @@ class MpcParams:
             require_interval(
                 f"MpcParams.{f.name}", value, lo, hi, low_open=not lo_inc, high_open=not hi_inc
             )
-        require_ordered("MpcParams.v_min", self.v_min, "v_max", self.v_max, "m/s")
-        require_in_range("MpcParams.v_ref", self.v_ref, self.v_min, self.v_max, "m/s")
-
-    @property
-    def comfort_bound(self) -> float:
-        """Lower input bound of a first solve, ``max(a_comfort, a_min)`` [m/s^2]."""
-        return max(self.a_comfort, self.a_min)
-
-    @property
-    def horizon_s(self) -> float:
-        """Prediction horizon length N * dt [s]."""
-        return self.horizon_steps * self.dt
-
-    @property
-    def d_min_sq(self) -> float:
-        """Squared minimum distance d_min^2 [m^2]."""
-        return self.d_min * self.d_min
-
-    @property
-    def v_init_range(self) -> tuple[float, float]:
-        """Initial speeds [m/s] for which the speed bounds at i = 1 are feasible."""
-        return (self.v_min - self.dt * self.a_max, self.v_max - self.dt * self.a_min)
-
-    @property
-    def max_reach_m(self) -> float:
-        """Farthest a vehicle can travel in the horizon, v_max * N * dt [m]."""
-        return self.v_max * self.horizon_s

@@ -1,4 +1,12 @@
-"""Reference solver: the MPC's NLP solved by Ipopt, for the benchmark and the corpus."""
+"""The reference backend: the MPC's NLP solved by Ipopt, for the benchmark and the corpus.
+
+The same single-shooting SX graph, constraints and cost as the fast backend (one
+:class:`~negotiation.agents.mpc.formulation.Formulation`), solved by ``casadi.nlpsol``
+with Ipopt and the exact Hessian, default tolerance (1e-8), always with one slack per
+step on the distance constraint (the same optimum as the hard one when feasible, exact
+L1 penalty). The problem around it uses the same guesses, comfort-bound relaxation and
+plan selection as the fast one; the warm start is primal only.
+"""
 
 from __future__ import annotations
 
@@ -7,65 +15,57 @@ import math
 import casadi as ca
 import numpy as np
 
-from negotiation.agents.mpc.params import MpcParams
-from negotiation.agents.mpc.problem import Attempt, FloatArray, Guess, ProblemBase
-from negotiation.agents.mpc.solution import MpcSolution, PedestrianInputs
+from negotiation.agents.mpc.backend import Attempt, Guess
+from negotiation.agents.mpc.formulation import Formulation
+from negotiation.agents.mpc.layout import SlackLayout
+from negotiation.agents.mpc.problem import MpcProblem
+from negotiation.agents.mpc.solution import FloatArray, MpcSolution, PedestrianInputs
+from negotiation.agents.mpc.spec import ProblemSpec
 
-__all__ = ["ReferenceIpoptProblem", "ReferenceOptiProblem", "solve_reference_opti"]
+__all__ = ["IpoptBackend", "reference_problem", "solve_reference"]
 
 
-class ReferenceIpoptProblem(ProblemBase):
-    """Reference solver: the same NLP solved by Ipopt (``casadi.nlpsol``), exact Hessian.
+class IpoptBackend:
+    """Ipopt (``casadi.nlpsol``) on the per-step-slack NLP; no fallback of its own."""
 
-    The same single-shooting SX graph, constraints and cost as :class:`MpcProblem`,
-    Ipopt defaults (tol 1e-8), always with one slack per step on the distance
-    constraint (same optimum as the hard one when feasible, exact L1 penalty). It
-    uses the same initial guesses, comfort-bound relaxation and plan selection as
-    :class:`MpcProblem`, with a primal warm start only. (Until issue 11 this was a
-    multiple-shooting ``casadi.Opti`` model; the same model through ``Opti`` with MX
-    took about 0.5 s per solve, ``nlpsol`` on the SX graph a few ms.)
-    """
-
-    def __init__(
-        self, params: MpcParams, kind: str = "explicit", n_pedestrians: int = 1, mixed: bool = False
-    ) -> None:
-        super().__init__(params, kind, n_pedestrians, mixed)
-        self._primary_mode = "step"
-        self._has_step_fallback = False
-        prm = self.params
-        ns = self._n_slack["step"]
-        u = ca.SX.sym("u", self._nu)
-        p = ca.SX.sym("p", self._np)
-        sl = ca.SX.sym("s", ns) if ns else None
-        g, f = self._constraints_and_cost(self._model(u, p), p, sl, "step")
-        w = u if sl is None else ca.vertcat(u, sl)
-        self._solver = ca.nlpsol(
+    def __init__(self, formulation: Formulation) -> None:
+        self.formulation = formulation
+        self.primary_mode: SlackLayout = "step"
+        self.fallback_mode: SlackLayout | None = None
+        prm = formulation.spec.params
+        u, s, p = formulation.symbols("step")
+        g, f = formulation.constraints_and_cost(formulation.predict(u, p), p, s, "step")
+        w = u if s is None else ca.vertcat(u, s)
+        self.solver = ca.nlpsol(
             "mpc_ipopt", "ipopt", {"x": w, "p": p, "f": f, "g": g},
             {"print_time": False, "error_on_fail": False,
              "ipopt": {"print_level": 0, "sb": "yes", "max_iter": prm.ref_max_iter}},
         )
-        self._lbx, self._ubx, self._lbg, self._ubg = self._bounds("step")
-        self._p_now = np.zeros(self._np)
-        self._set_input_floor(self._input_floor)
+        self._lbx, self._ubx, self._lbg, self._ubg = formulation.bounds("step")
+        self._p = np.zeros(formulation.parameters.size)
+        self._n_inputs = formulation.decision.n_inputs
+        self._slack_tol = formulation.spec.slack_tolerance
 
-    def _set_input_floor(self, floor: float) -> None:
-        """Lower bound of every input [m/s^2] in the following solves."""
-        self._input_floor = floor
-        if hasattr(self, "_lbx"):
-            self._lbx[: self._nu] = self._floors()
+    def prepare(self, p: FloatArray) -> None:
+        """Keep the parameter vector for this solve's attempts."""
+        self._p = p.copy()
 
-    def _run(self, mode: str, guess: Guess, p: FloatArray) -> Attempt:
-        """One Ipopt solve from ``guess`` (primal guess only; ``mode`` unused)."""
+    def set_input_floors(self, floors: FloatArray) -> None:
+        """Lower bounds of the inputs [m/s^2] in the following attempts."""
+        self._lbx[: self._n_inputs] = floors
+
+    def run(self, mode: SlackLayout, guess: Guess, p: FloatArray) -> Attempt:
+        """One Ipopt solve from ``guess`` (primal guess only; ``mode`` is always ``step``)."""
         x0 = np.zeros(self._lbx.size)
-        x0[: self._nu] = guess.u
-        out = self._solver(x0=x0, p=self._p_now, lbx=self._lbx, ubx=self._ubx,
-                           lbg=self._lbg, ubg=self._ubg)
-        st = self._solver.stats()
+        x0[: self._n_inputs] = guess.u
+        out = self.solver(x0=x0, p=self._p, lbx=self._lbx, ubx=self._ubx,
+                          lbg=self._lbg, ubg=self._ubg)
+        st = self.solver.stats()
         w = np.asarray(out["x"], dtype=float).ravel()
         cost = float(out["f"])
         status = str(st.get("return_status", "unknown"))
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
-        s = w[self._nu :]
+        s = w[self._n_inputs :]
         return Attempt(
             name=guess.name,
             w=w,
@@ -76,17 +76,16 @@ class ReferenceIpoptProblem(ProblemBase):
             soft=bool(np.any(s > self._slack_tol)),
         )
 
-    def _prepare(self, p: FloatArray) -> None:
-        """Keep the parameter vector for this solve's attempts."""
-        self._p_now = p.copy()
+
+def reference_problem(
+    spec: ProblemSpec, kind: str = "explicit", n_pedestrians: int = 1, mixed: bool = False
+) -> MpcProblem:
+    """The MPC problem solved by the Ipopt backend (slow; the benchmark's reference)."""
+    return MpcProblem(spec, kind, n_pedestrians, mixed=mixed, backend=IpoptBackend)
 
 
-ReferenceOptiProblem = ReferenceIpoptProblem
-"""The reference's former name (it was a ``casadi.Opti`` model)."""
-
-
-def solve_reference_opti(
-    params: MpcParams,
+def solve_reference(
+    spec: ProblemSpec,
     kind: str,
     x_veh: float,
     v_veh: float,
@@ -94,10 +93,10 @@ def solve_reference_opti(
     n_pedestrians: int | None = None,
     mixed: bool = False,
 ) -> MpcSolution:
-    """One-shot reference solve (builds a :class:`ReferenceOptiProblem`; slow).
+    """One-shot reference solve (builds a reference problem; slow).
 
     Args:
-        params: MPC parameters.
+        spec: the MPC problem's parameters, vehicle and step.
         kind: ``"explicit"`` or ``"implicit"``.
         x_veh: vehicle position [m].
         v_veh: vehicle speed [m/s].
@@ -108,5 +107,4 @@ def solve_reference_opti(
     k_n = n_pedestrians
     if k_n is None:
         k_n = 0 if pedestrians is None else len(np.atleast_1d(pedestrians.x))
-    return ReferenceOptiProblem(params, kind, k_n, mixed).solve(x_veh, v_veh, pedestrians)
-
+    return reference_problem(spec, kind, k_n, mixed).solve(x_veh, v_veh, pedestrians)

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from negotiation.agents.mpc.params import MpcParams
-from negotiation.agents.mpc.problem import PedestrianInputs
+from negotiation.agents.mpc.solution import PedestrianInputs
+from negotiation.agents.mpc.spec import ProblemSpec
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -79,13 +79,13 @@ class RelevanceParams:
 
 
 def reachable_interval(
-    x0: float, v0: float, params: MpcParams
+    x0: float, v0: float, spec: ProblemSpec
 ) -> tuple[FloatArray, FloatArray]:
     """``(x_lo, x_hi)`` [m], ``(N+1,)``: the vehicle centre's reach at each horizon step."""
-    n, dt = params.horizon_steps, params.dt
+    n, dt = spec.horizon_steps, spec.dt
     k = np.arange(n + 1) * dt
-    v_fast = np.minimum(v0 + params.a_max * k, max(params.v_max, v0))
-    v_slow = np.maximum(v0 + params.a_min * k, min(params.v_min, v0))
+    v_fast = np.minimum(v0 + spec.a_max * k, max(spec.v_max, v0))
+    v_slow = np.maximum(v0 + spec.a_min * k, min(spec.v_min, v0))
     # the double integrator: x(k+1) - x(k) = dt (v(k) + v(k+1)) / 2
     x_hi = x0 + np.concatenate(([0.0], np.cumsum(0.5 * dt * (v_fast[:-1] + v_fast[1:]))))
     x_lo = x0 + np.concatenate(([0.0], np.cumsum(0.5 * dt * (v_slow[:-1] + v_slow[1:]))))
@@ -93,7 +93,7 @@ def reachable_interval(
 
 
 def earliest_reach(
-    x0: float, v0: float, positions: FloatArray, params: MpcParams, max_speed: float
+    x0: float, v0: float, positions: FloatArray, spec: ProblemSpec, max_speed: float
 ) -> FloatArray:
     """Per pedestrian the first step index at which it can reach the band; ``inf``: never.
 
@@ -101,15 +101,15 @@ def earliest_reach(
         x0: the vehicle's position [m].
         v0: the vehicle's speed [m/s].
         positions: ``(K, 2)`` pedestrian positions [m].
-        params: the MPC's horizon, step, bounds and ``d_min`` (the band's half-width).
+        spec: the MPC's horizon, step, bounds and ``d_min`` (the band's half-width).
         max_speed: the pedestrians' top speed [m/s].
     """
-    x_lo, x_hi = reachable_interval(x0, v0, params)
-    band = params.d_min
+    x_lo, x_hi = reachable_interval(x0, v0, spec)
+    band = spec.d_min
     px = positions[:, 0:1]
     dx = np.maximum(np.maximum((x_lo - band) - px, px - (x_hi + band)), 0.0)  # (K, N+1)
     dy = np.maximum(np.abs(positions[:, 1:2]) - band, 0.0)
-    walk = max_speed * params.dt * np.arange(params.horizon_steps + 1)
+    walk = max_speed * spec.dt * np.arange(spec.horizon_steps + 1)
     reaches = np.hypot(dx, dy) <= walk
     first = np.argmax(reaches, axis=1).astype(np.float64)
     first[~reaches.any(axis=1)] = np.inf
@@ -130,19 +130,19 @@ class Relevance:
     """Picks each step's pedestrians for a problem of ``slots`` pedestrian blocks."""
 
     def __init__(
-        self, n_pedestrians: int, params: MpcParams, scenario_max_speed: float,
+        self, n_pedestrians: int, spec: ProblemSpec, scenario_max_speed: float,
         relevance: RelevanceParams | None = None,
     ) -> None:
         self.config = relevance or RelevanceParams()
-        self.params = params
+        self.spec = spec
         self.slots = min(n_pedestrians, self.config.max_pedestrians)
         cap = self.config.max_speed if self.config.max_speed is not None else scenario_max_speed
-        self.max_speed = max(cap, params.ped_v_ref)
+        self.max_speed = max(cap, spec.params.ped_v_ref)
         self.overflows = 0  # steps on which more pedestrians were relevant than slots
 
     def select(self, x0: float, v0: float, positions: FloatArray) -> IntArray:
         """Indices of the pedestrians to consider, ascending, at most ``slots`` of them."""
-        first = earliest_reach(x0, v0, positions, self.params, self.max_speed)
+        first = earliest_reach(x0, v0, positions, self.spec, self.max_speed)
         relevant = np.flatnonzero(np.isfinite(first))
         if relevant.shape[0] <= self.slots:
             return relevant
@@ -162,9 +162,10 @@ class Relevance:
         chosen = self.select(x0, v0, np.column_stack((x, y)))
         if chosen.shape[0] == self.slots == x.shape[0]:
             return inputs
-        p = self.params
+        p = self.spec
         far_x, far_y = x0 - INERT_OFFSET, -INERT_OFFSET
-        inert = {"x": far_x, "y": far_y, "vy": 0.0, "v_ref": p.ped_v_ref, "w3_scale": INERT_WEIGHT,
+        inert = {"x": far_x, "y": far_y, "vy": 0.0, "v_ref": p.params.ped_v_ref,
+                 "w3_scale": INERT_WEIGHT,
                  "d_min": 0.0, "heading": 1.0, "vx": 0.0, "d_min_contingency": 0.0}
         defaults = {"w3_scale": 1.0, "d_min": p.d_min}  # fields an inert row must override
         picked: dict[str, FloatArray | None] = {}

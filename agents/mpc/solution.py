@@ -9,6 +9,8 @@ from typing import Any, TypeAlias
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from negotiation.dynamics import double_integrator
+
 FloatArray: TypeAlias = NDArray[np.float64]
 
 # ---------------------------------------------------------------------------
@@ -24,7 +26,7 @@ class PedestrianInputs:
         vy: lateral speed [m/s] (default 0).
         v_ref: reference walking speed [m/s] (default ``params.ped_v_ref``).
         w3_scale: factor on w3 for this pedestrian [-], eq. (7) (default 1).
-        d_min: minimum centre distance [m], eq. (8) (default ``params.d_min``).
+        d_min: minimum centre distance [m], eq. (8) (default ``ProblemSpec.d_min``).
         heading: +1 walks towards +y, -1 towards -y (default +1).
         vx: speed along the road [m/s], used by the constant-velocity
             prediction only (default 0).
@@ -128,8 +130,9 @@ class MpcSolution:
 def shifted(previous: MpcSolution) -> MpcSolution:
     """Shift a plan one step ahead for the caller's fallback (repeat last input).
 
-    The vehicle trajectory is extended by one step with the last input (speed
-    clipped at 0: no reversing); pedestrian rows repeat their last position.
+    The vehicle trajectory is extended by one step of the double integrator with the
+    last input (stopping within the step rather than reversing); pedestrian rows
+    repeat their last position.
 
     Args:
         previous: the plan computed one step earlier.
@@ -142,11 +145,12 @@ def shifted(previous: MpcSolution) -> MpcSolution:
     xs = previous.vehicle_states
     x_n, v_n = xs[-1]
     u_last = float(previous.accelerations[-1])
-    v_next = max(v_n + previous.dt * u_last, 0.0)
+    _, v_end = double_integrator(x_n, v_n, u_last, previous.dt)
+    v_next = max(v_end, 0.0)
     dt_eff = previous.dt
-    if v_n + previous.dt * u_last < 0.0 and u_last < 0.0:
+    if v_end < 0.0 and u_last < 0.0:
         dt_eff = -v_n / u_last  # stops within the step
-    x_next = x_n + v_n * dt_eff + 0.5 * u_last * dt_eff * dt_eff
+    x_next, _ = double_integrator(x_n, v_n, u_last, dt_eff)
     states = np.vstack([xs[1:], [[x_next, v_next]]])
     ped = previous.pedestrian_positions
     ped_s = np.concatenate([ped[:, 1:], ped[:, -1:]], axis=1) if ped.size else ped.copy()

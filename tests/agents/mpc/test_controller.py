@@ -13,6 +13,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
 from negotiation.rollout import run_episode
 from negotiation.scenarios import Scenario, get_scenario
+from tests.agents.mpc.faults import failing
 
 
 def scenario_with(name: str = "paper-sfm", time_limit: float = 20.0, **initial: object) -> Scenario:
@@ -114,7 +115,7 @@ def test_fallback_engages_on_solver_failure_and_the_vehicle_stays_clear(fault: s
         "crossing", time_limit=8.0, intent_probability=1.0, pedestrian_x_std=0.0,
         pedestrian_distance_std=0.0, vehicle_speed_std=0.0,
     )
-    vehicle = MpcVehicle(scenario, "explicit", fault_injection=fault)
+    vehicle = MpcVehicle(scenario, "explicit", solver=failing(fault))  # type: ignore[arg-type]
     metrics, trace = play(scenario, vehicle, pedestrian="constant-speed")
     assert not metrics.collided
     assert metrics.fallbacks == len(trace.actions)  # every step fell back
@@ -124,7 +125,7 @@ def test_fallback_engages_on_solver_failure_and_the_vehicle_stays_clear(fault: s
 
 def test_a_plan_with_nan_is_rejected() -> None:
     scenario = get_scenario("crossing")
-    vehicle = MpcVehicle(scenario, "explicit", fault_injection="nan")
+    vehicle = MpcVehicle(scenario, "explicit", solver=failing("nan"))
     env = SharedSpaceEnv(scenario)
     observations, _ = env.reset(seed=0)
     action = vehicle.act(observations[VEHICLE])

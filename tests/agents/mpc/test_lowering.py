@@ -30,7 +30,7 @@ def test_a_waiting_pedestrian_with_low_intention_is_lowered() -> None:
     standing = np.array([[0.0, -2.0, 0.0, 0.0]])
     scale, d_min = v.lowered(NEAR, np.array([0.1]), standing, belief(0.9))
     assert scale[0] == pytest.approx(0.1)
-    assert d_min[0] == pytest.approx(v.controller.lowered_distance_floor)
+    assert d_min[0] == pytest.approx(v.lowered_distance_floor)
 
 
 @pytest.mark.parametrize("intention", [0.0, 0.2])
@@ -40,14 +40,14 @@ def test_a_walker_heading_for_the_road_is_never_lowered(intention: float) -> Non
     walker = np.array([[0.0, -1.8, 0.0, 1.4]])
     for p_wait in (0.0, 0.9, 1.0):
         scale, d_min = v.lowered(NEAR, np.array([intention]), walker, belief(p_wait))
-        assert scale[0] == 1.0 and d_min[0] == v.params.d_min
+        assert scale[0] == 1.0 and d_min[0] == v.spec.d_min
 
 
 def test_the_belief_gates_the_lowering() -> None:
     v = vehicle()
     standing = np.array([[0.0, -2.0, 0.0, 0.0]])
     scale, d_min = v.lowered(NEAR, np.array([0.1]), standing, belief(0.2))
-    assert scale[0] == 1.0 and d_min[0] == v.params.d_min
+    assert scale[0] == 1.0 and d_min[0] == v.spec.d_min
     # a high signalled intention is capped by the belief that the pedestrian keeps waiting
     scale, _ = v.lowered(NEAR, np.array([0.9]), standing, belief(0.8))
     assert scale[0] == pytest.approx(0.2)

@@ -7,38 +7,39 @@ import math
 import numpy as np
 import pytest
 
+from negotiation.agents.mpc.model import simulate_pedestrian
 from negotiation.agents.mpc.params import MpcParams
-from negotiation.agents.mpc.problem import (
-    MpcProblem,
-    MpcSolution,
-    PedestrianInputs,
-    shifted,
-    simulate_pedestrian,
-)
-from negotiation.agents.mpc.reference import ReferenceOptiProblem, solve_reference_opti
+from negotiation.agents.mpc.problem import MpcProblem
+from negotiation.agents.mpc.reference import reference_problem, solve_reference
+from negotiation.agents.mpc.solution import MpcSolution, PedestrianInputs, shifted
+from negotiation.agents.mpc.spec import ProblemSpec
+from negotiation.agents.mpc.sqp import SqpBackend
+from negotiation.dynamics import PedestrianParams, VehicleParams
+from tests.agents.mpc.faults import FaultyBackend, failing
 
 PRM = MpcParams()
+SPEC = ProblemSpec(PRM, VehicleParams(), PedestrianParams(), dt=0.1)
 N = PRM.horizon_steps
 TOL = 1e-3
 
 
 @pytest.fixture(scope="module")
 def explicit() -> MpcProblem:
-    return MpcProblem(PRM, "explicit", 1)
+    return MpcProblem(SPEC, "explicit", 1)
 
 
 @pytest.fixture(scope="module")
-def reference() -> ReferenceOptiProblem:
-    return ReferenceOptiProblem(PRM, "explicit", 1)
+def reference() -> MpcProblem:
+    return reference_problem(SPEC, "explicit", 1)
 
 
-def solve_fresh(problem: MpcProblem | ReferenceOptiProblem, x: float, v: float,
+def solve_fresh(problem: MpcProblem, x: float, v: float,
                 ped: PedestrianInputs | None) -> MpcSolution:
     problem.reset()
     return problem.solve(x, v, ped)
 
 
-def assert_bounds(sol: MpcSolution, prm: MpcParams = PRM) -> None:
+def assert_bounds(sol: MpcSolution, prm: ProblemSpec = SPEC) -> None:
     u = sol.accelerations
     v = sol.vehicle_states[:, 1]
     assert u.shape == (prm.horizon_steps,)
@@ -50,22 +51,20 @@ def assert_bounds(sol: MpcSolution, prm: MpcParams = PRM) -> None:
 
 # --------------------------------------------------------------------- params
 def test_params_defaults_and_derived() -> None:
-    assert PRM.horizon_steps == 30 and PRM.dt == pytest.approx(0.1)
-    assert PRM.horizon_s == pytest.approx(3.0)
-    assert PRM.d_min_sq == pytest.approx(PRM.d_min**2)
-    lo, hi = PRM.v_init_range
-    assert lo < PRM.v_min and hi > PRM.v_max
+    assert SPEC.horizon_steps == 30 and SPEC.dt == pytest.approx(0.1)
+    assert SPEC.horizon_s == pytest.approx(3.0)
+    assert SPEC.d_min_sq == pytest.approx(SPEC.d_min**2)
+    lo, hi = SPEC.v_init_range
+    assert lo < SPEC.v_min and hi > SPEC.v_max
 
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        ({"dt": -0.1}, "dt"),
         ({"horizon_steps": 0}, "horizon_steps"),
         ({"w_acc": 0.0}, "w_acc"),
-        ({"a_min": 1.0}, "a_min"),
         ({"d_min": math.nan}, "d_min"),
-        ({"v_ref": 12.0}, "v_ref"),
+        ({"d_min_margin": -0.1}, "d_min_margin"),
         ({"max_sqp_iter": 2.5}, "max_sqp_iter"),
         ({"multistart": 1}, "multistart"),
     ],
@@ -75,9 +74,35 @@ def test_params_validation_names_value(kwargs: dict, name: str) -> None:
         MpcParams(**kwargs)
 
 
+@pytest.mark.parametrize(
+    ("params", "vehicle", "dt", "name"),
+    [
+        (PRM, VehicleParams(), -0.1, r"ProblemSpec.dt"),
+        (PRM, VehicleParams(min_acceleration=1.0), 0.1, r"ProblemSpec.a_min"),
+        (MpcParams(v_ref=12.0), VehicleParams(), 0.1, r"MpcParams.v_ref"),
+    ],
+)
+def test_spec_validation_names_value(
+    params: MpcParams, vehicle: VehicleParams, dt: float, name: str
+) -> None:
+    # the step and the limits are the scenario's; the problem checks them against its needs
+    with pytest.raises(ValueError, match=name):
+        ProblemSpec(params, vehicle, PedestrianParams(), dt)
+
+
+def test_spec_derives_d_min_and_limits_from_the_vehicle_and_the_body() -> None:
+    assert SPEC.d_min == 2.5  # L/2 + r + margin: 2.0 + 0.27 + 0.23 m, exactly
+    assert SPEC.a_min == VehicleParams().min_acceleration and SPEC.v_max == 10.0
+    longer = ProblemSpec(PRM, VehicleParams(length=5.0), PedestrianParams(radius=0.3), 0.1)
+    assert longer.d_min == pytest.approx(2.5 + 0.3 + 0.23)
+    assert ProblemSpec(MpcParams(d_min=3.0), VehicleParams(), PedestrianParams(), 0.1).d_min == 3.0
+    assert ProblemSpec(PRM, VehicleParams(min_acceleration=-2.0), PedestrianParams(),
+                       0.1).comfort_bound == -2.0
+
+
 def test_params_frozen() -> None:
     with pytest.raises(AttributeError):
-        PRM.dt = 0.2
+        PRM.w_acc = 0.2
 
 
 # ------------------------------------------------------------------- behaviour
@@ -96,7 +121,7 @@ def test_brakes_for_crossing_pedestrian_and_keeps_distance(explicit: MpcProblem)
     sol = solve_fresh(explicit, -8.0, 6.0, PedestrianInputs.single(0.0, -1.0, 1.4))
     assert sol.success, sol.status
     assert sol.accelerations[0] < -2.0
-    assert sol.min_distance_m >= PRM.d_min - TOL
+    assert sol.min_distance_m >= SPEC.d_min - TOL
     assert not sol.soft and sol.max_violation_m <= TOL
     # the vehicle stays behind the crossing point during the horizon
     assert sol.vehicle_states[:, 0].max() < 0.0
@@ -116,50 +141,50 @@ def test_intention_lowering_lets_vehicle_pass_waiting_pedestrian(
 ) -> None:
     def plan(intention: float) -> MpcSolution:
         ped = PedestrianInputs.single(0.0, -1.5, 0.0, w3_scale=intention,
-                                      d_min=PRM.d_min * intention)
+                                      d_min=SPEC.d_min * intention)
         return solve_fresh(explicit, x, v, ped)
 
     full, low = plan(1.0), plan(0.3)
     assert full.success and low.success
     assert full.vehicle_states[-1, 0] < 0.0  # yields: stays before the pedestrian
     assert low.vehicle_states[-1, 0] > 2.0  # lowered w3, d_min: passes
-    assert full.min_distance_m >= PRM.d_min - TOL
-    assert low.min_distance_m >= 0.3 * PRM.d_min - TOL
+    assert full.min_distance_m >= SPEC.d_min - TOL
+    assert low.min_distance_m >= 0.3 * SPEC.d_min - TOL
 
 
 def test_implicit_waiting_pedestrian_and_lowering() -> None:
-    problem = MpcProblem(PRM, "implicit", 1)
+    problem = MpcProblem(SPEC, "implicit", 1)
     still = np.tile([0.0, -1.5], (N + 1, 1))
 
     def plan(intention: float) -> MpcSolution:
         ped = PedestrianInputs.single(0.0, -1.5, 0.0, predicted=still, w3_scale=intention,
-                                      d_min=PRM.d_min * intention)
+                                      d_min=SPEC.d_min * intention)
         return solve_fresh(problem, -8.0, 4.0, ped)
 
     full, low = plan(1.0), plan(0.3)
     assert full.success and low.success
     assert full.pedestrian_y is None
     assert full.vehicle_states[:, 0].max() < 0.0
-    assert full.min_distance_m >= PRM.d_min - TOL
+    assert full.min_distance_m >= SPEC.d_min - TOL
     assert low.vehicle_states[-1, 0] > 2.0
 
 
 def test_mixed_and_multi_pedestrian_variants() -> None:
-    t = np.arange(N + 1) * PRM.dt
+    t = np.arange(N + 1) * SPEC.dt
     pred = np.stack([np.zeros(N + 1), -3.0 + 1.2 * t], axis=-1)
     for kind in ("explicit", "implicit"):
-        problem = MpcProblem(PRM, kind, 1, mixed=True)
+        problem = MpcProblem(SPEC, kind, 1, mixed=True)
         sol = problem.solve(-10.0, 6.0, PedestrianInputs.single(0.0, -3.0, 1.2, predicted=pred))
         assert sol.success, (kind, sol.status)
         assert_bounds(sol)
-        assert sol.min_distance_m >= PRM.d_min - TOL
-    two = MpcProblem(PRM, "explicit", 2)
+        assert sol.min_distance_m >= SPEC.d_min - TOL
+    two = MpcProblem(SPEC, "explicit", 2)
     peds = PedestrianInputs(x=[0.0, 6.0], y=[-1.5, 2.0], vy=[1.2, -1.0], heading=[1, -1])
     sol = two.solve(-10.0, 6.0, peds)
     assert sol.success and sol.pedestrian_positions.shape == (2, N + 1, 2)
-    assert sol.min_distance_m >= PRM.d_min - TOL
+    assert sol.min_distance_m >= SPEC.d_min - TOL
     assert sol.pedestrian_y is not None and sol.pedestrian_y[1, -1] < 2.0  # walks towards -y
-    none = MpcProblem(PRM, "explicit", 0)
+    none = MpcProblem(SPEC, "explicit", 0)
     sol = none.solve(0.0, 3.0)
     assert sol.success and sol.accelerations[0] > 0.0
 
@@ -195,7 +220,7 @@ def test_invalid_inputs_raise_naming_value(
 
 
 def test_implicit_requires_prediction() -> None:
-    problem = MpcProblem(PRM, "implicit", 1)
+    problem = MpcProblem(SPEC, "implicit", 1)
     with pytest.raises(ValueError, match="predicted"):
         problem.solve(0.0, 6.0, PedestrianInputs.single(0.0, -3.0))
     bad = np.zeros((N + 1, 2))
@@ -206,15 +231,15 @@ def test_implicit_requires_prediction() -> None:
 
 def test_bad_construction() -> None:
     with pytest.raises(ValueError, match="kind"):
-        MpcProblem(PRM, "magic", 1)
+        MpcProblem(SPEC, "magic", 1)
     with pytest.raises(ValueError, match="n_pedestrians"):
-        MpcProblem(PRM, "explicit", -1)
+        MpcProblem(SPEC, "explicit", -1)
 
 
 # -------------------------------------------------------------------- failures
 @pytest.mark.parametrize("fault", ["status", "nan"])
 def test_forced_failure_is_reported_without_nan(fault: str) -> None:
-    problem = MpcProblem(PRM, "explicit", 1, fault_injection=fault)
+    problem = MpcProblem(SPEC, "explicit", 1, backend=failing(fault))  # type: ignore[arg-type]
     ped = PedestrianInputs.single(0.0, -1.0, 1.4)
     for _ in range(3):  # repeated failures must not poison the warm start
         sol = problem.solve(-8.0, 6.0, ped)
@@ -222,16 +247,18 @@ def test_forced_failure_is_reported_without_nan(fault: str) -> None:
         assert sol.status in ("Injected_Failure", "no_attempt") or "non-finite" in sol.status
         for arr in (sol.accelerations, sol.vehicle_states, sol.pedestrian_positions):
             assert np.all(np.isfinite(arr))
-        assert problem._warm is None or np.all(np.isfinite(problem._warm.u))
+        warm = problem.multistart.warm
+        assert warm is None or np.all(np.isfinite(warm.u))
 
 
 def test_recovers_after_failure() -> None:
-    problem = MpcProblem(PRM, "explicit", 1)
+    problem = MpcProblem(SPEC, "explicit", 1, backend=failing(None))
+    assert isinstance(problem.backend, FaultyBackend)
     ped = PedestrianInputs.single(0.0, -1.0, 1.4)
     first = problem.solve(-8.0, 6.0, ped)
-    problem.fault_injection = "nan"
+    problem.backend.fault = "nan"
     assert not problem.solve(-7.4, 5.7, ped).success
-    problem.fault_injection = None
+    problem.backend.fault = None
     again = problem.solve(-6.9, 5.1, ped)
     assert first.success and again.success
 
@@ -259,7 +286,7 @@ STATES = [
 
 @pytest.mark.parametrize("state", STATES)
 def test_fast_and_reference_agree(
-    explicit: MpcProblem, reference: ReferenceOptiProblem, state: tuple
+    explicit: MpcProblem, reference: MpcProblem, state: tuple
 ) -> None:
     x, v, xp, y, vy = state
     ped = PedestrianInputs.single(xp, y, vy)
@@ -275,31 +302,33 @@ def test_fast_and_reference_agree(
 
 
 def test_one_shot_reference_helper() -> None:
-    sol = solve_reference_opti(PRM, "explicit", -12.5, 6.0, PedestrianInputs.single(0.0, -3.5, 1.4))
+    sol = solve_reference(SPEC, "explicit", -12.5, 6.0, PedestrianInputs.single(0.0, -3.5, 1.4))
     assert sol.success and sol.accelerations.shape == (N,)
 
 
 def test_closed_loop_short_matches_reference(
-    explicit: MpcProblem, reference: ReferenceOptiProblem
+    explicit: MpcProblem, reference: MpcProblem
 ) -> None:
-    def run(problem: MpcProblem | ReferenceOptiProblem) -> float:
+    def run(problem: MpcProblem) -> float:
         problem.reset()
         xv, vv, xp, y, vy, cost = -12.5, 6.0, 0.3, -2.6, 1.3, 0.0
         for _ in range(25):
             sol = problem.solve(xv, vv, PedestrianInputs.single(xp, y, vy))
             assert sol.success, sol.status
             u = float(sol.accelerations[0])
-            y, vy = simulate_pedestrian(PRM, xv, vv, xp, y, vy)
-            xv, vv = xv + vv * PRM.dt + 0.5 * u * PRM.dt**2, vv + PRM.dt * u
+            y, vy = simulate_pedestrian(SPEC, xv, vv, xp, y, vy)
+            xv, vv = xv + vv * SPEC.dt + 0.5 * u * SPEC.dt**2, vv + SPEC.dt * u
             cost += PRM.w_acc * u * u + PRM.w_speed * (vv - PRM.v_ref) ** 2
             cost += PRM.w_dist / ((xv - xp) ** 2 + y**2 + PRM.dist_sq_floor) ** 2
-            assert math.hypot(xv - xp, y) >= PRM.d_min - 0.05
+            assert math.hypot(xv - xp, y) >= SPEC.d_min - 0.05
         return cost
 
     assert run(explicit) == pytest.approx(run(reference), rel=0.02)
 
 
 def test_problem_is_built_once(explicit: MpcProblem) -> None:
-    solvers = dict(explicit._solvers)
+    backend = explicit.backend
+    assert isinstance(backend, SqpBackend)
+    solvers = dict(backend.solvers)
     explicit.solve(-12.5, 6.0, PedestrianInputs.single(0.0, -3.5, 1.4))
-    assert all(explicit._solvers[k] is v for k, v in solvers.items())
+    assert all(backend.solvers[k] is v for k, v in solvers.items())

@@ -5,18 +5,19 @@ import pytest
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
-from negotiation.agents.mpc.problem import PedestrianInputs
 from negotiation.agents.mpc.relevance import (
     INERT_OFFSET,
     Relevance,
     RelevanceParams,
     earliest_reach,
 )
+from negotiation.agents.mpc.solution import PedestrianInputs
+from negotiation.agents.mpc.spec import ProblemSpec
 from negotiation.agents.registry import vehicle_factory
 from negotiation.scenarios import get_scenario
 
 SCENARIO = get_scenario("crowd")
-PARAMS = mpc_params_for(SCENARIO, {})
+PARAMS = ProblemSpec.for_scenario(SCENARIO, mpc_params_for(SCENARIO, {}))
 MAX_SPEED = SCENARIO.pedestrian.max_speed
 
 

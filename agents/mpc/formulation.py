@@ -1,0 +1,228 @@
+"""The MPC's NLP, written once: single-shooting model, cost terms, constraints, bounds.
+
+Both backends (``sqp.py``, ``reference.py``) build their solvers from one
+:class:`Formulation`; the problem evaluates trajectories and the plan cost with it.
+
+Decision variables are the inputs (and slacks, see ``layout.DecisionLayout``); vehicle and
+pedestrian states are explicit functions of them in one CasADi SX graph:
+
+* vehicle: the double integrator of eq. (3) (``negotiation.dynamics.double_integrator``);
+* ``explicit``: pedestrian k's lateral state follows the sigmoid of eq. (1)-(2), in heading
+  coordinates (``heading = -1`` mirrors a pedestrian coming from +y);
+* ``implicit``: pedestrian positions over the horizon are parameters (eq. 9-10);
+* ``mixed``: a contingency branch against each pedestrian's constant-velocity prediction
+  shares the first ``contingency_shared_steps`` inputs; the cost is the belief-weighted sum
+  ``(1 - P) J_nominal + P J_contingency``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from negotiation.agents.mpc.layout import DecisionLayout, ParameterLayout, SlackLayout
+from negotiation.agents.mpc.model import pedestrian_step
+from negotiation.agents.mpc.solution import FloatArray
+from negotiation.agents.mpc.spec import ProblemSpec
+from negotiation.dynamics import double_integrator
+
+
+class DistanceRow(NamedTuple):
+    """One distance of step i: pedestrian ``k``'s squared centre distance to a branch."""
+
+    pedestrian: int
+    squared: Any  # dx^2 + dy^2 [m^2], symbolic
+    contingency: bool  # against the constant-velocity prediction (mixed)
+
+
+@dataclass(slots=True)
+class Prediction:
+    """The symbolic single-shooting model over the horizon (lists over steps 0..N).
+
+    ``xc``, ``vc`` are the contingency branch (equal to ``x``, ``v`` if not mixed);
+    ``y``, ``vy`` per pedestrian lists (explicit, heading coordinates); ``rows[i]`` the
+    distances of step i + 1; ``linear`` and ``distance`` the residuals whose squares sum
+    to the cost of eq. (4)-(5).
+    """
+
+    x: list[Any]
+    v: list[Any]
+    xc: list[Any]
+    vc: list[Any]
+    y: list[list[Any]]
+    vy: list[list[Any]]
+    rows: list[list[DistanceRow]]
+    linear: list[Any]
+    distance: list[Any]
+
+
+class Formulation:
+    """The NLP of one problem shape (kind, K, mixed), shared by every backend."""
+
+    def __init__(self, spec: ProblemSpec, kind: str, n_pedestrians: int, mixed: bool) -> None:
+        if kind not in ("explicit", "implicit"):
+            raise ValueError(f"kind={kind!r} must be 'explicit' or 'implicit'")
+        if isinstance(n_pedestrians, bool) or not isinstance(n_pedestrians, int):
+            raise ValueError(f"n_pedestrians={n_pedestrians!r} must be an int in [0, 20]")
+        if not 0 <= n_pedestrians <= 20:
+            raise ValueError(f"n_pedestrians={n_pedestrians} is outside the allowed range [0, 20]")
+        self.spec = spec
+        self.kind = kind
+        self.n_pedestrians = n_pedestrians
+        self.mixed = bool(mixed)
+        n = spec.horizon_steps
+        self.parameters = ParameterLayout(n, n_pedestrians, kind == "implicit", self.mixed)
+        self.decision = DecisionLayout(
+            n, n_pedestrians, self.mixed, min(spec.params.contingency_shared_steps, n)
+        )
+
+    # ------------------------------------------------------------ model
+    def predict(self, u: Any, p: Any) -> Prediction:
+        """Build the single-shooting model of inputs ``u`` and parameters ``p`` (SX or MX).
+
+        Args:
+            u: (nu,) symbolic inputs [m/s^2]: the nominal plan u(0..N-1), then (mixed)
+                the contingency branch's own inputs u_c(shared..N-1).
+            p: packed parameter vector (``layout.ParameterLayout``).
+        """
+        spec, lay, dec = self.spec, self.parameters, self.decision
+        prm = spec.params
+        n, dt = spec.horizon_steps, spec.dt
+        c, eps = prm.ped_character, prm.ttc_speed_eps
+        peds = range(self.n_pedestrians)
+        explicit = self.kind == "explicit"
+        x, v = p[lay.vehicle_x], p[lay.vehicle_speed]
+        xc, vc = p[lay.vehicle_x], p[lay.vehicle_speed]
+        xs, vs, xcs, vcs = [x], [v], [xc], [vc]
+        ys = [[p[lay.slot(k, "y")]] for k in peds]
+        vys = [[p[lay.slot(k, "vy")]] for k in peds]
+        rows: list[list[DistanceRow]] = []
+        r_lin, r_dist = [], []
+        sw1, sw2 = math.sqrt(prm.w_acc), math.sqrt(prm.w_speed)
+        # belief-weighted branch costs (mixed): (1 - P) J_nominal + P J_contingency
+        wn, wc = (
+            (ca.sqrt(p[lay.nominal_weight]), ca.sqrt(p[lay.contingency_weight]))
+            if self.mixed else (1, 0)
+        )
+        for i in range(n):
+            if explicit:
+                for k in peds:
+                    # eq. (1)-(3): pedestrian state update uses the state at i
+                    y1, vy1 = pedestrian_step(
+                        ys[k][-1], vys[k][-1], x, v, p[lay.slot(k, "x")],
+                        p[lay.slot(k, "v_ref")], c, eps, dt,
+                    )
+                    ys[k].append(y1)
+                    vys[k].append(vy1)
+            x, v = double_integrator(x, v, u[i], dt)  # eq. (3): vehicle double integrator
+            xs.append(x)
+            vs.append(v)
+            r_lin.append(wn * sw1 * u[i])  # eq. (5a): w1 u(i)^2, i = 0..N-1
+            r_lin.append(wn * sw2 * (v - prm.v_ref))  # eq. (5b): w2 (v(i) - v_ref)^2, i = 1..N
+            if self.mixed:
+                uc = u[dec.branch_input(i)]
+                xc, vc = double_integrator(xc, vc, uc, dt)  # the contingency branch
+                xcs.append(xc)
+                vcs.append(vc)
+                r_lin.append(wc * sw1 * uc)
+                r_lin.append(wc * sw2 * (vc - prm.v_ref))
+            row: list[DistanceRow] = []
+            for k in peds:
+                if explicit:
+                    # eq. (6): dx = x_veh - x_ped, dy = y_veh - y_ped = -y_ped
+                    row.append(DistanceRow(k, (x - p[lay.slot(k, "x")]) ** 2 + ys[k][-1] ** 2,
+                                           False))
+                else:
+                    # eq. (9)-(10): distances to the given prediction
+                    ix, iy = lay.predicted(k, i)
+                    row.append(DistanceRow(k, (x - p[ix]) ** 2 + p[iy] ** 2, False))
+                if self.mixed:
+                    # the contingency branch against the constant-velocity prediction
+                    ix, iy = lay.cv_predicted(k, i)
+                    row.append(DistanceRow(k, (xc - p[ix]) ** 2 + p[iy] ** 2, True))
+            for k, e, contingency in row:
+                weight = wc if contingency else wn
+                # eq. (5c) with eq. (7): w3 * I_ped * (1/(dx^2+dy^2))^2
+                r_dist.append(weight * ca.sqrt(prm.w_dist * p[lay.slot(k, "w3_scale")])
+                              / (e + prm.dist_sq_floor))
+            rows.append(row)
+        return Prediction(xs, vs, xcs, vcs, ys, vys, rows, r_lin, r_dist)
+
+    def constraints_and_cost(
+        self, m: Prediction, p: Any, s: Any | None, mode: SlackLayout = "none"
+    ) -> tuple[Any, Any]:
+        """Stack g = [v(1..N); distance rows; v_c] and the objective f.
+
+        ``mode`` is the slack layout: ``none``, ``linf`` (one slack per
+        pedestrian, shared by all its rows) or ``step`` (one per step, shared
+        by all pedestrians).
+        """
+        prm = self.spec.params
+        lay = self.parameters
+        g_v = m.v[1:]  # eq. (6d): v_min <= v(i) <= v_max
+        g_c = m.vc[self.decision.shared + 1 :] if self.mixed else []  # the same, contingency
+        g_d = []
+        for i, row in enumerate(m.rows):
+            for k, e, contingency in row:
+                dmin = p[lay.slot(k, "d_min_contingency" if contingency else "d_min")]
+                gi = e - dmin * dmin  # eq. (6c): dx^2 + dy^2 >= d_min^2 (eq. 8 scales d_min)
+                if s is not None and mode == "linf":
+                    gi = gi + s[k]  # soft eq. (6c): dx^2 + dy^2 + s_k >= d_min^2
+                elif s is not None and mode == "step":
+                    gi = gi + s[i]  # dx^2 + dy^2 + s_i >= d_min^2
+                g_d.append(gi)
+        g = ca.vertcat(*g_v, *g_d, *g_c)
+        f = ca.sumsqr(ca.vertcat(*m.linear))
+        if m.distance:
+            f = f + ca.sumsqr(ca.vertcat(*m.distance))
+        if s is not None and s.numel():
+            f = f + prm.slack_l1_weight * ca.sum1(s) + prm.slack_l2_weight * ca.sumsqr(s)
+        return g, f
+
+    def bounds(self, mode: SlackLayout) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """lbx, ubx (eq. 6e: a_min <= u <= a_max; s >= 0), lbg, ubg."""
+        spec, dec = self.spec, self.decision
+        n, nu, nc = spec.horizon_steps, dec.n_inputs, dec.n_contingency
+        ns = dec.n_slacks(mode)
+        lbx = np.concatenate([np.full(nu, spec.a_min), np.zeros(ns)])
+        ubx = np.concatenate([np.full(nu, spec.a_max), np.full(ns, np.inf)])
+        nd = n * dec.distance_rows
+        lbg = np.concatenate([np.full(n, spec.v_min), np.zeros(nd), np.full(nc, spec.v_min)])
+        ubg = np.concatenate([np.full(n, spec.v_max), np.full(nd, np.inf), np.full(nc, spec.v_max)])
+        return lbx, ubx, lbg, ubg
+
+    def symbols(self, mode: SlackLayout) -> tuple[Any, Any | None, Any]:
+        """SX symbols of the inputs, the slacks of ``mode`` (None if none) and ``p``."""
+        ns = self.decision.n_slacks(mode)
+        u = ca.SX.sym("u", self.decision.n_inputs)
+        s = ca.SX.sym("s", ns) if ns else None
+        p = ca.SX.sym("p", self.parameters.size)
+        return u, s, p
+
+    # ------------------------------------------------------- functions
+    def plan_cost_function(self) -> ca.Function:
+        """Function (u, p) -> objective of eq. (4)-(5) without slack."""
+        u = ca.SX.sym("u", self.decision.n_inputs)
+        p = ca.SX.sym("p", self.parameters.size)
+        _, f = self.constraints_and_cost(self.predict(u, p), p, None)
+        return ca.Function("mpc_cost", [u, p], [f])
+
+    def trajectory_function(self) -> ca.Function:
+        """Function (u, p) -> x, v (N+1), y and vy (K, N+1) heading coords, xc, vc (N+1)."""
+        u = ca.SX.sym("u", self.decision.n_inputs)
+        p = ca.SX.sym("p", self.parameters.size)
+        m = self.predict(u, p)
+        k_n, n1 = self.n_pedestrians, self.spec.horizon_steps + 1
+        outs = [ca.vertcat(*m.x), ca.vertcat(*m.v)]
+        if self.kind == "explicit" and k_n:
+            outs.append(ca.horzcat(*[ca.vertcat(*yk) for yk in m.y]).T)
+            outs.append(ca.horzcat(*[ca.vertcat(*vk) for vk in m.vy]).T)
+        else:
+            outs.append(ca.SX.zeros(k_n, n1))
+            outs.append(ca.SX.zeros(k_n, n1))
+        outs += [ca.vertcat(*m.xc), ca.vertcat(*m.vc)]
+        return ca.Function("mpc_traj", [u, p], [ca.densify(o) for o in outs])
