@@ -1,5 +1,6 @@
 import warnings
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -7,10 +8,33 @@ from negotiation.dynamics import (
     PedestrianParams,
     VehicleParams,
     VehicleState,
+    double_integrator,
     footprint_clearance,
     pedestrian_step,
     vehicle_step,
 )
+
+
+def test_the_double_integrator_of_eq_3() -> None:
+    assert double_integrator(1.0, 2.0, 1.0, 0.5) == (1.0 + 1.0 + 0.125, 2.5)
+    x, v = double_integrator(np.zeros(2), np.array([1.0, 2.0]), np.array([0.0, -2.0]), 1.0)
+    assert x.tolist() == [1.0, 1.0] and v.tolist() == [1.0, 0.0]
+
+
+def test_the_double_integrator_is_the_same_for_casadi_symbols() -> None:
+    x, v, u = ca.SX.sym("x"), ca.SX.sym("v"), ca.SX.sym("u")
+    step = ca.Function("step", [x, v, u], list(double_integrator(x, v, u, 0.1)))
+    symbolic = [float(out) for out in step(-12.5, 6.0, -1.3)]
+    assert symbolic == list(double_integrator(-12.5, 6.0, -1.3, 0.1))
+
+
+def test_the_simulator_step_is_the_model_within_the_limits() -> None:
+    state = VehicleState(x=-12.5, speed=6.0)
+    for u in (-1.3, 0.7, 2.0, -6.0):
+        after = vehicle_step(state, u, False, VehicleParams(), 0.1)
+        assert (after.x, after.speed) == pytest.approx(double_integrator(state.x, state.speed, u,
+                                                                         0.1), abs=1e-12)
+        state = after
 
 
 def test_two_seconds_at_six_metres_per_second_cover_twelve_metres() -> None:

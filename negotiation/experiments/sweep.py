@@ -34,6 +34,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.spec import ProblemSpec
 from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
@@ -62,6 +63,12 @@ def with_mpc_parameter(scenario: Scenario, name: str, value: float) -> Scenario:
 def _mpc_value(scenario: Scenario, name: str) -> float:
     default = float(getattr(MpcParams(), name))
     return float(scenario.overrides_for("explicit-mpc").get(name, default))
+
+
+def _mpc_distance(scenario: Scenario) -> float:
+    """The MPC's d_min [m]: the override, else derived from the vehicle and the body."""
+    value = scenario.overrides_for("explicit-mpc").get("d_min")
+    return ProblemSpec.for_scenario(scenario, MpcParams()).d_min if value is None else value
 
 
 def _set_character(scenario: Scenario, value: float) -> Scenario:
@@ -132,7 +139,7 @@ KNOBS: tuple[Knob, ...] = (
          _set_pedestrian_speed, lambda s: s.initial.pedestrian_speed_mean,
          "v_ped_ref [m/s] (walkers' mean speed and MPC model)"),
     Knob("d_min", "m", "controllers' model", (2.0, 2.5, 3.0, 3.5, 4.0),
-         _set_distance, lambda s: _mpc_value(s, "d_min"), "MPC d_min [m]"),
+         _set_distance, _mpc_distance, "MPC d_min [m]"),
     Knob("constant_speed_share", "-", "simulated pedestrians", (0.0, 0.25, 0.5, 0.75, 1.0),
          _set_constant_speed_share, lambda s: s.initial.constant_speed_probability,
          "share of constant-speed walkers [-]"),
