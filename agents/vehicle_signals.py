@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from negotiation.agents.protocol import Action, vehicle_action
+from negotiation.dynamics import double_integrator
 from negotiation.levels.signals import Ehmi, VehicleDecision
 from negotiation.scenarios.base import Scenario
 
@@ -13,16 +14,19 @@ from negotiation.scenarios.base import Scenario
 def constant_acceleration_plan(
     x: float, speed: float, acceleration: float, scenario: Scenario
 ) -> NDArray[np.float64]:
-    """Tactical plan ``(H, 2)`` of rows (x [m], v [m/s]) holding ``acceleration`` [m/s^2]."""
+    """Tactical plan ``(H, 2)`` of rows (x [m], v [m/s]) holding ``acceleration`` [m/s^2].
+
+    The double integrator within the vehicle's speed limits: each step applies the
+    acceleration that realises the clipped speed change, as the simulator does.
+    """
     v = scenario.vehicle
-    horizon = scenario.plan_horizon
+    horizon, dt = scenario.plan_horizon, scenario.dt
     speeds = np.clip(
-        speed + acceleration * scenario.dt * np.arange(1, horizon + 1), v.min_speed, v.max_speed
+        speed + acceleration * dt * np.arange(1, horizon + 1), v.min_speed, v.max_speed
     )
-    positions = x + np.cumsum(0.5 * (np.concatenate(([speed], speeds[:-1])) + speeds)) * (
-        scenario.dt
-    )
-    return np.column_stack([positions, speeds])
+    before = np.concatenate(([speed], speeds[:-1]))
+    moved, _ = double_integrator(0.0, before, (speeds - before) / dt, dt)  # per step [m]
+    return np.column_stack([x + np.cumsum(moved), speeds])
 
 
 def signalled_action(

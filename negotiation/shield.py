@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from negotiation.dynamics import PedestrianParams, VehicleParams
+from negotiation.dynamics import PedestrianParams, VehicleParams, double_integrator
 from negotiation.validation import require_non_negative, require_positive
 
 if TYPE_CHECKING:
@@ -225,8 +225,10 @@ def shield_command(
     g = geometry(scenario, params)
     rear = x - g.half_length
     dt = g.dt
-    next_speed = min(max(speed + planned * dt, 0.0), g.max_speed)
-    after_plan = 0.5 * (speed + next_speed) * dt + stopping_distance(next_speed, g.braking)
+    _, unclipped = double_integrator(x, speed, planned, dt)
+    next_speed = min(max(unclipped, 0.0), g.max_speed)
+    moved, _ = double_integrator(0.0, speed, (next_speed - speed) / dt, dt)  # this step [m]
+    after_plan = moved + stopping_distance(next_speed, g.braking)
     worst: tuple[float, ShieldReason, int] | None = None  # (gap, reason, index)
     rows = pedestrians.tolist() if isinstance(pedestrians, np.ndarray) else pedestrians
     for k, (px, py, vx, vy) in enumerate(rows):

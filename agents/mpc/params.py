@@ -110,9 +110,8 @@ class MpcParams:
     accept_feasible_iterate: bool = True
     tol_primal: float = 1e-4  # [m^2 | m/s]: SQP primal infeasibility tolerance
     # [cost/(m/s^2)]: SQP stationarity tolerance (absolute; the Gauss-Newton SQP
-    # converges linearly; 0.2 stops once the plan no longer changes materially: on the
-    # hard-state corpus every plan is within 1 % of Ipopt's cost at tol 1e-8, and 0.02
-    # changed no result while costing 30 % more iterations in closed loop)
+    # converges linearly; 0.2 stops once the plan no longer changes materially, which
+    # the hard-state corpus test checks against Ipopt at tol 1e-8)
     tol_dual: float = 0.2
     # [m/s^2]: SQP stops ("Search_Direction_Becomes_Too_Small", accepted if the
     # point is feasible) when the QP step's largest input change is below this
