@@ -174,3 +174,15 @@ def test_overrides_must_name_mpc_parameters() -> None:
 def test_unknown_kind_is_rejected() -> None:
     with pytest.raises(ValueError, match="MPC kind must be one of"):
         MpcVehicle(get_scenario("paper-sfm"), "psychic")
+
+
+def test_unknown_solver_is_rejected_and_the_limits_are_the_scenarios() -> None:
+    scenario = get_scenario("paper-sfm")
+    with pytest.raises(ValueError, match=r"MPC solver must be one of \('fast', 'reference'\)"):
+        MpcVehicle(scenario, "explicit", solver="magic")
+    vehicle = MpcVehicle(scenario, "explicit")
+    assert vehicle.spec.vehicle is scenario.vehicle and vehicle.spec.dt == scenario.dt
+    assert vehicle.spec.d_min == pytest.approx(
+        scenario.vehicle.half_length + scenario.pedestrian.radius + vehicle.params.d_min_margin)
+    assert vehicle.lowered_distance_floor == pytest.approx(
+        scenario.vehicle.half_width + scenario.pedestrian.radius + 0.2)
