@@ -6,7 +6,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.relevance import RelevanceParams
 from negotiation.scenarios.base import Scenario
@@ -19,8 +19,8 @@ CONTROLLER_FIELDS = tuple(f.name for f in dataclasses.fields(MpcControllerParams
 class MpcConfig:
     """The parameters of the explicit or implicit MPC controller in an experiment set-up.
 
-    ``params``' step ``dt`` and vehicle limits (``v_min``, ``v_max``, ``a_min``, ``a_max``)
-    are taken from the scenario when the controller is built (``build_mpc``).
+    The step ``dt`` and the vehicle limits are not among ``params``: the controller takes
+    them from the scenario when it is built (``ProblemSpec.for_scenario``).
     """
 
     params: MpcParams = field(default_factory=MpcParams)  # weights, d_min, solver settings
@@ -76,7 +76,7 @@ def build_mpc(
             ``MpcParams`` and only the rest of ``config``.
     """
     config = config or MpcConfig()
-    params = mpc_params_for(scenario, config.params if tuned else MpcParams())
+    params = config.params if tuned else MpcParams()
     return MpcVehicle(
         scenario, kind, mixed=config.mixed, params=params, controller=config.controller,
         solver=solver, relevance=config.relevance,

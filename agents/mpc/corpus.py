@@ -26,10 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from negotiation.agents.mpc.controller import mpc_params_for
 from negotiation.agents.mpc.params import MpcParams
-from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs
-from negotiation.agents.mpc.reference import ReferenceOptiProblem
+from negotiation.agents.mpc.problem import MpcProblem
+from negotiation.agents.mpc.reference import reference_problem
+from negotiation.agents.mpc.solution import PedestrianInputs
+from negotiation.agents.mpc.spec import ProblemSpec
 
 _ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contingency")
 
@@ -109,8 +110,8 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
             vehicle = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
             weights = {k: getattr(tuned, k) for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
                        if getattr(tuned, k) != getattr(MpcParams(), k)}
-            reference = ReferenceOptiProblem(
-                vehicle.params, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
+            reference = reference_problem(
+                vehicle.spec, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
             env = SharedSpaceEnv(scenario)
             model = setup.pedestrian_model
             policy = pedestrian_factory(model)
@@ -134,7 +135,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                         hard_steps += 1
                         if hard_steps % cfg.every == 0:
                             reference.reset()
-                            lo, hi = vehicle.params.v_init_range
+                            lo, hi = vehicle.spec.v_init_range
                             v0 = min(max(speed, lo), hi)
                             ref = reference.solve(x, v0, inputs)
                             states.append({
@@ -167,8 +168,9 @@ def check(states: Sequence[Mapping[str, Any]], config: CorpusConfig | None = Non
         key = (state["scenario"], state["kind"], state["mixed"],
                tuple(sorted(state["weights"].items())))
         if key not in problems:
-            params = mpc_params_for(scenario, MpcParams(**state["weights"]))
-            problems[key] = MpcProblem(params, str(state["kind"]), scenario.n_pedestrians,
+            params = MpcParams(**state["weights"])
+            problems[key] = MpcProblem(ProblemSpec.for_scenario(scenario, params),
+                                       str(state["kind"]), scenario.n_pedestrians,
                                        mixed=bool(state["mixed"]))
         problem = problems[key]
         if not state["ipopt_clean"]:

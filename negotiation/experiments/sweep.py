@@ -35,6 +35,7 @@ from tqdm import tqdm
 
 from negotiation.agents.mpc.config import MpcConfig
 from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.spec import ProblemSpec
 from negotiation.experiments.evaluation import (
     EvaluationConfig,
     EvaluationResult,
@@ -64,10 +65,18 @@ def _with_scenario(setup: Setup, **changes: object) -> Setup:
     return dataclasses.replace(setup, scenario=dataclasses.replace(setup.scenario, **changes))
 
 
-def _mpc_value(setup: Setup, name: str) -> float:
+def _mpc_params(setup: Setup) -> MpcParams:
     config = setup.config_for("explicit-mpc")
-    params = config.params if isinstance(config, MpcConfig) else MpcParams()
-    return float(getattr(params, name))
+    return config.params if isinstance(config, MpcConfig) else MpcParams()
+
+
+def _mpc_value(setup: Setup, name: str) -> float:
+    return float(getattr(_mpc_params(setup), name))
+
+
+def _mpc_distance(setup: Setup) -> float:
+    """The MPC's d_min [m]: the set-up's value, else derived from the vehicle and the body."""
+    return ProblemSpec.for_scenario(setup.scenario, _mpc_params(setup)).d_min
 
 
 def _set_character(setup: Setup, value: float) -> Setup:
@@ -138,7 +147,7 @@ KNOBS: tuple[Knob, ...] = (
          _set_pedestrian_speed, lambda s: s.scenario.initial.pedestrian_speed_mean,
          "v_ped_ref [m/s] (walkers' mean speed and MPC model)"),
     Knob("d_min", "m", "controllers' model", (2.0, 2.5, 3.0, 3.5, 4.0),
-         _set_distance, lambda s: _mpc_value(s, "d_min"), "MPC d_min [m]"),
+         _set_distance, _mpc_distance, "MPC d_min [m]"),
     Knob("constant_speed_share", "-", "simulated pedestrians", (0.0, 0.25, 0.5, 0.75, 1.0),
          _set_constant_speed_share, lambda s: s.scenario.initial.constant_speed_probability,
          "share of constant-speed walkers [-]"),

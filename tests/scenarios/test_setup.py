@@ -4,7 +4,7 @@ import pytest
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.mpc.config import MpcConfig, build_mpc
-from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.relevance import RelevanceParams
 from negotiation.agents.protocol import Seat
@@ -61,14 +61,14 @@ def test_the_mpcs_get_the_parameters_the_old_overrides_gave(name: str, kind: str
     vehicle = vehicle_factory(f"{kind}-mpc")(
         Seat(VEHICLE, setup.scenario, setup.config_for(f"{kind}-mpc")))
     assert isinstance(vehicle, MpcVehicle)
-    assert vehicle.params == dataclasses.replace(mpc_params_for(setup.scenario), **old)
+    assert vehicle.params == dataclasses.replace(MpcParams(), **old)
     assert vehicle.problem.mixed == mixed
     assert vehicle.controller == MpcControllerParams()
     expected = RelevanceParams() if slots is None else RelevanceParams(int(slots))
     assert vehicle.relevance.slots == min(expected.max_pedestrians, setup.scenario.n_pedestrians)
     untuned = build_mpc(setup.scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig),
                         tuned=False)
-    assert untuned.params == mpc_params_for(setup.scenario) and untuned.problem.mixed == mixed
+    assert untuned.params == MpcParams() and untuned.problem.mixed == mixed
 
 
 @pytest.mark.parametrize("name", ["paper-sfm", "paper-mixed"])
@@ -82,9 +82,9 @@ def test_the_rule_set_gets_the_parameters_the_old_overrides_gave(name: str) -> N
 
 def test_the_mpc_step_and_limits_come_from_the_scenario() -> None:
     scenario = dataclasses.replace(get_scenario("crossing"), dt=0.05)
-    vehicle = build_mpc(scenario, "explicit", MpcConfig(params=MpcParams(dt=0.2, w_acc=2.0)))
-    assert (vehicle.params.dt, vehicle.params.w_acc) == (0.05, 2.0)
-    assert vehicle.params.a_min == scenario.vehicle.min_acceleration
+    vehicle = build_mpc(scenario, "explicit", MpcConfig(params=MpcParams(w_acc=2.0)))
+    assert (vehicle.spec.dt, vehicle.params.w_acc) == (0.05, 2.0)
+    assert vehicle.spec.a_min == scenario.vehicle.min_acceleration
 
 
 def test_a_setup_checks_the_parameter_types_of_built_in_controllers() -> None:

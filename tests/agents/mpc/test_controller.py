@@ -16,6 +16,7 @@ from negotiation.metrics import EpisodeMetrics
 from negotiation.rollout import run_episode
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.setup import get_setup
+from tests.agents.mpc.faults import failing
 
 
 def scenario_with(name: str = "paper-sfm", time_limit: float = 20.0, **initial: object) -> Scenario:
@@ -121,7 +122,7 @@ def test_fallback_engages_on_solver_failure_and_the_vehicle_stays_clear(fault: s
         "crossing", time_limit=8.0, intent_probability=1.0, pedestrian_x_std=0.0,
         pedestrian_distance_std=0.0, vehicle_speed_std=0.0,
     )
-    vehicle = MpcVehicle(scenario, "explicit", fault_injection=fault)
+    vehicle = MpcVehicle(scenario, "explicit", solver=failing(fault))  # type: ignore[arg-type]
     metrics, trace = play(scenario, vehicle, pedestrian="constant-speed")
     assert not metrics.collided
     assert metrics.fallbacks == len(trace.actions)  # every step fell back
@@ -131,7 +132,7 @@ def test_fallback_engages_on_solver_failure_and_the_vehicle_stays_clear(fault: s
 
 def test_a_plan_with_nan_is_rejected() -> None:
     scenario = get_scenario("crossing")
-    vehicle = MpcVehicle(scenario, "explicit", fault_injection="nan")
+    vehicle = MpcVehicle(scenario, "explicit", solver=failing("nan"))
     env = SharedSpaceEnv(scenario)
     observations, _ = env.reset(seed=0)
     action = vehicle.act(observations[VEHICLE])
@@ -180,3 +181,15 @@ def test_overrides_must_name_mpc_parameters() -> None:
 def test_unknown_kind_is_rejected() -> None:
     with pytest.raises(ValueError, match="MPC kind must be one of"):
         MpcVehicle(get_scenario("paper-sfm"), "psychic")
+
+
+def test_unknown_solver_is_rejected_and_the_limits_are_the_scenarios() -> None:
+    scenario = get_scenario("paper-sfm")
+    with pytest.raises(ValueError, match=r"MPC solver must be one of \('fast', 'reference'\)"):
+        MpcVehicle(scenario, "explicit", solver="magic")
+    vehicle = MpcVehicle(scenario, "explicit")
+    assert vehicle.spec.vehicle is scenario.vehicle and vehicle.spec.dt == scenario.dt
+    assert vehicle.spec.d_min == pytest.approx(
+        scenario.vehicle.half_length + scenario.pedestrian.radius + vehicle.params.d_min_margin)
+    assert vehicle.lowered_distance_floor == pytest.approx(
+        scenario.vehicle.half_width + scenario.pedestrian.radius + 0.2)
