@@ -215,6 +215,11 @@ class ActionCheck:
     and every bound come from the table's rows.
     """
 
+    __slots__ = ("acceleration", "horizon", "intention", "n_ehmi", "n_emergency_brake",
+                 "n_pedestrian_decisions", "n_pedestrians", "n_vehicle_decisions",
+                 "pedestrian_added", "pedestrian_fields", "speed_limit", "vehicle_added",
+                 "vehicle_fields")
+
     def __init__(self, scenario: Scenario, signals: SignalTable = SIGNALS) -> None:
         """Read the fields and bounds of ``signals`` in ``scenario``."""
         for role, needed in BUILT_IN.items():
