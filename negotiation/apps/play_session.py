@@ -29,7 +29,8 @@ from negotiation.agents.registry import vehicle_factory
 from negotiation.agents.scripted import save_script
 from negotiation.apps.fig4 import Fig4Trace, plot_fig4
 from negotiation.apps.play_params import PlayParams
-from negotiation.env import Observation, SharedSpaceEnv, StepRecord
+from negotiation.env import Observation, SharedSpaceEnv
+from negotiation.observers import StepRecord
 from negotiation.recording import Recorder
 from negotiation.scenarios.setup import get_setup
 from negotiation.seeding import start_episode
