@@ -44,6 +44,7 @@ from negotiation.rewards import (
 )
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
+from negotiation.seeding import episode_generator
 from negotiation.shield import REASON_NAMES, ShieldVerdict, apply_shield
 from negotiation.spaces import (
     pedestrian_action_space,
@@ -179,7 +180,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 if isinstance(value, np.ndarray):
                     _frozen(value)
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
-        self._rng = np.random.default_rng()
+        self._rng = episode_generator(None)
         # per vehicle, (N, 4) the pedestrians' (s, d, v_s, v_d) in its path frame as it last
         # observed them: the shield acts on what the vehicle's sensors see, noise included
         self._seen: list[NDArray[np.float64]] = []
@@ -204,7 +205,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
     ) -> tuple[dict[str, Observation], dict[str, dict[str, Any]]]:
         """Start an episode; every random draw comes from the generator seeded here."""
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
+            self._rng = episode_generator(seed)
         initial = self.scenario.sample(self._rng)
         self._initial = initial
         self._world = initial_world(initial, self.scenario)

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from pettingzoo.utils import BaseParallelWrapper
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.protocol import Agent
+from negotiation.agents.protocol import Agent, Seat
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.levels.signals import Level
@@ -43,6 +43,7 @@ from negotiation.levels.table import SIGNALS, Role
 from negotiation.render import Image
 from negotiation.rewards import RewardSpec
 from negotiation.scenarios import Scenario
+from negotiation.seeding import agent_seeds
 
 OUT_OF_BOX = ("raise", "clip")
 
@@ -352,8 +353,8 @@ class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
     """The vehicle learns alone; the pedestrians are driven by a registered policy.
 
     Observation and action are the vehicle's flat view (``FlatBoxEnv``); rewards follow
-    the env's ``rewards``. Episode ``seed`` seeds the env, pedestrian ``k`` gets
-    ``seed + 1 + k`` (as ``negotiation.rollout.run_episode``), so a seeded episode
+    the env's ``rewards``. Episode ``seed`` seeds the env and the pedestrians as
+    ``negotiation.seeding.agent_seeds`` (as ``negotiation run``), so a seeded episode
     meets the same pedestrians as ``negotiation run --seed``.
     """
 
@@ -379,7 +380,7 @@ class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
         self.render_mode = render_mode
         factory = pedestrian_factory(self.params.pedestrian)
         self.pedestrians: dict[str, Agent] = {
-            name: factory(name, shared.scenario) for name in shared.pedestrian_agents
+            name: factory(Seat(name, shared.scenario)) for name in shared.pedestrian_agents
         }
         self.observation_space = self.flat.observation_space(VEHICLE)
         self.action_space = self.flat.action_space(VEHICLE)
@@ -393,8 +394,9 @@ class VehicleEnv(gymnasium.Env[NDArray[Any], NDArray[Any]]):
         n = len(self.pedestrians)
         base = seed if seed is not None else int(self.np_random.integers(2**31 - 1 - n))
         self._observations, infos = self.shared.reset(seed=base, options=options)
-        for k, agent in enumerate(self.pedestrians.values()):
-            agent.reset(base + 1 + k)
+        seeds = agent_seeds(base, self.shared.possible_agents)
+        for name, agent in self.pedestrians.items():
+            agent.reset(seeds[name])
         return self.flat.flatten(VEHICLE, self._observations[VEHICLE]), infos[VEHICLE]
 
     def step(

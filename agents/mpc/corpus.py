@@ -26,9 +26,11 @@ from typing import Any
 
 import numpy as np
 
-from negotiation.agents.mpc.controller import MpcVehicle, mpc_params_for
-from negotiation.agents.mpc.problem import MpcProblem, PedestrianInputs
-from negotiation.agents.mpc.reference import ReferenceOptiProblem
+from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.mpc.problem import MpcProblem
+from negotiation.agents.mpc.reference import reference_problem
+from negotiation.agents.mpc.solution import PedestrianInputs
+from negotiation.agents.mpc.spec import ProblemSpec
 
 _ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contingency")
 
@@ -91,31 +93,33 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
             config: CorpusConfig | None = None) -> list[dict[str, Any]]:
     """Log hard states of closed loops and solve each with the Ipopt reference from cold."""
     from negotiation.actions import VEHICLE
+    from negotiation.agents.mpc.config import MpcConfig, build_mpc
+    from negotiation.agents.protocol import Seat
     from negotiation.agents.registry import pedestrian_factory
     from negotiation.env import SharedSpaceEnv
-    from negotiation.experiments.evaluation import episode_seed
-    from negotiation.scenarios import get_scenario
+    from negotiation.scenarios.setup import get_setup
+    from negotiation.seeding import episode_seed, start_episode
 
     cfg = config or CorpusConfig()
     states: list[dict[str, Any]] = []
     for scenario_name in scenario_names:
-        scenario = get_scenario(scenario_name)
+        setup = get_setup(scenario_name)
+        scenario = setup.scenario
         for kind in kinds:
-            vehicle = MpcVehicle.from_scenario(scenario, kind)
-            overrides = scenario.overrides_for(f"{kind}-mpc")
-            weights = {k: overrides[k] for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
-                       if k in overrides}
-            reference = ReferenceOptiProblem(
-                vehicle.params, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
+            tuned = setup.config_as(f"{kind}-mpc", MpcConfig).params
+            vehicle = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
+            weights = {k: getattr(tuned, k) for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
+                       if getattr(tuned, k) != getattr(MpcParams(), k)}
+            reference = reference_problem(
+                vehicle.spec, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
             env = SharedSpaceEnv(scenario)
-            policy = pedestrian_factory(scenario.pedestrian_model)
+            model = setup.pedestrian_model
+            policy = pedestrian_factory(model)
             for run in range(cfg.runs):
                 seed = episode_seed(cfg.seed, run)
-                observations, _ = env.reset(seed=seed)
-                vehicle.reset(seed)
-                walkers = {n: policy(n, scenario) for n in env.pedestrian_agents}
-                for offset, walker in enumerate(walkers.values(), start=1):
-                    walker.reset(seed + offset)
+                walkers = {n: policy(Seat(n, scenario, setup.config_for(model)))
+                           for n in env.pedestrian_agents}
+                observations = start_episode(env, {VEHICLE: vehicle, **walkers}, seed)
                 hard_steps = 0
                 while env.agents:
                     obs = observations[VEHICLE]
@@ -131,7 +135,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                         hard_steps += 1
                         if hard_steps % cfg.every == 0:
                             reference.reset()
-                            lo, hi = vehicle.params.v_init_range
+                            lo, hi = vehicle.spec.v_init_range
                             v0 = min(max(speed, lo), hi)
                             ref = reference.solve(x, v0, inputs)
                             states.append({
@@ -164,8 +168,9 @@ def check(states: Sequence[Mapping[str, Any]], config: CorpusConfig | None = Non
         key = (state["scenario"], state["kind"], state["mixed"],
                tuple(sorted(state["weights"].items())))
         if key not in problems:
-            params = mpc_params_for(scenario, dict(state["weights"]))
-            problems[key] = MpcProblem(params, str(state["kind"]), scenario.n_pedestrians,
+            params = MpcParams(**state["weights"])
+            problems[key] = MpcProblem(ProblemSpec.for_scenario(scenario, params),
+                                       str(state["kind"]), scenario.n_pedestrians,
                                        mixed=bool(state["mixed"]))
         problem = problems[key]
         if not state["ipopt_clean"]:

@@ -1,6 +1,5 @@
 """The play app, headless: key events are posted, frames stepped without real-time sleeping."""
 
-import json
 import math
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -9,12 +8,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from negotiation.agents.protocol import Action, vehicle_action
+from negotiation.agents.protocol import Action, Seat, vehicle_action
 from negotiation.agents.scripted import load_script
 from negotiation.apps.cli import main
 from negotiation.levels.signals import Ehmi, PedestrianDecision, VehicleDecision
-from negotiation.scenarios import Scenario
 from negotiation.zones import Zone
+from tests.apps.test_play_session import assert_replays
 
 pygame = pytest.importorskip("pygame")
 play = pytest.importorskip("negotiation.apps.play")
@@ -26,8 +25,8 @@ class BrakingVehicle:
     """Test controller: cruises at 6 m/s, brakes while a pedestrian that shows a high
     intention is near or on the road and has not yet cleared it."""
 
-    def __init__(self, agent_name: str, scenario: Scenario) -> None:
-        self.scenario = scenario
+    def __init__(self, seat: Seat) -> None:
+        self.scenario = seat.scenario
 
     def reset(self, seed: int | None = None) -> None:
         pass
@@ -158,13 +157,7 @@ def test_vehicle_slows_when_the_pedestrian_heads_for_the_road_with_high_intentio
     argv = ["run", "--scenario", "crossing", "--seed", "0", "--vehicle", CONTROLLER,
             "--pedestrians", "1", "--pedestrian", f"replay:{saved.inputs}", "--json"]
     assert saved.replay_command == "negotiation " + " ".join(argv)
-    capsys.readouterr()
-    assert main(argv) == 0
-    replayed = json.loads(capsys.readouterr().out)
-    recorded = dict(saved.metrics)
-    for metrics in (replayed, recorded):
-        metrics.pop("compute_time")
-    assert replayed == recorded
+    assert_replays(argv, saved.metrics, capsys)
 
     # the recording and the Fig. 4 plot
     assert saved.recording.stat().st_size > 1000

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from negotiation.actions import VEHICLE
-from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle, mpc_params_for
+from negotiation.agents.mpc.config import MpcConfig
+from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
+from negotiation.agents.protocol import Seat
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.agents.sfm_pedestrian import SocialForcePedestrian
 from negotiation.agents.simple import ConstantSpeedPedestrian
@@ -13,6 +15,8 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
 from negotiation.rollout import run_episode
 from negotiation.scenarios import Scenario, get_scenario
+from negotiation.scenarios.setup import get_setup
+from tests.agents.mpc.faults import failing
 
 
 def scenario_with(name: str = "paper-sfm", time_limit: float = 20.0, **initial: object) -> Scenario:
@@ -34,6 +38,10 @@ class Trace:
     def fallbacks(self) -> int:
         return self.agent.fallbacks
 
+    @property
+    def solve_times(self) -> list[float]:
+        return self.agent.solve_times
+
     def reset(self, seed: int | None = None) -> None:
         self.agent.reset(seed)
 
@@ -48,8 +56,8 @@ def play(scenario: Scenario, vehicle: MpcVehicle, pedestrian: str = "social-forc
          seed: int = 0) -> tuple[EpisodeMetrics, Trace]:
     env = SharedSpaceEnv(scenario)
     trace = Trace(vehicle)
-    agents = {VEHICLE: trace, "pedestrian_0": pedestrian_factory(pedestrian)("pedestrian_0",
-                                                                             env.scenario)}
+    agents = {VEHICLE: trace,
+              "pedestrian_0": pedestrian_factory(pedestrian)(Seat("pedestrian_0", env.scenario))}
     return run_episode(env, agents, seed=seed), trace
 
 
@@ -114,7 +122,7 @@ def test_fallback_engages_on_solver_failure_and_the_vehicle_stays_clear(fault: s
         "crossing", time_limit=8.0, intent_probability=1.0, pedestrian_x_std=0.0,
         pedestrian_distance_std=0.0, vehicle_speed_std=0.0,
     )
-    vehicle = MpcVehicle(scenario, "explicit", fault_injection=fault)
+    vehicle = MpcVehicle(scenario, "explicit", solver=failing(fault))  # type: ignore[arg-type]
     metrics, trace = play(scenario, vehicle, pedestrian="constant-speed")
     assert not metrics.collided
     assert metrics.fallbacks == len(trace.actions)  # every step fell back
@@ -124,7 +132,7 @@ def test_fallback_engages_on_solver_failure_and_the_vehicle_stays_clear(fault: s
 
 def test_a_plan_with_nan_is_rejected() -> None:
     scenario = get_scenario("crossing")
-    vehicle = MpcVehicle(scenario, "explicit", fault_injection="nan")
+    vehicle = MpcVehicle(scenario, "explicit", solver=failing("nan"))
     env = SharedSpaceEnv(scenario)
     observations, _ = env.reset(seed=0)
     action = vehicle.act(observations[VEHICLE])
@@ -148,10 +156,10 @@ def test_no_collision_over_100_seeds_of_paper_sfm_with_untuned_weights(kind: str
 
 @pytest.mark.parametrize("name", ["explicit-mpc", "implicit-mpc"])
 def test_shipped_controllers_read_the_scenarios_tuned_weights(name: str) -> None:
-    scenario = get_scenario("paper-mixed")
-    vehicle = vehicle_factory(name)(VEHICLE, scenario)
+    setup = get_setup("paper-mixed")
+    vehicle = vehicle_factory(name)(Seat(VEHICLE, setup.scenario, setup.config_for(name)))
     assert isinstance(vehicle, MpcVehicle) and vehicle.problem.mixed
-    assert vehicle.params.w_dist == scenario.controller_overrides[name]["w_dist"]
+    assert vehicle.params.w_dist == setup.config_as(name, MpcConfig).params.w_dist
     assert vehicle.controller.lowering_max_speed == 0.3
 
 
@@ -167,9 +175,21 @@ def test_mixed_variant_keeps_clear_of_a_constant_speed_walker() -> None:
 
 def test_overrides_must_name_mpc_parameters() -> None:
     with pytest.raises(ValueError, match=r"unknown MPC parameters \['w9'\]"):
-        mpc_params_for(get_scenario("paper-sfm"), {"w9": 1.0})
+        get_setup("paper-sfm").with_values("explicit-mpc", {"w9": 1.0})
 
 
 def test_unknown_kind_is_rejected() -> None:
     with pytest.raises(ValueError, match="MPC kind must be one of"):
         MpcVehicle(get_scenario("paper-sfm"), "psychic")
+
+
+def test_unknown_solver_is_rejected_and_the_limits_are_the_scenarios() -> None:
+    scenario = get_scenario("paper-sfm")
+    with pytest.raises(ValueError, match=r"MPC solver must be one of \('fast', 'reference'\)"):
+        MpcVehicle(scenario, "explicit", solver="magic")
+    vehicle = MpcVehicle(scenario, "explicit")
+    assert vehicle.spec.vehicle is scenario.vehicle and vehicle.spec.dt == scenario.dt
+    assert vehicle.spec.d_min == pytest.approx(
+        scenario.vehicle.half_length + scenario.pedestrian.radius + vehicle.params.d_min_margin)
+    assert vehicle.lowered_distance_floor == pytest.approx(
+        scenario.vehicle.half_width + scenario.pedestrian.radius + 0.2)
