@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from negotiation.agents.crossing_sides import StartSides
 from negotiation.agents.protocol import Action
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
 from negotiation.scenarios.base import Scenario
@@ -59,20 +60,19 @@ class RuleBasedVehicle:
     def __init__(self, scenario: Scenario, params: RuleParams | None = None) -> None:
         self.scenario = scenario
         self.params = params or RuleParams()
-        self._start_side: np.ndarray | None = None  # (N,) sign of each pedestrian's first y
+        self._start_sides = StartSides()  # (N,) sign of each pedestrian's first y
 
     def reset(self, seed: int | None = None) -> None:
         """Forget the side each pedestrian started on (the rules' only state)."""
-        self._start_side = None
+        self._start_sides.reset()
 
     def crossed(self, pedestrians: np.ndarray) -> np.ndarray:
         """Per pedestrian, whether it is off the road on the side opposite its start side."""
         side = np.where(pedestrians[:, 1] > 0.0, 1.0, -1.0)
-        if self._start_side is None or self._start_side.shape != side.shape:
-            self._start_side = side
+        start = self._start_sides.sides(pedestrians)
         radius = self.scenario.pedestrian.radius
         off_road = np.abs(pedestrians[:, 1]) - radius > self.scenario.zones.road_half_width
-        return off_road & (side != self._start_side)
+        return off_road & (side != start)
 
     def must_stop(self, observation: Mapping[str, Any]) -> np.ndarray:
         """Per pedestrian, whether the rules say stop; shape ``(N,)``."""

@@ -41,6 +41,8 @@ from negotiation.agents.social_force import (
     predict_positions,
     sfm_step,
 )
+from negotiation.levels.signals import VehicleDecision
+from negotiation.paths import observed_vehicles
 from negotiation.scenarios.base import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -55,7 +57,7 @@ class SeatInputs(NamedTuple):
     crossing_intent: bool
     gap_threshold: float  # [s]
     crossing_state: int  # CrossingState value before the step
-    yielding: bool  # YIELD received and the model reacts to it
+    yielding: tuple[bool, ...]  # per vehicle: YIELD received and the model reacts to it
 
 
 class SeatOutputs(NamedTuple):
@@ -64,6 +66,34 @@ class SeatOutputs(NamedTuple):
     velocity: FloatArray  # (2,) [m/s] after the step (unclipped)
     crossing_state: int  # CrossingState value after the step
     path: FloatArray  # (horizon, 2) [m] predicted positions of the member walking alone
+
+
+def vehicles_seen(observation: Any, scenario: Scenario) -> tuple[VehicleSnapshot, ...]:
+    """Every vehicle of a pedestrian's observation, each on its own path (``scenario.paths``)."""
+    body = scenario.vehicle
+    seen = []
+    for path, (x, y, _, speed, _) in zip(
+        scenario.paths, observed_vehicles(observation, scenario.paths).tolist(), strict=True
+    ):
+        s = float(path.local_coordinates(np.array([[x, y]]))[0, 0])
+        seen.append(VehicleSnapshot(s, speed, body.length, body.width, path.origin, path.direction))
+    return tuple(seen)
+
+
+def yields_seen(observation: Any, scenario: Scenario) -> tuple[bool, ...]:
+    """Per vehicle, whether it signals YIELD to this pedestrian (``decision``: ``(M,)`` or one)."""
+    decisions = np.asarray(observation["decision"]).reshape(-1)
+    if decisions.shape[0] != scenario.n_vehicles:
+        raise ValueError(
+            f"a pedestrian observes one decision per vehicle ({scenario.n_vehicles}), "
+            f"got {decisions.shape[0]}"
+        )
+    return tuple(bool(d == VehicleDecision.YIELD) for d in decisions.tolist())
+
+
+def vehicle_key(observation: Any) -> str:
+    """The key of the vehicles in a pedestrian's observation: ``vehicle`` or ``vehicles``."""
+    return "vehicles" if "vehicles" in observation else "vehicle"
 
 
 _OPEN: weakref.WeakValueDictionary[int, Crowd] = weakref.WeakValueDictionary()
@@ -92,7 +122,8 @@ class Crowd:
         # the prediction walks each member alone: the same model without pair forces
         self._alone = dataclasses.replace(params, ped_strength=0.0)
         self._states: FloatArray | None = None  # observation array of the current step
-        self._vehicle: FloatArray | None = None
+        self._vehicle: FloatArray | None = None  # observation array of the vehicles
+        self._seen: tuple[VehicleSnapshot, ...] = ()  # the vehicles of the current step
         self._inputs: dict[int, SeatInputs] = {}  # members' inputs of the current step
         self._used: dict[int, SeatInputs] = {}  # inputs the current results were made with
         self._rows: dict[int, SeatOutputs] = {}
@@ -109,21 +140,24 @@ class Crowd:
     def row(self, index: int, inputs: SeatInputs, observation: Any) -> SeatOutputs:
         """Member ``index``'s row of this env step's crowd step, computed once per step."""
         states = observation["pedestrians"]
-        vehicle = observation["vehicle"]
+        vehicle = observation[vehicle_key(observation)]
         if states is not self._states or vehicle is not self._vehicle:
-            self._next_step(states, vehicle)
+            self._next_step(states, vehicle, vehicles_seen(observation, self.scenario))
         if self._used.get(index) != inputs:
             self._inputs[index] = inputs
             self._compute()
         return self._rows[index]
 
-    def _next_step(self, states: FloatArray, vehicle: FloatArray) -> None:
+    def _next_step(
+        self, states: FloatArray, vehicle: FloatArray, seen: tuple[VehicleSnapshot, ...]
+    ) -> None:
         """Roll every member's inputs forward to the new step and compute it."""
         previous = self._states
         if previous is not None and _OPEN.get(id(previous)) is self:
             del _OPEN[id(previous)]
         self._states = states
         self._vehicle = vehicle
+        self._seen = seen
         _OPEN[id(states)] = self
         self._inputs = {
             index: used._replace(crossing_state=self._rows[index].crossing_state)
@@ -148,7 +182,7 @@ class Crowd:
         intent = np.zeros(n, dtype=bool)
         gaps = np.full(n, p.gap_mean)
         crossing = np.full(n, int(CrossingState.FINISH), dtype=np.int64)
-        yielding = np.zeros(n, dtype=bool)
+        yielding = np.zeros((len(self._seen), n), dtype=bool)  # (M, N)
         for index in members:
             seat = self._inputs[index]
             goals[index] = (seat.goal_x, seat.goal_y)
@@ -156,10 +190,8 @@ class Crowd:
             intent[index] = seat.crossing_intent
             gaps[index] = seat.gap_threshold
             crossing[index] = seat.crossing_state
-            yielding[index] = seat.yielding
-        x, speed, _ = self._vehicle.tolist()
-        v = self.scenario.vehicle
-        snapshot = VehicleSnapshot(x=x, v=speed, length=v.length, width=v.width)
+            yielding[:, index] = seat.yielding
+        snapshot = self._seen
         now = SfmState(states[:, 0:2], states[:, 2:4], crossing, goals, speeds, gaps, intent)
         dt = self.scenario.dt
         after = sfm_step(now, snapshot, p, dt, yield_signal=yielding)
@@ -169,7 +201,7 @@ class Crowd:
             goals[rows], speeds[rows], gaps[rows], intent[rows],
         )
         paths = predict_positions(
-            alone, snapshot, self._alone, dt, self.scenario.plan_horizon, yielding[rows]
+            alone, snapshot, self._alone, dt, self.scenario.plan_horizon, yielding[:, rows]
         )
         states_after = after.crossing_states.tolist()
         self._rows = {

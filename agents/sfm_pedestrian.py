@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from negotiation.agents.protocol import Action, pedestrian_action
-from negotiation.agents.sfm_crowd import Crowd, SeatInputs, crowd_for
+from negotiation.agents.sfm_crowd import Crowd, SeatInputs, crowd_for, yields_seen
 from negotiation.agents.simple import ConstantSpeedPedestrian
 from negotiation.agents.social_force import (
     CrossingState,
@@ -25,7 +25,7 @@ from negotiation.agents.social_force import (
     initial_state,
     sample_pedestrians,
 )
-from negotiation.levels.signals import PedestrianDecision, VehicleDecision
+from negotiation.levels.signals import PedestrianDecision
 from negotiation.scenarios.base import Scenario
 from negotiation.spaces import Persona
 
@@ -96,7 +96,8 @@ class SocialForcePedestrian:
             )
             self._crossing_state = int(inferred.crossing_states[0])
         yielding = (
-            self.params.reacts_to_yield and observation["decision"] == VehicleDecision.YIELD
+            yields_seen(observation, self.scenario)
+            if self.params.reacts_to_yield else (False,) * self.scenario.n_vehicles
         )
         return SeatInputs(
             goal_x, goal_y, max(persona.desired_speed, self.params.desired_speed_min),

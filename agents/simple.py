@@ -69,10 +69,12 @@ class ConstantSpeedPedestrian:
         persona = Persona.of(observation)
         horizon = self.scenario.plan_horizon
         plan = straight_path(own[0:2], self._velocity, self.scenario.dt, horizon)
+        far_side = 1.0 if persona.goal[1] >= 0.0 else -1.0  # where its goal lies across the road
+        crossing = far_side * self._velocity[1] > 0.0  # walking towards that side
         return pedestrian_action(
             self._velocity,
             intention=persona.intention,
-            decision=PedestrianDecision.CROSS if self._velocity[1] > 0 else PedestrianDecision.WAIT,
+            decision=PedestrianDecision.CROSS if crossing else PedestrianDecision.WAIT,
             plan=plan,
             horizon=horizon,
         )

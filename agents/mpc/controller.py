@@ -35,6 +35,7 @@ from negotiation.agents.belief import (
     BeliefParams,
     PedestrianBelief,
 )
+from negotiation.agents.crossing_sides import StartSides
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import (
     MpcProblem,
@@ -43,7 +44,7 @@ from negotiation.agents.mpc.problem import (
     shifted,
 )
 from negotiation.agents.mpc.reference import ReferenceOptiProblem
-from negotiation.agents.mpc.relevance import Relevance, RelevanceParams, crossing_heading
+from negotiation.agents.mpc.relevance import Relevance, RelevanceParams
 from negotiation.agents.protocol import Action
 from negotiation.agents.safety import SafetyParams, check_command
 from negotiation.agents.sfm_pedestrian import synced_params
@@ -222,6 +223,7 @@ class MpcVehicle:
         self._interactive_path: NDArray[np.float64] | None = None
         self._pass_steps = np.zeros(scenario.n_pedestrians)
         self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
+        self._sides = StartSides()  # heading of a walker from either side of the path
         self._belief = PedestrianBelief(
             scenario.n_pedestrians, scenario.dt, belief, stop_line=self.prediction.wait_distance
         )
@@ -267,6 +269,7 @@ class MpcVehicle:
         self._plan = None
         self.solve_times = []
         self._belief.reset()
+        self._sides.reset()
         self._lowered[:] = False
 
     # -- inputs -----------------------------------------------------------------------
@@ -333,7 +336,8 @@ class MpcVehicle:
         p = self.prediction
         n = pedestrians.shape[0]
         far_side = p.road_half_width + self.scenario.zones.near_zone_depth
-        goals = np.column_stack([pedestrians[:, 0], crossing_heading(pedestrians) * far_side])
+        heading = self._sides.crossing_heading(pedestrians)
+        goals = np.column_stack([pedestrians[:, 0], heading * far_side])
         state = initial_state(
             pedestrians[:, 0:2], goals, intention > self.controller.crossing_intention,
             np.full(n, p.desired_speed_mean), np.full(n, p.gap_mean), p,
@@ -356,11 +360,12 @@ class MpcVehicle:
         if predicted is not None:
             return (predicted[:, 1, :] - predicted[:, 0, :]) / self.params.dt
         prm = self.params
+        heading = self._sides.crossing_heading(pedestrians)  # the sigmoid is in heading coords
         ttc = (pedestrians[:, 0] - x) / math.hypot(speed, prm.ttc_speed_eps) + (
-            pedestrians[:, 1] / prm.ped_v_ref
+            heading * pedestrians[:, 1] / prm.ped_v_ref
         )
         vy = prm.ped_v_ref / (1.0 + np.exp(-(ttc - prm.ped_character)))
-        return np.column_stack([pedestrians[:, 2], vy])
+        return np.column_stack([pedestrians[:, 2], heading * vy])
 
     def inputs(self, observation: Mapping[str, Any]) -> PedestrianInputs:
         """The MPC's pedestrian inputs for this observation (updates the belief)."""
@@ -393,7 +398,7 @@ class MpcVehicle:
         every = PedestrianInputs(
             x=pedestrians[:, 0], y=pedestrians[:, 1], vy=pedestrians[:, 3],
             vx=pedestrians[:, 2], w3_scale=scale, d_min=d_min, predicted=predicted,
-            heading=crossing_heading(pedestrians), **contingency,
+            heading=self._sides.crossing_heading(pedestrians), **contingency,
         )
         return self.relevance.pick(every, x, speed)  # only those reaching the vehicle
 

@@ -1,4 +1,4 @@
-"""Multi-state social force model (SFM) of pedestrians crossing in front of one vehicle.
+"""Multi-state social force model (SFM) of pedestrians crossing in front of vehicles.
 
 Forces follow Helbing & Molnár, "Social force model for pedestrian dynamics",
 Phys. Rev. E 51, 4282 (1995); the crossing decision, the vehicle repulsion and
@@ -11,8 +11,13 @@ no dependency on the environment, never draws random numbers except from a
 
 Geometry (SI units throughout: m, s, m/s, m/s^2):
 
-* The vehicle drives along +x on ``y = 0``; its footprint is the rectangle
-  ``[x_veh - L/2, x_veh + L/2] x [-W/2, W/2]``.
+* Each vehicle drives along its own straight path (an origin and a unit
+  heading, ``VehicleSnapshot``); its footprint is the rectangle
+  ``[s_veh - L/2, s_veh + L/2] x [-W/2, W/2]`` in the path's coordinates
+  ``(s, d)``. Gaps, passing and the vehicle repulsion are computed per vehicle
+  in that frame; a pedestrian starts crossing only when every vehicle lets it
+  go, and hurries for the most urgent one. The default path is today's scene:
+  along +x on ``y = 0``.
 * The road is ``|y| <= road_width / 2``, the near zone the band of depth
   ``near_zone_depth`` beside it, the safe zone beyond.
 * A pedestrian crosses towards its goal on the far side of the road. The
@@ -60,7 +65,13 @@ from negotiation.agents.social_force.forces import (
 )
 from negotiation.agents.social_force.params import SocialForceParams
 from negotiation.agents.social_force.population import initial_state, sample_pedestrians
-from negotiation.agents.social_force.state import CrossingState, SfmState, VehicleSnapshot
+from negotiation.agents.social_force.state import (
+    CrossingState,
+    SfmState,
+    Vehicles,
+    VehicleSnapshot,
+    vehicle_rows,
+)
 from negotiation.agents.social_force.stepping import predict_positions, sfm_step, vectorised_step
 
 __all__ = [
@@ -68,6 +79,7 @@ __all__ = [
     "SfmState",
     "SocialForceParams",
     "VehicleSnapshot",
+    "Vehicles",
     "destinations",
     "initial_state",
     "pedestrian_repulsion",
@@ -78,4 +90,5 @@ __all__ = [
     "update_states",
     "vectorised_step",
     "vehicle_repulsion",
+    "vehicle_rows",
 ]

@@ -1,4 +1,4 @@
-"""Social forces: destination, pedestrian-pedestrian and vehicle repulsion [m/s^2]."""
+"""Social forces: destination, pedestrian-pedestrian and vehicles' repulsion [m/s^2]."""
 
 from __future__ import annotations
 
@@ -7,24 +7,30 @@ import math
 import numpy as np
 
 from negotiation.agents.social_force.params import SocialForceParams
-from negotiation.agents.social_force.population import _directions
+from negotiation.agents.social_force.population import crossing_directions
 from negotiation.agents.social_force.state import (
-    _CROSS,
+    CROSS,
+    LENGTH,
+    POSITION,
+    SPEED,
     BoolArray,
     FloatArray,
     IntArray,
-    VehicleSnapshot,
+    Vehicles,
+    path_coordinates,
+    vehicle_rows,
 )
+from negotiation.agents.social_force.vehicles import vehicle_force
 
 # Pairs with (2b)^2 = (|r| + |r - y|)^2 - |y|^2 at or below this [m^2] count as
 # degenerate: the pedestrian sits on the segment between the foci of the other's
 # ellipse (or on top of a standing one), where grad b has no direction; there a
 # one-sided limit is used instead (see _degenerate_gradient).
-_DEGENERATE_BB2 = 1e-12
+DEGENERATE_BB2 = 1e-12
 # The same for the circular potential, on |r| [m].
-_DEGENERATE_DIST = 5e-7
+DEGENERATE_DIST = 5e-7
 # Floor on d1 * d2 [m^2] in that limit, which grows without bound at the foci.
-_FOCUS_FLOOR_M2 = 1e-4
+FOCUS_FLOOR_M2 = 1e-4
 
 _VECDOT = getattr(np, "vecdot", None)  # numpy >= 2.0
 
@@ -57,7 +63,8 @@ def destinations(
     """
     gy = goals[:, 1]
     dest = goals.copy()
-    dest[:, 1] = np.where(crossing_states >= _CROSS, gy, _directions(gy) * -params.wait_distance)
+    wait_y = crossing_directions(gy) * -params.wait_distance
+    dest[:, 1] = np.where(crossing_states >= CROSS, gy, wait_y)
     return dest
 
 
@@ -71,37 +78,65 @@ def _driving(
     gy: FloatArray,
     sgn: FloatArray,
     v0: FloatArray,
-    veh_x: float,
-    veh_v: float,
-    veh_length: float,
+    vehicles: FloatArray,
     p: SocialForceParams,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Destination force ``(ax, ay)`` [m/s^2] and the vector to the destination ``(ex, ey)`` [m].
+
+    ``vehicles`` are ``(M, 8)`` rows of ``vehicle_rows``.
 
     Returns:
         ``(ax, ay, ex, ey, dist2)``, each ``(N,)``; ``dist2 = ex^2 + ey^2`` [m^2].
 
     """
     ex = gx - px
-    ey = np.where(states >= _CROSS, gy, sgn * -p.wait_distance) - py
+    ey = np.where(states >= CROSS, gy, sgn * -p.wait_distance) - py
     dist2 = ex * ex + ey * ey
-    if p.hurry_when_threatened and veh_v > 0.0:
-        # Yang et al. 2020: if 0 < TTC < time to clear the lane, v0 = remaining distance / TTC,
-        # with TTC = (x_ped - R - x_front) / v_veh and the lane cleared at |y| = W/2 + R.
-        d_lon = px - (p.radius + (veh_x + 0.5 * veh_length))
-        ahead = (d_lon > 0.0) & (states == _CROSS)
-        if ahead.any():
-            d_rem = (p.road_half_width + p.radius) - sgn * py
-            hurry = ahead & (d_lon * v0 < d_rem * veh_v)
-            if hurry.any():
-                safe_lon = np.where(hurry, d_lon, 1.0)
-                v0 = np.where(hurry, np.minimum(d_rem * veh_v / safe_lon, p.max_speed), v0)
+    if p.hurry_when_threatened:
+        v0 = _hurried(px, py, states, sgn, v0, vehicles, p)
     # Yang et al. 2020: v_d = v0 (g - x) / sqrt(|g - x|^2 + sigma_d^2), f = k (v_d - v) / m.
     fac = v0 / np.sqrt(dist2 + p.destination_softening**2)
     gain = p.destination_gain / p.mass
     ax = (fac * ex - vx) * gain
     ay = (fac * ey - vy) * gain
     return ax, ay, ex, ey, dist2
+
+
+def _hurried(
+    px: FloatArray,
+    py: FloatArray,
+    states: IntArray,
+    sgn: FloatArray,
+    v0: FloatArray,
+    vehicles: FloatArray,
+    p: SocialForceParams,
+) -> FloatArray:
+    """Desired speeds ``(N,)`` [m/s] after Yang's hurry rule, against the most urgent vehicle.
+
+    Yang et al. 2020: if 0 < TTC < time to clear the lane, v0 = remaining distance / TTC,
+    with TTC = (s_ped - R - s_front) / v_veh in the vehicle's path frame and the lane
+    cleared at |y| = W/2 + R.
+    """
+    fastest: FloatArray | None = None
+    for row in vehicles:
+        speed = row[SPEED]
+        if speed <= 0.0:
+            continue
+        s, _ = path_coordinates(px, py, row)
+        d_lon = s - (p.radius + (row[POSITION] + 0.5 * row[LENGTH]))
+        ahead = (d_lon > 0.0) & (states == CROSS)
+        if not ahead.any():
+            continue
+        d_rem = (p.road_half_width + p.radius) - sgn * py
+        hurry = ahead & (d_lon * v0 < d_rem * speed)
+        if not hurry.any():
+            continue
+        safe_lon = np.where(hurry, d_lon, 1.0)
+        needed = np.where(hurry, np.minimum(d_rem * speed / safe_lon, p.max_speed), -np.inf)
+        fastest = needed if fastest is None else np.maximum(fastest, needed)
+    if fastest is None:
+        return v0
+    return np.where(fastest > -np.inf, fastest, v0)
 
 
 def _pair_repulsion(
@@ -140,7 +175,7 @@ def _pair_repulsion(
         # Circular potential b = |r| (Helbing & Molnar 1995 with dt = 0):
         # f = (V0/sigma) exp(-|r|/sigma) r/|r|.
         d1.flat[diag] = np.inf
-        if d1.min() > _DEGENERATE_DIST:
+        if d1.min() > DEGENERATE_DIST:
             t = d1 * (-1.0 / p.ped_range)
             np.exp(t, out=t)  # 0 on the diagonal
             if outside is not None:
@@ -170,7 +205,7 @@ def _pair_repulsion(
     # grad b = s / (4 b) (u1 + u2), s = |r| + |r - y|, u1 = r/|r|, u2 = (r - y)/|r - y|;
     # so f = (V0 / (2 sigma)) t (u1 + u2), t = exp(-b/sigma) s / (2b).
     scale = 0.5 * p.ped_strength / p.ped_range
-    if step > 0.0 and bb2.min() > _DEGENERATE_BB2:
+    if step > 0.0 and bb2.min() > DEGENERATE_BB2:
         d1.flat[diag] = 1.0
         d2.flat[diag] = 1.0
         bb = np.sqrt(bb2)
@@ -236,7 +271,7 @@ def _pair_terms_robust(
 ) -> tuple[FloatArray, FloatArray]:
     """Per-pair ``t (u1 + u2)`` (see ``_pair_repulsion``), safe on degenerate pairs.
 
-    A pair is degenerate when ``(2b)^2 <= _DEGENERATE_BB2``: alpha lies on the
+    A pair is degenerate when ``(2b)^2 <= DEGENERATE_BB2``: alpha lies on the
     segment from beta to ``beta + y`` (``b = 0``), where grad b has no
     direction. With beta moving we take the one-sided limit from alpha's side
     of the segment, ``|grad b| = |y| / (2 sqrt(d1 d2))`` perpendicular to ``y``
@@ -246,7 +281,7 @@ def _pair_terms_robust(
     The caller has set the diagonal of ``bb2`` to 1; it stays finite here.
     """
     n = rx.shape[0]
-    degenerate = bb2 <= _DEGENERATE_BB2
+    degenerate = bb2 <= DEGENERATE_BB2
     bb = np.sqrt(np.where(degenerate, 1.0, bb2))
     inv1 = 1.0 / np.where(d1 > 0.0, d1, 1.0)
     inv2 = 1.0 / np.where(d2 > 0.0, d2, 1.0)
@@ -261,7 +296,7 @@ def _pair_terms_robust(
     inv_len = 1.0 / np.sqrt(np.where(moving, length2, 1.0))
     cross = yx * ry - yy * rx  # > 0: alpha is on the left of beta's step
     side = np.where(cross >= 0.0, 1.0, -1.0)
-    twice_grad = np.sqrt(length2) / np.sqrt(np.maximum(d1 * d2, _FOCUS_FLOOR_M2))
+    twice_grad = np.sqrt(length2) / np.sqrt(np.maximum(d1 * d2, FOCUS_FLOOR_M2))
     # Perpendicular to y, to its left: (-y_y, y_x) / |y|.
     fall_x = side * (-yy * inv_len) * twice_grad
     fall_y = side * (yx * inv_len) * twice_grad
@@ -272,51 +307,7 @@ def _pair_terms_robust(
     return np.where(degenerate, fall_x, fx), np.where(degenerate, fall_y, fy)
 
 
-def _vehicle_force(
-    px: FloatArray,
-    py: FloatArray,
-    sgn: FloatArray,
-    veh_x: float,
-    veh_length: float,
-    veh_width: float,
-    p: SocialForceParams,
-) -> tuple[FloatArray, FloatArray]:
-    """Vehicle repulsion ``(ax, ay)``, each ``(N,)`` [m/s^2]."""
-    if p.vehicle_strength == 0.0:
-        return np.zeros_like(px), np.zeros_like(px)
-    dx = px - veh_x
-    cx = np.abs(dx)
-    cx -= 0.5 * veh_length
-    np.maximum(cx, 0.0, out=cx)
-    cy = np.abs(py)
-    cy -= 0.5 * veh_width
-    np.maximum(cy, 0.0, out=cy)
-    d = cx * cx
-    d += cy * cy
-    np.sqrt(d, out=d)  # distance to the nearest point of the rectangle
-    # Yang et al. 2020: f = A exp(-B (d - d_margin - R)) n, divided by the mass.
-    mag = d * -p.vehicle_range
-    mag += _vehicle_log_amplitude(p)
-    np.exp(mag, out=mag)
-    if d.min() > 0.0:
-        mag /= d
-        return mag * np.copysign(cx, dx), mag * np.copysign(cy, py)
-    # On or inside the footprint: push away from the centre; at the centre,
-    # back towards the pedestrian's own side of the road.
-    inside = d <= 0.0
-    ux = np.where(inside, dx, np.copysign(cx, dx))
-    uy = np.where(inside, py, np.copysign(cy, py))
-    uy = np.where(inside & (ux == 0.0) & (uy == 0.0), -sgn, uy)
-    mag /= np.sqrt(ux * ux + uy * uy)
-    return mag * ux, mag * uy
-
-
-def _vehicle_log_amplitude(p: SocialForceParams) -> float:
-    """``B (d_margin + R) + ln(A / m)``, so that the repulsion is ``exp(c - B d)`` [-]."""
-    return p.vehicle_range * (p.vehicle_margin + p.radius) + math.log(p.vehicle_strength / p.mass)
-
-
-def _accelerations(
+def accelerations(
     px: FloatArray,
     py: FloatArray,
     vx: FloatArray,
@@ -326,21 +317,16 @@ def _accelerations(
     gy: FloatArray,
     sgn: FloatArray,
     v0: FloatArray,
-    veh_x: float,
-    veh_v: float,
-    veh_length: float,
-    veh_width: float,
+    vehicles: FloatArray,
     p: SocialForceParams,
 ) -> tuple[FloatArray, FloatArray]:
-    """Total uncapped acceleration ``(ax, ay)``, each ``(N,)`` [m/s^2]."""
-    ax, ay, ex, ey, dist2 = _driving(
-        px, py, vx, vy, states, gx, gy, sgn, v0, veh_x, veh_v, veh_length, p
-    )
+    """Total uncapped acceleration ``(ax, ay)``, each ``(N,)`` [m/s^2]; ``vehicles`` ``(M, 8)``."""
+    ax, ay, ex, ey, dist2 = _driving(px, py, vx, vy, states, gx, gy, sgn, v0, vehicles, p)
     if px.shape[0] > 1:
         bx, by = _pair_repulsion(px, py, vx, vy, ex, ey, dist2, p)
         ax += bx
         ay += by
-    cx, cy = _vehicle_force(px, py, sgn, veh_x, veh_length, veh_width, p)
+    cx, cy = vehicle_force(px, py, sgn, vehicles, p)
     ax += cx
     ay += cy
     return ax, ay
@@ -352,7 +338,7 @@ def social_forces(
     crossing_states: IntArray,
     goals: FloatArray,
     desired_speeds: FloatArray,
-    vehicle: VehicleSnapshot,
+    vehicle: Vehicles,
     params: SocialForceParams,
 ) -> FloatArray:
     """Total social force per unit mass on each pedestrian, before the caps.
@@ -369,7 +355,7 @@ def social_forces(
         crossing_states: ``(N,)`` ``CrossingState`` values (after ``update_states``).
         goals: ``(N, 2)`` [m].
         desired_speeds: ``(N,)`` [m/s].
-        vehicle: the vehicle now.
+        vehicle: the vehicle (or vehicles) now.
         params: model parameters.
 
     Returns:
@@ -377,7 +363,7 @@ def social_forces(
 
     """
     gy = goals[:, 1]
-    ax, ay = _accelerations(
+    ax, ay = accelerations(
         positions[:, 0],
         positions[:, 1],
         velocities[:, 0],
@@ -385,15 +371,12 @@ def social_forces(
         crossing_states,
         goals[:, 0],
         gy,
-        _directions(gy),
+        crossing_directions(gy),
         desired_speeds,
-        vehicle.x,
-        vehicle.v,
-        vehicle.length,
-        vehicle.width,
+        vehicle_rows(vehicle),
         params,
     )
-    return _pairs_to_array(ax, ay)
+    return pairs_to_array(ax, ay)
 
 
 def pedestrian_repulsion(
@@ -427,13 +410,13 @@ def pedestrian_repulsion(
         ex * ex + ey * ey,
         params,
     )
-    return _pairs_to_array(ax, ay)
+    return pairs_to_array(ax, ay)
 
 
 def vehicle_repulsion(
     positions: FloatArray,
     goals: FloatArray,
-    vehicle: VehicleSnapshot,
+    vehicle: Vehicles,
     params: SocialForceParams,
 ) -> FloatArray:
     """Yang's vehicle repulsion per unit mass, from the nearest point of the footprint.
@@ -442,26 +425,24 @@ def vehicle_repulsion(
         positions: ``(N, 2)`` [m].
         goals: ``(N, 2)`` [m]; only their side of the road is used, to push a
             pedestrian exactly at the vehicle's centre back to its own side.
-        vehicle: the vehicle now.
+        vehicle: the vehicle (or vehicles) now.
         params: model parameters.
 
     Returns:
         ``(N, 2)`` accelerations [m/s^2].
 
     """
-    ax, ay = _vehicle_force(
+    ax, ay = vehicle_force(
         positions[:, 0],
         positions[:, 1],
-        _directions(goals[:, 1]),
-        vehicle.x,
-        vehicle.length,
-        vehicle.width,
+        crossing_directions(goals[:, 1]),
+        vehicle_rows(vehicle),
         params,
     )
-    return _pairs_to_array(ax, ay)
+    return pairs_to_array(ax, ay)
 
 
-def _pairs_to_array(x: FloatArray, y: FloatArray) -> FloatArray:
+def pairs_to_array(x: FloatArray, y: FloatArray) -> FloatArray:
     """Stack two ``(N,)`` arrays into an ``(N, 2)`` array (faster than ``np.stack``)."""
     out = np.empty((x.shape[0], 2))
     out[:, 0] = x

@@ -21,12 +21,21 @@ import numpy as np
 from numba import njit, types
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from negotiation.agents.social_force.state import (
+    APPROACH,
+    CROSS,
+    DIRECTION_X,
+    DIRECTION_Y,
+    LENGTH,
+    ORIGIN_X,
+    ORIGIN_Y,
+    POSITION,
+    SPEED,
+    WAIT,
+    WIDTH,
+)
 
-# Crossing states (CrossingState values).
-_APPROACH = 0
-_WAIT = 1
-_CROSS = 2
+FloatArray = NDArray[np.float64]
 
 # Slots of the constants array (all SI units, as in SocialForceParams).
 RADIUS = 0
@@ -46,7 +55,7 @@ WAIT_DISTANCE = 13  # [m]
 ARRIVE_AT = 14  # -(wait_distance + arrival_tolerance) [m]
 FINISH_AT = 15  # road_half_width + radius [m]
 HURRY = 16  # 1.0 if hurry_when_threatened
-# social_force's thresholds for degenerate pairs (see _pair_terms_robust there):
+# social_force's thresholds for degenerate pairs (see forces.py):
 DEGENERATE_BB2 = 17  # (2b)^2 at or below which a pair is degenerate [m^2]
 DEGENERATE_DIST = 18  # the same for the circular potential, on |r| [m]
 FOCUS_FLOOR_M2 = 19  # floor on d1 d2 in the one-sided limit [m^2]
@@ -164,52 +173,81 @@ def _pair_force(
 
 
 @njit(cache=True, nogil=True)
+def _path_coordinates(px: float, py: float, vehicle: FloatArray) -> tuple[float, float]:
+    """``(s, d)`` [m] of a world point in one vehicle row's path frame (``path_coordinates``)."""
+    ux = vehicle[DIRECTION_X]
+    uy = vehicle[DIRECTION_Y]
+    rx = px - vehicle[ORIGIN_X]
+    ry = py - vehicle[ORIGIN_Y]
+    return rx * ux + ry * uy, ry * ux - rx * uy
+
+
+@njit(cache=True, nogil=True)
 def _vehicle_force(
-    px: float, py: float, sgn: float, veh_x: float, half_l: float, half_w: float, c: FloatArray
+    px: float, py: float, sgn: float, vehicle: FloatArray, s_veh: float, c: FloatArray
 ) -> tuple[float, float]:
-    """Yang et al. 2020's vehicle repulsion ``(ax, ay)`` [m/s^2] (``_vehicle_force``)."""
-    dx = px - veh_x
-    cx = max(abs(dx) - half_l, 0.0)
-    cy = max(abs(py) - half_w, 0.0)
-    d = math.sqrt(cx * cx + cy * cy)  # distance to the nearest point of the rectangle
+    """Yang et al. 2020's repulsion ``(ax, ay)`` [m/s^2] of one vehicle at ``s_veh`` on its path.
+
+    As ``vehicles.one_vehicle_force``: in the path frame, turned back to the world frame.
+    """
+    ux = vehicle[DIRECTION_X]
+    uy = vehicle[DIRECTION_Y]
+    s, d_lat = _path_coordinates(px, py, vehicle)
+    ds = s - s_veh
+    cs = max(abs(ds) - 0.5 * vehicle[LENGTH], 0.0)
+    cd = max(abs(d_lat) - 0.5 * vehicle[WIDTH], 0.0)
+    d = math.sqrt(cs * cs + cd * cd)  # distance to the nearest point of the rectangle
     # f = A exp(-B (d - d_margin - R)) n, divided by the mass.
     mag = math.exp(d * -c[VEHICLE_RANGE] + c[VEHICLE_LOG_AMPLITUDE])
     if d > 0.0:
         mag /= d
-        return mag * math.copysign(cx, dx), mag * math.copysign(cy, py)
-    # On or inside the footprint: away from the centre; at the centre, to its own side.
-    ux = dx
-    uy = py
-    if ux == 0.0 and uy == 0.0:
-        uy = -sgn
-    mag /= math.sqrt(ux * ux + uy * uy)
-    return mag * ux, mag * uy
+        fs = mag * math.copysign(cs, ds)
+        fd = mag * math.copysign(cd, d_lat)
+    else:
+        # On or inside the footprint: away from the centre; at the centre, to its own side.
+        us = ds
+        ud = d_lat
+        if us == 0.0 and ud == 0.0:
+            us = -sgn * uy
+            ud = -sgn * ux
+        mag /= math.sqrt(us * us + ud * ud)
+        fs = mag * us
+        fd = mag * ud
+    return fs * ux - fd * uy, fs * uy + fd * ux
 
 
 @njit(cache=True, nogil=True)
 def _transition(
     px: float,
+    py: float,
     lateral: float,
     state: int,
-    threshold: float,
+    a: int,
+    thresholds: FloatArray,
     intent: bool,
-    veh_x: float,
-    veh_v: float,
-    half_l: float,
+    vehicles: FloatArray,
+    s_veh: FloatArray,
     c: FloatArray,
 ) -> int:
-    """New crossing state of one pedestrian (``_transition``); ``lateral = sgn * y`` [m]."""
+    """New crossing state of pedestrian ``a`` (``transition``); ``lateral = sgn * y`` [m]."""
     r = c[RADIUS]
-    arrived = state == _APPROACH and lateral >= c[ARRIVE_AT]
-    waiting = state == _WAIT or arrived
-    front = veh_x + half_l
-    passed = px < (veh_x - half_l) - r
-    if veh_v > 0.0:
-        clear = px > threshold * veh_v + (front + r)
-    else:
-        clear = px >= front + r
-    go = waiting and intent and (passed or clear)
-    finished = state == _CROSS and lateral >= c[FINISH_AT]
+    arrived = state == APPROACH and lateral >= c[ARRIVE_AT]
+    waiting = state == WAIT or arrived
+    go = waiting and intent
+    for j in range(vehicles.shape[0]):
+        if not go:
+            break
+        s, _ = _path_coordinates(px, py, vehicles[j])
+        half_l = 0.5 * vehicles[j, LENGTH]
+        front = s_veh[j] + half_l
+        passed = s < (s_veh[j] - half_l) - r
+        speed = vehicles[j, SPEED]
+        if speed > 0.0:
+            clear = s > thresholds[j, a] * speed + (front + r)
+        else:
+            clear = s >= front + r
+        go = passed or clear
+    finished = state == CROSS and lateral >= c[FINISH_AT]
     return state + int(arrived) + int(go) + int(finished)
 
 
@@ -228,12 +266,9 @@ _ROLLOUT_SIGNATURE = types.void(
     _inputs(types.int64, 1),  # crossing_states
     _inputs(types.float64, 2),  # goals
     _inputs(types.float64, 1),  # desired_speeds
-    _inputs(types.float64, 1),  # thresholds
+    _inputs(types.float64, 2),  # thresholds (M, N)
     _inputs(types.boolean, 1),  # intent
-    types.float64,  # veh_x
-    types.float64,  # veh_v
-    types.float64,  # veh_length
-    types.float64,  # veh_width
+    _inputs(types.float64, 2),  # vehicles (M, 8)
     _inputs(types.float64, 1),  # constants
     types.float64,  # dt
     _outputs(types.float64, 3),  # out_positions
@@ -253,10 +288,7 @@ def rollout(
     desired_speeds: FloatArray,
     thresholds: FloatArray,
     intent: NDArray[np.bool_],
-    veh_x: float,
-    veh_v: float,
-    veh_length: float,
-    veh_width: float,
+    vehicles: FloatArray,
     c: FloatArray,
     dt: float,
     out_positions: FloatArray,
@@ -265,8 +297,10 @@ def rollout(
 ) -> None:
     """Step N pedestrians ``horizon = len(out_positions) - 1`` times (``vectorised_step``).
 
-    The vehicle is at ``veh_x + veh_v k dt`` in step ``k``. Inputs are not
-    modified; ``out_positions`` ``(horizon + 1, N, 2)`` receives the positions
+    ``vehicles`` are ``(M, 8)`` rows of ``state.vehicle_rows``; vehicle ``j`` is at
+    ``s_j + v_j k dt`` along its path in step ``k``. ``thresholds`` ``(M, N)`` are
+    the gap thresholds towards each vehicle. Inputs are not modified;
+    ``out_positions`` ``(horizon + 1, N, 2)`` receives the positions
     (index 0 the current ones) [m], ``out_velocities`` ``(N, 2)`` the final
     velocities [m/s] and ``out_states`` ``(N,)`` the final crossing states.
     """
@@ -282,39 +316,48 @@ def rollout(
     ex = np.empty(n)
     ey = np.empty(n)
     dist2 = np.empty(n)
-    half_l = 0.5 * veh_length
-    half_w = 0.5 * veh_width
+    m = vehicles.shape[0]
+    s_veh = np.empty(m)
     r = c[RADIUS]
     gain = c[GAIN]
     v_max = c[MAX_SPEED]
     a_max = c[MAX_ACCEL]
     a_max_dt = a_max * dt
-    hurry_on = c[HURRY] != 0.0 and veh_v > 0.0
+    hurry_on = c[HURRY] != 0.0
     pairs_on = n > 1 and c[PED_STRENGTH] != 0.0
     out_positions[0, :, 0] = px
     out_positions[0, :, 1] = py
     for k in range(out_positions.shape[0] - 1):
-        xv = veh_x + veh_v * (k * dt)
-        front = xv + half_l
+        for j in range(m):
+            s_veh[j] = vehicles[j, POSITION] + vehicles[j, SPEED] * (k * dt)
         for a in range(n):
             lateral = sgn[a] * py[a]
-            st = _transition(px[a], lateral, states[a], thresholds[a], intent[a], xv, veh_v,
-                             half_l, c)
+            st = _transition(px[a], py[a], lateral, states[a], a, thresholds, intent[a],
+                             vehicles, s_veh, c)
             states[a] = st
             # Yang et al. 2020: destination force towards the state's destination.
             gx = goals[a, 0] - px[a]
-            gy = (goals[a, 1] if st >= _CROSS else sgn[a] * -c[WAIT_DISTANCE]) - py[a]
+            gy = (goals[a, 1] if st >= CROSS else sgn[a] * -c[WAIT_DISTANCE]) - py[a]
             ex[a] = gx
             ey[a] = gy
             dist2[a] = gx * gx + gy * gy
             v0 = desired_speeds[a]
-            if hurry_on and st == _CROSS:
-                # If 0 < TTC < time to clear the lane: v0 = remaining distance / TTC.
-                d_lon = px[a] - (r + front)
-                if d_lon > 0.0:
-                    d_rem = c[FINISH_AT] - lateral
-                    if d_lon * v0 < d_rem * veh_v:
-                        v0 = min(d_rem * veh_v / d_lon, v_max)
+            if hurry_on and st == CROSS:
+                # If 0 < TTC < time to clear the lane: v0 = remaining distance / TTC, against
+                # the vehicle that needs the highest speed.
+                fastest = -math.inf
+                for j in range(m):
+                    speed = vehicles[j, SPEED]
+                    if speed <= 0.0:
+                        continue
+                    s, _ = _path_coordinates(px[a], py[a], vehicles[j])
+                    d_lon = s - (r + (s_veh[j] + 0.5 * vehicles[j, LENGTH]))
+                    if d_lon > 0.0:
+                        d_rem = c[FINISH_AT] - lateral
+                        if d_lon * desired_speeds[a] < d_rem * speed:
+                            fastest = max(fastest, min(d_rem * speed / d_lon, v_max))
+                if fastest > -math.inf:
+                    v0 = fastest
             fac = v0 / math.sqrt(dist2[a] + c[SOFTENING2])
             ax[a] = (fac * gx - vx[a]) * gain
             ay[a] = (fac * gy - vy[a]) * gain
@@ -327,9 +370,10 @@ def rollout(
             fx = ax[a]
             fy = ay[a]
             if c[VEHICLE_ON] != 0.0:
-                cx, cy = _vehicle_force(px[a], py[a], sgn[a], xv, half_l, half_w, c)
-                fx += cx
-                fy += cy
+                for j in range(m):
+                    cx, cy = _vehicle_force(px[a], py[a], sgn[a], vehicles[j], s_veh[j], c)
+                    fx += cx
+                    fy += cy
             # Semi-implicit Euler with |a| <= a_max and |v| <= v_max (Yang et al. 2020).
             scale = a_max_dt / max(math.sqrt(fx * fx + fy * fy), a_max)
             u = vx[a] + fx * scale

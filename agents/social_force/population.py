@@ -58,7 +58,7 @@ def sample_pedestrians(
     return speeds, gaps
 
 
-def _directions(goals_y: FloatArray) -> FloatArray:
+def crossing_directions(goals_y: FloatArray) -> FloatArray:
     """Crossing direction per pedestrian: ``+1`` towards +y, ``-1`` towards -y; shape ``(N,)``."""
     return np.where(goals_y >= 0.0, 1.0, -1.0)
 
@@ -124,7 +124,7 @@ def initial_state(
     if not np.all(np.isfinite(v0) & (v0 > 0.0)):
         raise ValueError(f"desired_speeds must be finite and > 0 m/s, got {v0!r}")
     if crossing_states is None:
-        lateral = _directions(gl[:, 1]) * pos[:, 1]
+        lateral = crossing_directions(gl[:, 1]) * pos[:, 1]
         states = np.where(
             lateral < -p.road_half_width,
             CrossingState.APPROACH,

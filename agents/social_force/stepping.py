@@ -8,24 +8,25 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from negotiation.agents.social_force.decisions import _effective_thresholds, _transition
+from negotiation.agents.social_force.decisions import effective_thresholds, transition
 from negotiation.agents.social_force.forces import (
-    _DEGENERATE_BB2,
-    _DEGENERATE_DIST,
-    _FOCUS_FLOOR_M2,
-    _accelerations,
-    _pairs_to_array,
-    _vehicle_log_amplitude,
+    DEGENERATE_BB2,
+    DEGENERATE_DIST,
+    FOCUS_FLOOR_M2,
+    accelerations,
+    pairs_to_array,
 )
 from negotiation.agents.social_force.params import SocialForceParams
-from negotiation.agents.social_force.population import _directions
+from negotiation.agents.social_force.population import crossing_directions
 from negotiation.agents.social_force.state import (
     BoolArray,
     FloatArray,
     IntArray,
     SfmState,
-    VehicleSnapshot,
+    Vehicles,
+    vehicle_rows,
 )
+from negotiation.agents.social_force.vehicles import vehicle_log_amplitude
 from negotiation.validation import require_positive
 
 
@@ -71,18 +72,13 @@ def _step_arrays(
     v0: FloatArray,
     thresholds: FloatArray,
     intent: BoolArray,
-    veh_x: float,
-    veh_v: float,
-    veh_length: float,
-    veh_width: float,
+    vehicles: FloatArray,
     p: SocialForceParams,
     dt: float,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray]:
     """One vectorised step on component arrays; see ``sfm_step``."""
-    states = _transition(px, py, states, sgn, thresholds, intent, veh_x, veh_v, veh_length, p)
-    ax, ay = _accelerations(
-        px, py, vx, vy, states, gx, gy, sgn, v0, veh_x, veh_v, veh_length, veh_width, p
-    )
+    states = transition(px, py, states, sgn, thresholds, intent, vehicles, p)
+    ax, ay = accelerations(px, py, vx, vy, states, gx, gy, sgn, v0, vehicles, p)
     px, py, vx, vy = _integrate(px, py, vx, vy, ax, ay, dt, p)
     return px, py, vx, vy, states
 
@@ -106,21 +102,21 @@ def _kernel_constants(p: SocialForceParams) -> FloatArray:
     vehicle_on = p.vehicle_strength != 0.0
     c[kernel.VEHICLE_ON] = float(vehicle_on)
     c[kernel.VEHICLE_RANGE] = p.vehicle_range
-    c[kernel.VEHICLE_LOG_AMPLITUDE] = _vehicle_log_amplitude(p) if vehicle_on else 0.0
+    c[kernel.VEHICLE_LOG_AMPLITUDE] = vehicle_log_amplitude(p) if vehicle_on else 0.0
     c[kernel.WAIT_DISTANCE] = p.wait_distance
     c[kernel.ARRIVE_AT] = -(p.wait_distance + p.arrival_tolerance)
     c[kernel.FINISH_AT] = p.road_half_width + p.radius
     c[kernel.HURRY] = float(p.hurry_when_threatened)
-    c[kernel.DEGENERATE_BB2] = _DEGENERATE_BB2
-    c[kernel.DEGENERATE_DIST] = _DEGENERATE_DIST
-    c[kernel.FOCUS_FLOOR_M2] = _FOCUS_FLOOR_M2
+    c[kernel.DEGENERATE_BB2] = DEGENERATE_BB2
+    c[kernel.DEGENERATE_DIST] = DEGENERATE_DIST
+    c[kernel.FOCUS_FLOOR_M2] = FOCUS_FLOOR_M2
     c.flags.writeable = False
     return c
 
 
 def _rollout(
     state: SfmState,
-    vehicle: VehicleSnapshot,
+    vehicle: Vehicles,
     params: SocialForceParams,
     dt: float,
     horizon: int,
@@ -130,6 +126,7 @@ def _rollout(
     from negotiation.agents.social_force import kernel  # compiles on first use (numba)
 
     n = state.positions.shape[0]
+    vehicles = vehicle_rows(vehicle)
     positions = np.empty((horizon + 1, n, 2))
     velocities = np.empty((n, 2))
     states = np.empty(n, dtype=np.int64)
@@ -140,13 +137,11 @@ def _rollout(
         np.asarray(state.goals, dtype=np.float64),
         np.asarray(state.desired_speeds, dtype=np.float64),
         np.asarray(
-            _effective_thresholds(state.gap_thresholds, yield_signal, params), dtype=np.float64
+            effective_thresholds(state.gap_thresholds, yield_signal, params, vehicles.shape[0]),
+            dtype=np.float64,
         ),
         np.asarray(state.intent, dtype=np.bool_),
-        vehicle.x,
-        vehicle.v,
-        vehicle.length,
-        vehicle.width,
+        vehicles,
         _kernel_constants(params),
         dt,
         positions,
@@ -173,7 +168,7 @@ def _advanced(
 
 def sfm_step(
     state: SfmState,
-    vehicle: VehicleSnapshot,
+    vehicle: Vehicles,
     params: SocialForceParams,
     dt: float,
     yield_signal: ArrayLike | None = None,
@@ -188,11 +183,11 @@ def sfm_step(
 
     Args:
         state: pedestrians now (N of them).
-        vehicle: the vehicle now.
+        vehicle: the vehicle (or vehicles) now.
         params: model parameters.
         dt: time step [s], ``> 0`` (Yang et al. use 0.1 s).
-        yield_signal: bool or ``(N,)`` bool, the vehicle signals YIELD; used
-            only if ``params.reacts_to_yield``.
+        yield_signal: bool, ``(N,)`` or ``(M, N)`` bool, the vehicles signal YIELD;
+            used only if ``params.reacts_to_yield``.
 
     Returns:
         The pedestrians after ``dt``; goals, desired speeds, thresholds and
@@ -208,7 +203,7 @@ def sfm_step(
 
 def vectorised_step(
     state: SfmState,
-    vehicle: VehicleSnapshot,
+    vehicle: Vehicles,
     params: SocialForceParams,
     dt: float,
     yield_signal: ArrayLike | None = None,
@@ -220,6 +215,7 @@ def vectorised_step(
     pos = state.positions
     vel = state.velocities
     gy = state.goals[:, 1]
+    vehicles = vehicle_rows(vehicle)
     px, py, vx, vy, states = _step_arrays(
         pos[:, 0],
         pos[:, 1],
@@ -228,23 +224,20 @@ def vectorised_step(
         state.crossing_states,
         state.goals[:, 0],
         gy,
-        _directions(gy),
+        crossing_directions(gy),
         state.desired_speeds,
-        _effective_thresholds(state.gap_thresholds, yield_signal, params),
+        effective_thresholds(state.gap_thresholds, yield_signal, params, vehicles.shape[0]),
         state.intent,
-        vehicle.x,
-        vehicle.v,
-        vehicle.length,
-        vehicle.width,
+        vehicles,
         params,
         dt,
     )
-    return _advanced(state, _pairs_to_array(px, py), _pairs_to_array(vx, vy), states)
+    return _advanced(state, pairs_to_array(px, py), pairs_to_array(vx, vy), states)
 
 
 def predict_positions(
     state: SfmState,
-    vehicle: VehicleSnapshot,
+    vehicle: Vehicles,
     params: SocialForceParams,
     dt: float,
     horizon: int,
@@ -252,17 +245,17 @@ def predict_positions(
 ) -> FloatArray:
     """Predict pedestrian positions with the vehicle keeping its current speed.
 
-    The same model as repeated ``sfm_step`` calls with the vehicle at
-    ``x + v (k dt)`` in step ``k`` (for an implicit MPC's pedestrian
+    The same model as repeated ``sfm_step`` calls with each vehicle at
+    ``x + v (k dt)`` along its path in step ``k`` (for an implicit MPC's pedestrian
     prediction), without building intermediate states.
 
     Args:
         state: pedestrians now (N of them).
-        vehicle: the vehicle now; its speed is held over the horizon.
+        vehicle: the vehicle (or vehicles) now; each keeps its speed over the horizon.
         params: model parameters.
         dt: time step [s], ``> 0``.
         horizon: number of steps, ``>= 0``.
-        yield_signal: bool or ``(N,)`` bool, held over the horizon.
+        yield_signal: bool, ``(N,)`` or ``(M, N)`` bool, held over the horizon.
 
     Returns:
         ``(horizon + 1, N, 2)`` positions [m]; index 0 is the current one.
