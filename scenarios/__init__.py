@@ -19,6 +19,7 @@ from negotiation.scenarios.crossing import (
     paper_sfm_noisy,
 )
 from negotiation.scenarios.crowd import crowd
+from negotiation.scenarios.two_way import two_way
 
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "crossing": crossing,
@@ -28,6 +29,7 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "crowd": crowd,
     "paper-sfm-noisy": paper_sfm_noisy,
     "paper-mixed-noisy": paper_mixed_noisy,
+    "two-way": two_way,
 }
 """Scenario name -> factory."""
 
