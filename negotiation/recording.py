@@ -5,12 +5,15 @@ With ``recording_*`` and ``viewer``, the only modules importing ``rerun``.
 Entity paths (all on the simulation-time timeline ``sim``):
 
 - ``world/zones`` (static): road, near and safe zones as filled strips, labelled inside
-  with the levels each zone lets through; ``world/vehicles`` (footprints),
-  ``world/pedestrians`` (bodies, labelled with name and zone), ``world/plans`` (the
+  with the levels each zone lets through; ``world/vehicles`` (footprints, labelled with
+  the agent name: ``vehicle``, or ``vehicle_0``, ``vehicle_1``, … with several),
+  ``world/pedestrians`` (bodies, labelled with name and zone), ``world/plans`` (each
   vehicle's tactical plan along its path and each pedestrian's path), one colour per agent;
 - ``levels/<level>``: each sender's message on that level, starting with the time and the
   sender — ``" 1.2 s  vehicle: YIELD (I yield) → pedestrian_0 delivered"`` — logged when
-  that sender's message changes (warning level when dropped);
+  that sender's message changes (warning level when dropped); with several vehicles each
+  vehicle sends its own lines (``vehicle_1: GO (I go) → …``) and a pedestrian's line says
+  which vehicles it reached;
 - ``series/<quantity>``: one scalar series per owner, named with owner and unit.
 
 What is logged is listed in ``negotiation.recording_tables``; how it looks in
@@ -22,6 +25,7 @@ recording work at all.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -29,8 +33,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
-from negotiation.actions import pedestrian_name
+from negotiation.actions import pedestrian_name, vehicle_names
 from negotiation.levels.signals import Level
+from negotiation.paths import vehicle_poses
 from negotiation.recording_columns import ColumnBuffer
 from negotiation.recording_layout import (
     LABEL_COLOUR,
@@ -43,7 +48,7 @@ from negotiation.recording_layout import (
     pedestrian_colour,
     vehicle_colour,
 )
-from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners, vehicle_names
+from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners
 from negotiation.zones import Zone
 
 if TYPE_CHECKING:
@@ -90,6 +95,32 @@ def _status(open_: bool, zone: int) -> str:
     return "delivered" if open_ else f"DROPPED ({Zone(zone).name.lower()} zone)"
 
 
+def vehicle_views(record: StepRecord) -> tuple[StepRecord, ...]:
+    """Per vehicle, the record with that vehicle's signals, delivery and shield verdict.
+
+    With one vehicle, the record itself.
+    """
+    if len(record.vehicle_signals) <= 1:
+        return (record,)
+    return tuple(
+        dataclasses.replace(record, vehicle=signals, delivery=delivery, shield=shield)
+        for signals, delivery, shield in zip(
+            record.vehicle_signals, record.deliveries, record.shields, strict=True)
+    )
+
+
+def _to_vehicles(message: Message, record: StepRecord, k: int) -> tuple[str, bool]:
+    """`` → vehicle_0, vehicle_1 delivered`` for pedestrian ``k``'s message, per vehicle."""
+    zone = int(record.zones_at_send[k])
+    names = vehicle_names(len(record.deliveries))
+    opens = [bool(delivery.channel_open[k, message.level]) for delivery in record.deliveries]
+    statuses = [_status(open_, zone) for open_ in opens]
+    if len(set(statuses)) == 1:
+        return f" → {', '.join(names)} {statuses[0]}", all(opens)
+    each = "; ".join(f"{name} {status}" for name, status in zip(names, statuses, strict=True))
+    return f" → {each}", False
+
+
 class Recorder:
     """Logs the scenario once per episode and every step to a Rerun recording stream."""
 
@@ -101,7 +132,7 @@ class Recorder:
         self._steps = 0
         self._belief_styled = False  # the belief's series names are set on its first row
         self._labels: dict[bytes, list[str]] = {}  # pedestrians' labels per zones
-        self._names: dict[int, dict[Owners, list[str]]] = {}  # per number of pedestrians
+        self._names: dict[tuple[int, int], dict[Owners, list[str]]] = {}  # per (N, M)
         self._delivery_key = b""
         self._statuses: dict[tuple[int, int], tuple[str, bool]] = {}
 
@@ -154,7 +185,8 @@ class Recorder:
         self._log_zones(scenario)
         style = self._buffer.style
         n = scenario.n_pedestrians
-        vehicles = vehicle_names()
+        m = scenario.n_vehicles
+        vehicles = list(vehicle_names(m))
         v = scenario.vehicle
         style("world/vehicles", rr.Boxes2D, len(vehicles),
               half_sizes=[[v.half_length, v.half_width]] * len(vehicles),
@@ -166,9 +198,9 @@ class Recorder:
         style("world/pedestrians", rr.Points2D, 1, show_labels=[True], draw_order=[40.0])
         style("world/plans", rr.LineStrips2D, 1, draw_order=[20.0])
         for series in SERIES:
-            names = series.owners.names(n)
+            names = series.owners.names(n, m)
             colours = ([series.colour] * len(names) if series.colour is not None
-                       else series.owners.colours(n))
+                       else series.owners.colours(n, m))
             style(f"series/{series.quantity}", rr.SeriesLines, len(names),
                   names=[f"{name} {series.quantity} [{series.unit}]" for name in names],
                   colors=colours)
@@ -237,7 +269,10 @@ class Recorder:
     def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
         add = self._buffer.add
         time = world.time
-        add("world/vehicles", rr.Boxes2D, time, 1, centers=[[world.vehicle.x, 0.0]])
+        paths = scenario.paths
+        m = len(paths)
+        poses = vehicle_poses(world.vehicles, paths)
+        add("world/vehicles", rr.Boxes2D, time, m, centers=poses[:, 0:2])
         n = world.positions.shape[0]
         zones_key = world.zones.tobytes()
         labels = self._labels.get(zones_key)
@@ -249,13 +284,13 @@ class Recorder:
         strips: list[np.ndarray] = []
         colours: list[tuple[int, int, int, int]] = []
         if record is not None:
-            sent_v = record.vehicle
-            if sent_v.plan_length:
-                strip = np.zeros((sent_v.plan_length + 1, 2))
-                strip[0, 0] = world.vehicle.x
-                strip[1:, 0] = sent_v.plan[: sent_v.plan_length, 0]
-                strips.append(strip)
-                colours.append(vehicle_colour(0)[:3] + (PLAN_ALPHA,))
+            for j, sent_v in enumerate(record.vehicle_signals or (record.vehicle,)):
+                if sent_v.plan_length:
+                    along = np.zeros((sent_v.plan_length + 1, 2))  # (s, d = 0) on its path
+                    along[0, 0] = world.vehicles[j, 0]
+                    along[1:, 0] = sent_v.plan[: sent_v.plan_length, 0]
+                    strips.append(paths[j].world_coordinates(along))
+                    colours.append(vehicle_colour(j)[:3] + (PLAN_ALPHA,))
             sent_p = record.pedestrians
             for k in range(n):
                 length = int(sent_p.plan_length[k])
@@ -268,30 +303,36 @@ class Recorder:
 
     def _log_messages(self, record: StepRecord) -> None:
         n = record.world.positions.shape[0]
+        m = record.scenario.n_vehicles
         time = record.world.time
+        views = vehicle_views(record)
         # what was delivered changes only with the zones: reuse the status lines until then
-        delivery_key = record.delivery.channel_open.tobytes() + record.zones_at_send.tobytes()
+        delivery_key = b"".join(
+            view.delivery.channel_open.tobytes() for view in views
+        ) + record.zones_at_send.tobytes()
         if delivery_key != self._delivery_key:
             self._delivery_key = delivery_key
             self._statuses.clear()
-        names = self._names.get(n)
+        names = self._names.get((n, m))
         if names is None:
-            names = self._names[n] = {owners: owners.names(n) for owners in Owners}
+            names = self._names[(n, m)] = {owners: owners.names(n, m) for owners in Owners}
         for index, message in enumerate(MESSAGES):
+            by_vehicle = message.senders is Owners.VEHICLES
             for k, sender in enumerate(names[message.senders]):
-                content = message.content(record, k)
+                view = views[k] if by_vehicle else record  # a vehicle's own signals
+                content = message.content(view, k)
                 if content is None:
                     continue
                 known = self._statuses.get((index, k))
                 if known is None:
-                    known = self._statuses[(index, k)] = self._delivery(message, record, k)
+                    known = self._statuses[(index, k)] = self._delivery(message, view, k)
                 status, delivered = known
                 text = f"{sender}: {content}{status}"
                 key = f"{index}/{sender}"  # a sender may send several messages per level
                 if self._last_text.get(key) == text:
                     continue
                 self._last_text[key] = text
-                alarm = message.alarm is not None and message.alarm(record, k)
+                alarm = message.alarm is not None and message.alarm(view, k)
                 self._buffer.add(f"levels/{message.level.label}", rr.TextLog, time, 1,
                                  text=[f"{time:5.1f} s  {text}"],
                                  level=["INFO" if delivered and not alarm else "WARN"])
@@ -303,6 +344,8 @@ class Recorder:
             return "", True
         open_ = record.delivery.channel_open[:, message.level]
         zones = record.zones_at_send
+        if message.senders is Owners.PEDESTRIANS and len(record.deliveries) > 1:
+            return _to_vehicles(message, record, k)
         if message.senders is Owners.PEDESTRIANS:
             return f" → vehicle {_status(bool(open_[k]), int(zones[k]))}", bool(open_[k])
         names = [pedestrian_name(j) for j in range(open_.shape[0])]

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
-from negotiation.actions import VEHICLE, pedestrian_name
+from negotiation.actions import pedestrian_name, vehicle_names
 from negotiation.levels.signals import Ehmi, Level, PedestrianDecision, VehicleDecision
 from negotiation.recording_layout import Rgba, pedestrian_colour, vehicle_colour
 from negotiation.shield import REASON_NAMES
@@ -35,13 +35,14 @@ class Owners(Enum):
     PEDESTRIANS = "pedestrians"
     AGENTS = "agents"  # the vehicles, then the pedestrians
 
-    def names(self, n_pedestrians: int) -> list[str]:
+    def names(self, n_pedestrians: int, n_vehicles: int = 1) -> list[str]:
         """Agent names in the order of the values."""
-        return self._select(vehicle_names(), [pedestrian_name(k) for k in range(n_pedestrians)])
+        return self._select(list(vehicle_names(n_vehicles)),
+                            [pedestrian_name(k) for k in range(n_pedestrians)])
 
-    def colours(self, n_pedestrians: int) -> list[Rgba]:
+    def colours(self, n_pedestrians: int, n_vehicles: int = 1) -> list[Rgba]:
         """Each owner's own colour, in the order of :meth:`names`."""
-        return self._select([vehicle_colour(k) for k in range(len(vehicle_names()))],
+        return self._select([vehicle_colour(m) for m in range(n_vehicles)],
                             [pedestrian_colour(k) for k in range(n_pedestrians)])
 
     def _select(self, vehicles: list[T], pedestrians: list[T]) -> list[T]:
@@ -50,11 +51,6 @@ class Owners(Enum):
         if self is Owners.PEDESTRIANS:
             return pedestrians
         return vehicles + pedestrians
-
-
-def vehicle_names() -> list[str]:
-    """The vehicles' agent names (one vehicle today)."""
-    return [VEHICLE]
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,13 +74,14 @@ class Series:
 
 def _speeds(record: StepRecord) -> list[float]:
     velocities = record.world.velocities
-    return [record.world.vehicle.speed, *np.hypot(velocities[:, 0], velocities[:, 1]).tolist()]
+    return [*record.world.vehicles[:, 1].tolist(),
+            *np.hypot(velocities[:, 0], velocities[:, 1]).tolist()]
 
 
 SERIES: tuple[Series, ...] = (
     Series("speed", "m/s", Owners.AGENTS, _speeds),
     Series("acceleration", "m/s²", Owners.VEHICLES,
-           lambda record: [record.world.vehicle.acceleration]),
+           lambda record: record.world.vehicles[:, 2].tolist()),
     Series("ttc", "s", Owners.PEDESTRIANS, lambda record: record.ttc),
     Series("clearance", "m", Owners.PEDESTRIANS, lambda record: record.clearance),
     Series("intention", "1", Owners.PEDESTRIANS, lambda record: record.pedestrians.intention),
@@ -98,8 +95,10 @@ class Message:
 
     Attributes:
         level: the level (its text panel, and whether the zones let it through).
-        senders: ``VEHICLES`` (to every pedestrian) or ``PEDESTRIANS`` (each to the vehicle).
-        content: what sender ``k`` sent this step (without its name); ``None``: nothing.
+        senders: ``VEHICLES`` (to every pedestrian) or ``PEDESTRIANS`` (each to the vehicles).
+        content: what sender ``k`` sent this step (without its name); ``None``: nothing. A
+            vehicle's message reads the record's single-vehicle fields (``vehicle``,
+            ``delivery``, ``shield``): the recorder hands it that vehicle's view.
         gated: whether the line says to whom it was delivered and where it was dropped;
             ``False`` for notes that are not signals (nothing to deliver).
         alarm: whether this step's line is a warning even though it was delivered

@@ -7,7 +7,7 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from negotiation.apps.cli_errors import OneLineParser, integer_at_least, run_guarded
 
@@ -19,9 +19,27 @@ if TYPE_CHECKING:
 T = TypeVar("T")
 
 
+def vehicle_controllers(option: str | None, n_vehicles: int) -> str | list[str]:
+    """The controllers of ``--vehicle``: one name for every vehicle, or one per vehicle.
+
+    ``None`` (no option): ``cruise`` with one vehicle, ``explicit-mpc`` for every vehicle
+    with several. ``a,b`` names each vehicle's controller, in agent order.
+    """
+    if option is None:
+        return "cruise" if n_vehicles == 1 else "explicit-mpc"
+    names = [name.strip() for name in option.split(",")]
+    if len(names) == 1:
+        return names[0]
+    if len(names) != n_vehicles or not all(names):
+        raise ValueError(
+            f"--vehicle takes one controller or one per vehicle ({n_vehicles}), got {option!r}"
+        )
+    return names
+
+
 def _run(args: argparse.Namespace) -> int:
     from negotiation.env import SharedSpaceEnv
-    from negotiation.rollout import build_agents, run_episode
+    from negotiation.rollout import build_agents, play_episode
     from negotiation.scenarios import get_scenario
 
     scenario = get_scenario(args.scenario)
@@ -32,27 +50,38 @@ def _run(args: argparse.Namespace) -> int:
     pedestrian_name = args.pedestrian or scenario.pedestrian_model
     _check_recording_target(args)
     env = SharedSpaceEnv(scenario, n_pedestrians=args.pedestrians)
-    agents = build_agents(env, args.vehicle, pedestrian_name)
+    controllers = vehicle_controllers(args.vehicle, scenario.n_vehicles)
+    agents = build_agents(env, controllers, pedestrian_name)
     recorder = None
     if args.rrd or args.spawn:
         from negotiation.recording import Recorder
 
         recorder = Recorder.to_file(args.rrd) if args.rrd else Recorder.spawn()
         env.recorder = recorder
-    metrics = run_episode(env, agents, seed=args.seed)
+    played = play_episode(env, agents, seed=args.seed)
+    metrics = played.metrics
     if recorder is not None:
         recorder.close()
     summary = metrics.as_dict()
+    per_vehicle = {
+        name: {key: value for key, value in each.as_dict().items() if key != "compute_time"}
+        for name, each in played.vehicles.items()
+    }
+    if scenario.n_vehicles > 1:  # each vehicle's own metrics besides the episode's
+        summary["vehicles"] = per_vehicle
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"scenario {scenario.name}, seed {args.seed}, vehicle {args.vehicle}, "
+        driven = controllers if isinstance(controllers, str) else ",".join(controllers)
+        print(f"scenario {scenario.name}, seed {args.seed}, vehicle {driven}, "
               f"pedestrian {pedestrian_name} x{env.scenario.n_pedestrians}")
         for key, value in summary.items():
             if key == "compute_time":
                 for agent, (mean, p99) in metrics.compute_time.items():
                     print(f"  act time {agent:<16} mean {mean * 1e6:9.1f} us  p99 "
                           f"{p99 * 1e6:9.1f} us")
+            elif key == "vehicles":
+                _print_vehicles(per_vehicle)
             elif isinstance(value, float):
                 print(f"  {key:<22} {value:10.3f}")
             else:
@@ -60,6 +89,17 @@ def _run(args: argparse.Namespace) -> int:
         if args.rrd:
             print(f"recording written to {args.rrd}")
     return 0
+
+
+def _print_vehicles(vehicles: dict[str, dict[str, Any]]) -> None:
+    """Each vehicle's own metrics, one column per vehicle."""
+    names = list(vehicles)
+    print("  per vehicle            " + "".join(f"{name:>12}" for name in names))
+    for key in ("ttc_min", "total_time", "max_abs_acceleration", "min_clearance", "collided",
+                "passed", "j_overall", "fallbacks", "shield_overrides"):
+        cells = [vehicles[name][key] for name in names]
+        print(f"    {key:<20} " + "".join(
+            f"{cell:12.3f}" if isinstance(cell, float) else f"{cell!s:>12}" for cell in cells))
 
 
 def _check_recording_target(args: argparse.Namespace) -> None:
@@ -372,8 +412,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--scenario", default="crossing", help="scenario name (default: crossing)")
     run.add_argument("--seed", type=integer_at_least(0), default=0,
                      help="episode seed, an integer >= 0 (default: 0)")
-    run.add_argument("--vehicle", default="cruise",
-                     help="vehicle controller: registry name, entry point or module:attribute")
+    run.add_argument("--vehicle", default=None,
+                     help="vehicle controller: registry name, entry point or module:attribute; "
+                          "a comma-separated list names one per vehicle (default: cruise, "
+                          "explicit-mpc for every vehicle in a scene with several)")
     run.add_argument("--pedestrian", default=None,
                      help="pedestrian policy: registry name, entry point, scripted:PATH, "
                           "replay:PATH or module:attribute (default: the scenario's model)")
