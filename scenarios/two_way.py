@@ -6,6 +6,7 @@ import math
 
 from negotiation.paths import StraightPath
 from negotiation.scenarios.base import InitialStateDistribution, Scenario
+from negotiation.scenarios.crossing import paper_sfm
 from negotiation.zones import ZoneGeometry
 
 LANE_WIDTH = 3.0
@@ -20,7 +21,8 @@ def two_way() -> Scenario:
     at ``y = +1.5 m`` from ``x = +12.5 m``; both reach the crossing at ``x = 0`` together.
     ``pedestrian_0`` starts below the road and ``pedestrian_1`` above it (the paper's
     3.5 m from the kerb, perturbed as in the paper), each crossing both lanes. Each
-    pedestrian's zone gates its channels to both vehicles.
+    pedestrian's zone gates its channels to both vehicles. The controllers take the
+    weights tuned on ``paper-sfm`` (the same SFM pedestrians, one lane per vehicle).
     """
     half = 0.5 * LANE_WIDTH
     return Scenario(
@@ -36,6 +38,7 @@ def two_way() -> Scenario:
             StraightPath(origin=(0.0, half), heading=math.pi),
         ),
         pedestrian_model="social-force",
+        controller_overrides=paper_sfm().controller_overrides,
         initial=InitialStateDistribution(
             # distances from the road's centre: today's from the kerb plus one lane
             pedestrian_distance_mean=3.5 + half,
