@@ -35,6 +35,8 @@ import rerun as rr
 
 from negotiation.actions import pedestrian_name, vehicle_names
 from negotiation.levels.signals import Level
+from negotiation.levels.table import SIGNALS, SignalTable
+from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
 from negotiation.recording_columns import ColumnBuffer
 from negotiation.recording_layout import (
@@ -48,11 +50,10 @@ from negotiation.recording_layout import (
     pedestrian_colour,
     vehicle_colour,
 )
-from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners
+from negotiation.recording_tables import SERIES, Message, Owners, messages
 from negotiation.zones import Zone
 
 if TYPE_CHECKING:
-    from negotiation.env import StepRecord
     from negotiation.scenarios.base import Scenario
     from negotiation.world import WorldState
 
@@ -122,7 +123,11 @@ def _to_vehicles(message: Message, record: StepRecord, k: int) -> tuple[str, boo
 
 
 class Recorder:
-    """Logs the scenario once per episode and every step to a Rerun recording stream."""
+    """Logs the scenario once per episode and every step to a Rerun recording stream.
+
+    A step observer of the env (``on_reset``, ``on_step``); the level messages follow the
+    signal table of the steps it is given.
+    """
 
     def __init__(self, stream: rr.RecordingStream, params: RecorderParams | None = None) -> None:
         self.stream = stream
@@ -135,6 +140,8 @@ class Recorder:
         self._names: dict[tuple[int, int], dict[Owners, list[str]]] = {}  # per (N, M)
         self._delivery_key = b""
         self._statuses: dict[tuple[int, int], tuple[str, bool]] = {}
+        self._signals: SignalTable = SIGNALS
+        self._messages = messages(SIGNALS)
 
     @classmethod
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
@@ -229,6 +236,14 @@ class Recorder:
         self._buffer.add("series/belief", rr.Scalars, time, probabilities.size,
                          scalars=probabilities.reshape(-1))
 
+    def on_reset(self, scenario: Scenario, world: WorldState) -> None:
+        """A new episode: see :meth:`log_scenario`."""
+        self.log_scenario(scenario, world)
+
+    def on_step(self, record: StepRecord) -> None:
+        """One step: see :meth:`log_step`."""
+        self.log_step(record)
+
     def log_step(self, record: StepRecord) -> None:
         """One step: bodies, plans, every level's messages that changed, the series."""
         self._log_bodies(record.scenario, record.world, record)
@@ -316,7 +331,12 @@ class Recorder:
         names = self._names.get((n, m))
         if names is None:
             names = self._names[(n, m)] = {owners: owners.names(n, m) for owners in Owners}
-        for index, message in enumerate(MESSAGES):
+        if record.signals is not self._signals:  # another table: other messages
+            self._signals = record.signals
+            self._messages = messages(record.signals)
+            self._statuses.clear()
+            self._last_text.clear()
+        for index, message in enumerate(self._messages):
             by_vehicle = message.senders is Owners.VEHICLES
             for k, sender in enumerate(names[message.senders]):
                 view = views[k] if by_vehicle else record  # a vehicle's own signals
