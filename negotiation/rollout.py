@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from negotiation.agents.protocol import Agent, BeliefHolder
+from negotiation.agents.protocol import Agent, BeliefHolder, Seat
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
+from negotiation.scenarios.setup import Setup
+from negotiation.timing import fallback_count, timed, unwrapped
 
 
 class EpisodeResult(NamedTuple):
@@ -23,16 +24,22 @@ class EpisodeResult(NamedTuple):
 
 
 def build_agents(
-    env: SharedSpaceEnv, vehicle: str | Sequence[str], pedestrian: str | None = None
+    env: SharedSpaceEnv, vehicle: str | Sequence[str], pedestrian: str | None = None,
+    setup: Setup | None = None,
 ) -> dict[str, Agent]:
     """One agent per seat: the vehicle controllers ``vehicle`` and the pedestrian policy.
 
     Args:
-        env: the env whose seats to fill.
+        env: the env whose seats to fill (each agent is built for ``env.scenario``).
         vehicle: vehicle controller name (registry, entry point or ``module:attribute``)
             for every vehicle, or one name per vehicle in ``env.vehicle_agents`` order.
-        pedestrian: pedestrian policy name; default: the scenario's ``pedestrian_model``.
+        pedestrian: pedestrian policy name; default: the set-up's ``pedestrian_model``.
+        setup: the experiment set-up whose pedestrian model and agents' parameters to use;
+            default: ``Setup(env.scenario)`` (constant-speed pedestrians, default
+            parameters). ``negotiation.scenarios.setup.get_setup(name)`` gives a named one.
     """
+    setup = setup or Setup(env.scenario)
+    pedestrian = pedestrian or setup.pedestrian_model
     scenario = env.scenario
     seats = env.vehicle_agents
     names = [vehicle] * len(seats) if isinstance(vehicle, str) else list(vehicle)
@@ -42,11 +49,12 @@ def build_agents(
             f"got {len(names)} controllers {names}"
         )
     agents: dict[str, Agent] = {
-        seat: vehicle_factory(name)(seat, scenario) for seat, name in zip(seats, names, strict=True)
+        seat: vehicle_factory(name)(Seat(seat, scenario, setup.config_for(name)))
+        for seat, name in zip(seats, names, strict=True)
     }
-    policy = pedestrian_factory(pedestrian or scenario.pedestrian_model)
+    policy = pedestrian_factory(pedestrian)
     for name in env.pedestrian_agents:
-        agents[name] = policy(name, scenario)
+        agents[name] = policy(Seat(name, scenario, setup.config_for(pedestrian)))
     return agents
 
 
@@ -67,29 +75,25 @@ def play_episode(
         agents: one agent for every seat in ``env.possible_agents``.
         seed: seeds the env and every agent (``None``: fresh entropy).
 
-    A vehicle controller may count the steps on which it fell back to a safe
-    plan in an attribute ``fallbacks``; it is copied into its vehicle's metrics (and
-    summed into the episode's). A controller that keeps a belief over the pedestrians'
-    behaviour (``BeliefHolder``) has it recorded every step, when the env records (the
-    first vehicle's, with several).
+    Every seat plays through a ``TimedAgent`` (``negotiation.timing``; an agent given as
+    one is used as it is, so its caller reads the act times after the episode). A vehicle
+    controller that declares ``Diagnostics`` has its fallback count copied into its
+    vehicle's metrics (and summed into the episode's); one that keeps a belief over the
+    pedestrians' behaviour (``BeliefHolder``) has it recorded every step, when the env
+    records (the first vehicle's, with several).
 
     """
     missing = [name for name in env.possible_agents if name not in agents]
     if missing:
         raise ValueError(f"no agent for the seats {missing}")
+    seats = {name: timed(agents[name]) for name in env.possible_agents}
     observations, _ = env.reset(seed=seed)
     for offset, name in enumerate(env.possible_agents):
-        agents[name].reset(None if seed is None else seed + offset)
-    act_times: dict[str, list[float]] = {name: [] for name in env.possible_agents}
-    clock = time.perf_counter
-    vehicle = agents[env.vehicle_agents[0]]
+        seats[name].reset(None if seed is None else seed + offset)
+    vehicle = unwrapped(seats[env.vehicle_agents[0]])
     believer = vehicle if isinstance(vehicle, BeliefHolder) else None
     while env.agents:
-        actions = {}
-        for name in env.agents:
-            start = clock()
-            actions[name] = agents[name].act(observations[name])
-            act_times[name].append(clock() - start)
+        actions = {name: seats[name].act(observations[name]) for name in env.agents}
         if believer is not None and env.recorder is not None:
             env.recorder.log_belief(env.world.time, *believer.belief)
         observations, *_ = env.step(actions)
@@ -97,11 +101,11 @@ def play_episode(
     each = env.vehicle_metrics
     assert metrics is not None and each is not None  # the loop ends when the episode has
     compute = {
-        name: (float(np.mean(times)), float(np.percentile(times, 99)))
-        for name, times in act_times.items()
-        if times
+        name: (float(np.mean(seat.act_times)), float(np.percentile(seat.act_times, 99)))
+        for name, seat in seats.items()
+        if seat.act_times
     }
-    fallbacks = {name: int(getattr(agents[name], "fallbacks", 0)) for name in each}
+    fallbacks = {name: fallback_count(seats[name]) for name in each}
     vehicles = {
         name: dataclasses.replace(part, compute_time=compute, fallbacks=fallbacks[name])
         for name, part in each.items()

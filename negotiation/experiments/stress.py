@@ -31,7 +31,7 @@ already behind the car's front face; the car moving or standing across its line)
 car along x at least as fast as the car drives), else ``vehicle into pedestrian``.
 
 Episodes are played in chunks of consecutive runs of one controller and case, each chunk
-built inside the worker from names and the scenario (no solver is pickled), over the
+built inside the worker from names and the set-up (no solver is pickled), over the
 evaluation's forkserver pool (``negotiation.experiments.evaluation.worker_pool``);
 ``play_stress_chunk`` is the function a pool maps.
 """
@@ -47,6 +47,7 @@ from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from tqdm import tqdm
@@ -54,15 +55,12 @@ from tqdm import tqdm
 from negotiation.actions import VEHICLE
 from negotiation.agents.registry import pedestrian_factory
 from negotiation.env import SharedSpaceEnv
-from negotiation.experiments.evaluation import (
-    TimedVehicle,
-    check_controllers,
-    episode_seed,
-    worker_pool,
-)
+from negotiation.experiments.evaluation import check_controllers, episode_seed, worker_pool
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios.base import Scenario
+from negotiation.scenarios.setup import Setup
 from negotiation.shield import ShieldParams, entry_time, pass_time, stopping_distance
+from negotiation.timing import TimedAgent
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,7 +204,7 @@ def threat_room(
 
 
 def classify(
-    watcher: TimedVehicle, env: SharedSpaceEnv, reaction_time: float
+    watcher: TimedAgent, env: SharedSpaceEnv, reaction_time: float
 ) -> tuple[str, float, float, bool, float, float, float]:
     """(hit, impact speed, pedestrian speed, avoidable, onset time, gap, stopping distance)."""
     scenario = env.scenario
@@ -218,16 +216,18 @@ def classify(
     speed = world.vehicle.speed
     standing = speed <= scenario.scoring.speed_floor
     # before the contact step (one step of driving may push the front past the body's centre)
-    _, vehicle_before, pedestrians_before = watcher.observed[-1]
+    before = watcher.observations[-1]
+    vehicle_before, pedestrians_before = before["vehicle"], before["pedestrians"]
     beside = float(pedestrians_before[k, 0]) < float(vehicle_before[0]) + vehicle.half_length
     walking_into_front = -float(world.velocities[k, 0]) >= speed  # along x, towards the car
     hit = (PEDESTRIAN_INTO_SIDE if beside  # moving or standing across the walker's line
            else PEDESTRIAN_INTO_STANDING if standing
            else PEDESTRIAN_INTO_FRONT if walking_into_front else VEHICLE_INTO_PEDESTRIAN)
     onset: tuple[float, float, float] | None = None
-    for t, observed_vehicle, pedestrians in reversed(watcher.observed):
-        x, v, _ = observed_vehicle.tolist()
-        room = threat_room(x, v, pedestrians[k].tolist(), scenario)
+    for observation in reversed(watcher.observations):
+        t = float(observation["time"][0])
+        x, v, _ = observation["vehicle"].tolist()
+        room = threat_room(x, v, observation["pedestrians"][k].tolist(), scenario)
         if room is None:
             break
         onset = (t, room, v * reaction_time + stopping_distance(v, vehicle.emergency_deceleration))
@@ -243,7 +243,7 @@ def classify(
 class StressChunk:
     """Consecutive runs of one controller and case: data only, built into agents in a worker."""
 
-    scenario: Scenario
+    setup: Setup
     controller: str
     case: StressCase
     runs: tuple[tuple[int, int], ...]  # (run index, episode seed)
@@ -252,10 +252,10 @@ class StressChunk:
 
 def play_stress_chunk(chunk: StressChunk) -> list[StressEpisode]:
     """Play a chunk's episodes in order (the function a pool maps)."""
-    env = SharedSpaceEnv(chunk.scenario, n_pedestrians=chunk.case.n_pedestrians)
-    agents = build_agents(env, chunk.controller, chunk.case.pedestrian)
-    watcher = TimedVehicle(agents[VEHICLE])  # keeps the states it observed before every step
-    watcher.keep_trajectory = True
+    env = SharedSpaceEnv(chunk.setup.scenario, n_pedestrians=chunk.case.n_pedestrians)
+    agents = build_agents(env, chunk.controller, chunk.case.pedestrian, chunk.setup)
+    # keeps what the vehicle observed before every step
+    watcher = TimedAgent(agents[VEHICLE], keep_observations=True)
     agents[VEHICLE] = watcher
     episodes = []
     for run, seed in chunk.runs:
@@ -280,7 +280,7 @@ def play_stress_chunk(chunk: StressChunk) -> list[StressEpisode]:
 
 
 def stress(
-    scenario: Scenario,
+    setup: Setup,
     controllers: Sequence[str],
     config: StressConfig | None = None,
     cases: Sequence[StressCase] = STRESS_CASES,
@@ -300,14 +300,14 @@ def stress(
         pedestrian_factory(case.pedestrian)
     seeds = [(run, episode_seed(config.seed, run)) for run in range(config.runs)]
     chunks = [
-        StressChunk(scenario, name, case, tuple(seeds[start : start + config.chunk_size]),
+        StressChunk(setup, name, case, tuple(seeds[start : start + config.chunk_size]),
                     config.reaction_time)
         for name in names
         for case in cases
         for start in range(0, config.runs, config.chunk_size)
     ]
     started = time.perf_counter()
-    bar = tqdm(total=len(chunks), desc=f"stress {scenario.name}", unit="chunk",
+    bar = tqdm(total=len(chunks), desc=f"stress {setup.name}", unit="chunk",
                file=sys.stderr, disable=not config.progress or not sys.stderr.isatty())
     played: list[StressEpisode] = []
     with bar:
@@ -325,14 +325,19 @@ def stress(
                     played.extend(episodes)
                     bar.update(1)
     return StressResult(
-        scenario=scenario, controllers=names, cases=tuple(cases), config=config,
+        scenario=setup.scenario, controllers=names, cases=tuple(cases), config=config,
         episodes=tuple(played), wall_time=time.perf_counter() - started,
     )
 
 
-def unshielded(scenario: Scenario) -> Scenario:
-    """``scenario`` with the env's safety shield switched off (for comparisons)."""
-    return dataclasses.replace(scenario, shield=ShieldParams(enabled=False))
+ScenarioOrSetup = TypeVar("ScenarioOrSetup", Scenario, Setup)
+
+
+def unshielded(world: ScenarioOrSetup) -> ScenarioOrSetup:
+    """A scenario or set-up with the env's safety shield switched off (for comparisons)."""
+    if isinstance(world, Setup):
+        return dataclasses.replace(world, scenario=unshielded(world.scenario))
+    return dataclasses.replace(world, shield=ShieldParams(enabled=False))
 
 
 STRESS_CSV = "episodes.csv"

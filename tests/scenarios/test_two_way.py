@@ -17,6 +17,7 @@ from negotiation.apps.cli import main
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents, play_episode
 from negotiation.scenarios import get_scenario
+from negotiation.scenarios.setup import get_setup
 from negotiation.zones import Zone
 
 
@@ -61,8 +62,10 @@ def test_each_vehicle_sees_the_pedestrians_in_its_own_frame() -> None:
 
 
 def test_explicit_mpc_drives_both_vehicles_past_without_collision() -> None:
-    env = SharedSpaceEnv("two-way")
-    agents = build_agents(env, "explicit-mpc")
+    setup = get_setup("two-way")
+    assert setup.pedestrian_model == "social-force"
+    env = SharedSpaceEnv(setup.scenario)
+    agents = build_agents(env, "explicit-mpc", setup=setup)
     for seed in range(3):
         played = play_episode(env, agents, seed)
         assert not played.metrics.collided and played.metrics.passed
