@@ -295,6 +295,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         markdown_table,
         paired_table,
         table_caption,
+        vehicle_table,
         write_report,
     )
     from negotiation.experiments.result_folder import StagedFolder
@@ -327,6 +328,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     print(table_caption(result))
     print()
     print(markdown_table(result), end="")
+    vehicles = vehicle_table(result)
+    if vehicles:
+        print()
+        print(vehicles, end="")
     paired = paired_table(result)
     if paired:
         print()

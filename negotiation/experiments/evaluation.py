@@ -38,12 +38,14 @@ from negotiation.agents.protocol import Agent
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.experiments.executors import process_pool
+from negotiation.experiments.fleet import play_fleet_runs, split_vehicle_runs, vehicle_summaries
 from negotiation.experiments.results import (
     ControllerSummary,
     PairedDifference,
     RunResult,
     Trajectory,
     paired_difference,
+    run_record,
     summarise,
 )
 from negotiation.rollout import build_agents, run_episode
@@ -102,6 +104,10 @@ class EvaluationResult:
     runs: tuple[RunResult, ...]  # ordered by controller (as given), then run index
     summaries: tuple[ControllerSummary, ...]  # in the order of ``controllers``
     wall_time: float  # [s] of the whole evaluation
+    # several vehicles: each vehicle's runs and summaries, labelled ``vehicle_label`` (by
+    # controller, then vehicle); empty with one vehicle
+    vehicle_runs: tuple[RunResult, ...] = ()
+    vehicle_summaries: tuple[ControllerSummary, ...] = ()
 
     @property
     def scenario(self) -> Scenario:
@@ -178,7 +184,7 @@ def warm_up(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> floa
         seats[name].reset(seed + offset)
     for name in env.agents:
         seats[name].act(observations[name])
-    return seats[VEHICLE].act_times[0]
+    return max(seats[name].act_times[0] for name in env.vehicle_agents)
 
 
 def _play_chunk(chunk: _Chunk) -> list[RunResult]:
@@ -186,37 +192,19 @@ def _play_chunk(chunk: _Chunk) -> list[RunResult]:
     env = SharedSpaceEnv(chunk.setup.scenario)
     agents = build_agents(env, chunk.controller, setup=chunk.setup)
     warmup = warm_up(env, agents, chunk.runs[0][1])
+    if len(env.vehicle_agents) > 1:
+        return play_fleet_runs(env, agents, chunk.controller, chunk.runs, warmup)
     vehicle = TimedAgent(agents[VEHICLE])
     agents[VEHICLE] = vehicle
     results = []
     for run, seed in chunk.runs:
         vehicle.keep_observations = run < chunk.trajectory_runs
         metrics = run_episode(env, agents, seed=seed)
-        step_times = np.array(vehicle.act_times, dtype=np.float64)
-        results.append(
-            RunResult(
-                controller=chunk.controller,
-                run=run,
-                seed=seed,
-                ttc_min=metrics.ttc_min,
-                total_time=metrics.total_time,
-                max_abs_acceleration=metrics.max_abs_acceleration,
-                min_clearance=metrics.min_clearance,
-                collided=metrics.collided,
-                passed=metrics.passed,
-                truncated=metrics.truncated,
-                j_overall=metrics.j_overall,
-                fallbacks=metrics.fallbacks,
-                act_time_mean=float(step_times.mean()),
-                act_time_p99=float(np.percentile(step_times, 99)),
-                step_times=step_times,
-                trajectory=_trajectory(vehicle, env) if vehicle.keep_observations else None,
-                warmup_time=warmup if run == chunk.runs[0][0] else 0.0,
-                shield_overrides=metrics.shield_overrides,
-                shield_emergencies=metrics.shield_emergencies,
-                shield_reasons=metrics.shield_reasons,
-            )
-        )
+        results.append(run_record(
+            chunk.controller, run, seed, metrics, np.array(vehicle.act_times, dtype=np.float64),
+            trajectory=_trajectory(vehicle, env) if vehicle.keep_observations else None,
+            warmup_time=warmup if run == chunk.runs[0][0] else 0.0,
+        ))
     return results
 
 
@@ -304,6 +292,7 @@ def evaluate(
     )
     with bar:
         played = _play(chunks, config, executor, lambda count: bar.update(count))
+    played, vehicle_runs = split_vehicle_runs(played, names)
     order = {name: position for position, name in enumerate(names)}
     played.sort(key=lambda run: (order[run.controller], run.run))
     summaries = tuple(
@@ -317,6 +306,8 @@ def evaluate(
         runs=tuple(played),
         summaries=summaries,
         wall_time=time.perf_counter() - started,
+        vehicle_runs=vehicle_runs,
+        vehicle_summaries=vehicle_summaries(vehicle_runs, config.confidence),
     )
 
 
@@ -338,7 +329,7 @@ def _play(
             for future in as_completed(futures):
                 runs = future.result()
                 played.extend(runs)
-                advance(len(runs))
+                advance(len({run.run for run in runs}))  # a vehicle's rows are no extra run
         except BaseException:
             for future in futures:
                 future.cancel()

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from negotiation.experiments.evaluation import EvaluationResult, paired_differences
+from negotiation.experiments.fleet import per_vehicle
 from negotiation.experiments.plots import (
     plot_j_distribution,
     plot_speed_profiles,
@@ -59,8 +60,8 @@ class ReportFiles:
 
 
 def write_runs_csv(result: EvaluationResult, path: Path) -> Path:
-    """One row per controller and run (see ``RunResult.row``)."""
-    rows = [run.row() for run in result.runs]
+    """One row per controller and run (see ``RunResult.row``), then each vehicle's rows."""
+    rows = [run.row() for run in (*result.runs, *result.vehicle_runs)]
     with atomic_path(path) as temporary, temporary.open("w", newline="") as stream:
         writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -89,7 +90,15 @@ def summary_document(result: EvaluationResult) -> dict[str, object]:
         "wall_time_s": result.wall_time,
         "summaries": {summary.controller: summary.as_dict() for summary in result.summaries},
         "paired_differences": [pair.as_dict() for pair in paired_differences(result)],
-    }
+    } | vehicle_document(result)
+
+
+def vehicle_document(result: EvaluationResult) -> dict[str, object]:
+    """Several vehicles: each vehicle's summary under ``vehicles``; empty with one."""
+    if not result.vehicle_summaries:
+        return {}
+    return {"vehicles": {summary.controller: summary.as_dict()
+                         for summary in result.vehicle_summaries}}
 
 
 def write_summary_json(result: EvaluationResult, path: Path) -> Path:
@@ -143,6 +152,15 @@ def markdown_table(result: EvaluationResult) -> str:
     for label, cell in rows:
         lines.append(f"| {label} | " + " | ".join(cell(s) for s in result.summaries) + " |")
     return "\n".join(lines) + "\n"
+
+
+def vehicle_table(result: EvaluationResult) -> str:
+    """Several vehicles: the table of each vehicle's own figures; empty with one vehicle."""
+    vehicles = per_vehicle(result)
+    if vehicles is None:
+        return ""
+    return ("Each vehicle on its own (its TTC, clearance, |a_max|, collisions, time to pass "
+            "every pedestrian and J):\n\n" + markdown_table(vehicles))
 
 
 def paired_table(result: EvaluationResult) -> str:
@@ -199,6 +217,7 @@ def report_markdown(result: EvaluationResult) -> str:
         table_caption(result),
         "",
         markdown_table(result),
+        *([vehicle_table(result)] if result.vehicle_summaries else []),
         paired_table(result),
         f"![J per controller]({J_PNG})",
         "",
@@ -252,8 +271,9 @@ def write_report(result: EvaluationResult, out_dir: str | Path) -> ReportFiles:
     folder.mkdir(parents=True, exist_ok=True)
     table = folder / TABLE_MD
     paired = paired_table(result)
+    vehicles = vehicle_table(result)
     _write_text(table, table_caption(result) + "\n\n" + markdown_table(result)
-                + (f"\n{paired}" if paired else ""))
+                + (f"\n{vehicles}" if vehicles else "") + (f"\n{paired}" if paired else ""))
     report = folder / REPORT_MD
     files = ReportFiles(
         runs_csv=write_runs_csv(result, folder / RUNS_CSV),

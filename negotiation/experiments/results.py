@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from negotiation.experiments.statistics import mean_confidence_interval
+from negotiation.metrics import EpisodeMetrics
 from negotiation.shield import REASON_NAMES
 
 
@@ -99,6 +100,40 @@ class RunResult:
         """The deterministic fields: everything but the wall-clock timings."""
         row = self.row()
         return tuple(value for key, value in row.items() if not key.startswith("act_time"))
+
+
+def run_record(
+    controller: str,
+    run: int,
+    seed: int,
+    metrics: EpisodeMetrics,
+    step_times: NDArray[np.float64],
+    trajectory: Trajectory | None = None,
+    warmup_time: float = 0.0,
+) -> RunResult:
+    """The record of one run from its episode metrics and the vehicle's act times [s]."""
+    return RunResult(
+        controller=controller,
+        run=run,
+        seed=seed,
+        ttc_min=metrics.ttc_min,
+        total_time=metrics.total_time,
+        max_abs_acceleration=metrics.max_abs_acceleration,
+        min_clearance=metrics.min_clearance,
+        collided=metrics.collided,
+        passed=metrics.passed,
+        truncated=metrics.truncated,
+        j_overall=metrics.j_overall,
+        fallbacks=metrics.fallbacks,
+        act_time_mean=float(step_times.mean()),
+        act_time_p99=float(np.percentile(step_times, 99)),
+        step_times=step_times,
+        trajectory=trajectory,
+        warmup_time=warmup_time,
+        shield_overrides=metrics.shield_overrides,
+        shield_emergencies=metrics.shield_emergencies,
+        shield_reasons=metrics.shield_reasons,
+    )
 
 
 @dataclass(frozen=True, slots=True)
