@@ -8,6 +8,7 @@ builds a record only when it has observers.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -60,6 +61,10 @@ class StepRecorder(StepObserver, Protocol):
     """The env's ``recorder``: an observer that also takes the vehicle's belief."""
 
     def log_belief(
-        self, time: float, hypotheses: tuple[str, ...], probabilities: np.ndarray
+        self, time: float, hypotheses: tuple[str, ...], probabilities: np.ndarray,
+        rows: Sequence[str] | None = None,
     ) -> None:
-        """The vehicle's belief at ``time`` [s]: ``(N, H)`` probabilities over ``hypotheses``."""
+        """The vehicle's belief at ``time`` [s]: ``(N, H)`` probabilities over ``hypotheses``.
+
+        ``rows`` names the rows (default: the pedestrians), for several vehicles' beliefs.
+        """

@@ -26,6 +26,7 @@ recording work at all.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -217,17 +218,20 @@ class Recorder:
         self._end_step()
 
     def log_belief(
-        self, time: float, hypotheses: tuple[str, ...], probabilities: np.ndarray
+        self, time: float, hypotheses: tuple[str, ...], probabilities: np.ndarray,
+        rows: Sequence[str] | None = None,
     ) -> None:
         """The vehicle's belief at ``time`` [s]: ``(N, H)`` probabilities over ``hypotheses``.
 
-        One series per pedestrian and hypothesis in ``series/belief``, each hypothesis in
-        its own colour; sent with the next flush.
+        One series per row and hypothesis in ``series/belief``, each hypothesis in its own
+        colour; sent with the next flush. ``rows`` names the rows (default: the pedestrians;
+        with several vehicles ``vehicle_1: pedestrian_0``, the beliefs stacked).
         """
         probabilities = np.asarray(probabilities, dtype=np.float64)
         n = probabilities.shape[0]
         if not self._belief_styled:
-            names = [f"{pedestrian_name(k)} P({h}) [1]" for k in range(n) for h in hypotheses]
+            owners = [pedestrian_name(k) for k in range(n)] if rows is None else list(rows)
+            names = [f"{owner} P({h}) [1]" for owner in owners for h in hypotheses]
             colours = [BELIEF_COLOURS[j % len(BELIEF_COLOURS)]
                        for _ in range(n) for j in range(len(hypotheses))]
             self._buffer.style("series/belief", rr.SeriesLines, len(names), names=names,

@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from negotiation.actions import pedestrian_name
 from negotiation.agents.protocol import Agent, BeliefHolder, Seat
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
@@ -65,6 +66,24 @@ def run_episode(
     return play_episode(env, agents, seed).metrics
 
 
+def record_beliefs(env: SharedSpaceEnv, believers: Mapping[str, BeliefHolder]) -> None:
+    """Log the vehicles' beliefs of this step; with several vehicles, rows per vehicle."""
+    assert env.recorder is not None
+    time = env.world.time
+    if len(env.vehicle_agents) == 1:
+        (believer,) = believers.values()
+        env.recorder.log_belief(time, *believer.belief)
+        return
+    hypotheses: tuple[str, ...] = ()
+    rows: list[str] = []
+    blocks = []
+    for name, believer in believers.items():
+        hypotheses, probabilities = believer.belief
+        rows += [f"{name}: {pedestrian_name(k)}" for k in range(probabilities.shape[0])]
+        blocks.append(probabilities)
+    env.recorder.log_belief(time, hypotheses, np.concatenate(blocks), rows)
+
+
 def play_episode(
     env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int | None
 ) -> EpisodeResult:
@@ -80,7 +99,7 @@ def play_episode(
     controller that declares ``Diagnostics`` has its fallback count copied into its
     vehicle's metrics (and summed into the episode's); one that keeps a belief over the
     pedestrians' behaviour (``BeliefHolder``) has it recorded every step, when the env
-    records (the first vehicle's, with several).
+    records (every vehicle's, with several).
 
     """
     missing = [name for name in env.possible_agents if name not in agents]
@@ -90,12 +109,14 @@ def play_episode(
     observations, _ = env.reset(seed=seed)
     for offset, name in enumerate(env.possible_agents):
         seats[name].reset(None if seed is None else seed + offset)
-    vehicle = unwrapped(seats[env.vehicle_agents[0]])
-    believer = vehicle if isinstance(vehicle, BeliefHolder) else None
+    believers = {
+        name: vehicle for name in env.vehicle_agents
+        if isinstance(vehicle := unwrapped(seats[name]), BeliefHolder)
+    }
     while env.agents:
         actions = {name: seats[name].act(observations[name]) for name in env.agents}
-        if believer is not None and env.recorder is not None:
-            env.recorder.log_belief(env.world.time, *believer.belief)
+        if believers and env.recorder is not None:
+            record_beliefs(env, believers)
         observations, *_ = env.step(actions)
     metrics = env.episode_metrics
     each = env.vehicle_metrics

@@ -7,6 +7,7 @@ import re
 import shutil
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +16,11 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from negotiation.apps.cli import main
 from negotiation.env import SharedSpaceEnv
+from negotiation.observers import StepRecord
 from negotiation.rollout import build_agents, play_episode
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.setup import get_setup
+from negotiation.world import WorldState
 from negotiation.zones import Zone
 
 
@@ -109,3 +112,32 @@ def test_the_recording_holds_both_vehicles_level_messages(
         assert f"{vehicle} speed [m/s]" in contents
     assert re.search(r"pedestrian_0: intention \d\.\d\d → vehicle_0, vehicle_1 delivered",
                      contents)
+
+
+class BeliefLog:
+    """A recorder that keeps the beliefs it is given."""
+
+    def __init__(self) -> None:
+        self.beliefs: list[tuple[tuple[str, ...], np.ndarray, Sequence[str] | None]] = []
+
+    def on_reset(self, scenario: Scenario, world: WorldState) -> None:
+        """Nothing to do."""
+
+    def on_step(self, record: StepRecord) -> None:
+        """Nothing to do."""
+
+    def log_belief(self, time: float, hypotheses: tuple[str, ...], probabilities: np.ndarray,
+                   rows: Sequence[str] | None = None) -> None:
+        self.beliefs.append((hypotheses, probabilities, rows))
+
+
+def test_both_vehicles_beliefs_are_recorded_row_by_row() -> None:
+    setup = get_setup("two-way")
+    log = BeliefLog()
+    env = SharedSpaceEnv(setup.scenario, recorder=log)
+    play_episode(env, build_agents(env, "explicit-mpc", setup=setup), 0)
+    hypotheses, probabilities, rows = log.beliefs[0]
+    assert hypotheses == ("interactive", "non-reactive", "waiting")
+    assert probabilities.shape == (4, 3)
+    assert rows == ["vehicle_0: pedestrian_0", "vehicle_0: pedestrian_1",
+                    "vehicle_1: pedestrian_0", "vehicle_1: pedestrian_1"]
