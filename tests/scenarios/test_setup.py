@@ -44,7 +44,8 @@ OLD_PEDESTRIANS = {"paper-sfm": "social-force", "paper-mixed": "mixed", "crowd":
 
 
 def test_every_scenario_name_resolves_to_a_setup_of_that_scenario() -> None:
-    assert set(SETUPS) == set(SCENARIOS)
+    assert set(SETUPS) <= set(SCENARIOS)
+    assert get_setup("crossing") == Setup(get_scenario("crossing"))  # the default set-up
     for name in SCENARIOS:
         setup = get_setup(name)
         assert setup.name == name and setup.scenario == get_scenario(name)
@@ -111,6 +112,15 @@ def test_a_factory_refuses_parameters_of_another_type() -> None:
         vehicle_factory("rule-based")(seat)
 
 
+def test_a_pedestrian_model_without_parameters_refuses_some() -> None:
+    setup = get_setup("paper-sfm").with_config("social-force", RuleParams())
+    env = SharedSpaceEnv(setup.scenario)
+    with pytest.raises(ValueError, match=r"the agent of seat 'pedestrian_0' "
+                                         r"\(SocialForcePedestrian\) takes no parameters from "
+                                         r"the set-up, got RuleParams\("):
+        build_agents(env, "cruise", setup=setup)
+
+
 def test_values_replace_fields_of_the_typed_parameters() -> None:
     setup = get_setup("paper-mixed")
     tuned = setup.with_values("explicit-mpc", {"w_acc": 2.0, "waiting_belief": 0.6})
@@ -161,3 +171,33 @@ def test_a_factory_of_the_old_two_argument_signature_is_refused() -> None:
                                          "with one argument; expected a factory or class "
                                          r"called as factory\(seat\)"):
         checked_factory("old", old)
+
+
+class Remembering:
+    """A pedestrian plug-in that keeps the seat it was built for."""
+
+    seats: list[Seat] = []
+
+    def __init__(self, seat: Seat) -> None:
+        Remembering.seats.append(seat)
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def act(self, observation: object) -> dict:
+        return {}
+
+
+def test_build_agents_hands_every_seat_its_parameters_from_the_setup() -> None:
+    env = SharedSpaceEnv("paper-sfm", n_pedestrians=2)
+    plain = build_agents(env, "rule-based")  # default set-up: the agents' defaults
+    assert isinstance(plain[VEHICLE], RuleBasedVehicle) and plain[VEHICLE].params == RuleParams()
+    assert type(plain["pedestrian_0"]).__name__ == "ConstantSpeedPedestrian"
+    plug_in = "tests.scenarios.test_setup:Remembering"
+    setup = get_setup("paper-sfm").with_config(plug_in, {"boldness": 1.0})
+    Remembering.seats.clear()
+    agents = build_agents(env, "rule-based", plug_in, setup)
+    assert agents[VEHICLE].params == setup.config_for("rule-based")
+    assert [(seat.name, seat.config) for seat in Remembering.seats] == [
+        ("pedestrian_0", {"boldness": 1.0}), ("pedestrian_1", {"boldness": 1.0})]
+    assert all(seat.scenario is env.scenario for seat in Remembering.seats)
