@@ -296,6 +296,11 @@ def stress(
     names = check_controllers(controllers)
     if not cases:
         raise ValueError("no stress cases given")
+    if setup.scenario.n_vehicles != 1:
+        raise ValueError(
+            f"the stress walkers attack one vehicle; scenario {setup.name!r} has "
+            f"{setup.scenario.n_vehicles} vehicles"
+        )
     for case in cases:
         pedestrian_factory(case.pedestrian)
     seeds = [(run, episode_seed(config.seed, run)) for run in range(config.runs)]

@@ -12,6 +12,7 @@ from negotiation.apps.cli import main
 from negotiation.experiments.evaluation import EvaluationConfig, evaluate
 from negotiation.experiments.fleet import per_vehicle, vehicle_label
 from negotiation.experiments.report import vehicle_table, write_report
+from negotiation.experiments.stress import StressConfig, stress
 from negotiation.scenarios.setup import get_setup
 
 VEHICLES = ("vehicle_0", "vehicle_1")
@@ -80,3 +81,9 @@ def test_cli_evaluate_two_way_reports_both_vehicles_and_no_collision(
     assert summary["summaries"]["explicit-mpc"]["collisions"] == 0
     for vehicle in VEHICLES:
         assert summary["vehicles"][f"explicit-mpc [{vehicle}]"]["collisions"] == 0
+
+
+def test_stress_refuses_a_scene_with_several_vehicles() -> None:
+    with pytest.raises(ValueError, match="the stress walkers attack one vehicle; scenario "
+                                         "'two-way' has 2 vehicles"):
+        stress(get_setup("two-way"), ["cruise"], StressConfig(runs=1, jobs=1))
