@@ -225,12 +225,22 @@ def crowd() -> Setup:
     })
 
 
+def two_way() -> Setup:
+    """Two vehicles, SFM pedestrians from both sides; paper-sfm's controllers in each vehicle.
+
+    With the default weights 9 of 100 explicit-MPC runs end in a standstill beside a
+    walker who waits without intent; the weights tuned on paper-sfm pass it.
+    """
+    return dataclasses.replace(paper_sfm(), scenario=get_scenario("two-way"))
+
+
 SETUPS: dict[str, Callable[[], Setup]] = {
     "paper-sfm": paper_sfm,
     "paper-mixed": paper_mixed,
     "crowd": crowd,
     "paper-sfm-noisy": lambda: paper_sfm("paper-sfm-noisy"),
     "paper-mixed-noisy": lambda: paper_mixed("paper-mixed-noisy"),
+    "two-way": two_way,
 }
 """Set-up name (the scenario's name) -> factory, for the scenarios whose set-up is not the
 default ``Setup(scenario)`` (constant-speed pedestrians, every agent's default parameters)."""

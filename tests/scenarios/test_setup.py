@@ -39,7 +39,8 @@ OLD_OVERRIDES = {
     "crowd": {"explicit-mpc": {"max_pedestrians": 6.0}, "implicit-mpc": {"max_pedestrians": 6.0}},
 }
 OLD_PEDESTRIANS = {"paper-sfm": "social-force", "paper-mixed": "mixed", "crowd": "social-force",
-                   "paper-sfm-noisy": "social-force", "paper-mixed-noisy": "mixed"}
+                   "paper-sfm-noisy": "social-force", "paper-mixed-noisy": "mixed",
+                   "two-way": "social-force"}  # two-way: new with the set-ups
 
 
 def test_every_scenario_name_resolves_to_a_setup_of_that_scenario() -> None:
