@@ -1,7 +1,7 @@
 """A column buffer: rows gathered per entity, sent to Rerun as columns (``send_columns``).
 
-One ``rr.log`` per entity and step costs about 100-150 µs; one ``send_columns`` per entity
-for a whole batch of steps costs about as much as one of them. Each row is one time on the
+One ``send_columns`` per entity for a whole batch of steps costs about as much as a single
+``rr.log`` (README, Benchmarks). Each row is one time on the
 timeline and a batch of instances (the instance count may change from row to row: plans
 come and go, pedestrians are several).
 """

@@ -135,9 +135,8 @@ def world_step(
     )
 
 
-# up to this many pedestrians the contact is computed in plain floats: numpy's per-call
-# overhead (~0.3-1 µs on arrays of a few elements) outweighs its loop below it. Measured
-# on the project's machine: 3.8 µs against 18 µs for 1 pedestrian, even at about 14.
+# up to this many pedestrians the contact is computed in plain floats: numpy's fixed cost
+# per call outweighs a Python loop on arrays of a few elements (README, Benchmarks)
 SCALAR_CONTACT_MAX = 12
 
 

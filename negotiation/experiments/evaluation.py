@@ -11,7 +11,7 @@ depends only on the run count, never on ``jobs``, so ``jobs=1`` and ``jobs=2`` g
 episodes even for a controller that carried state from one run to the next. Workers start
 from a ``forkserver`` that has imported this module once: each worker forks from a clean,
 single-threaded process (no CasADi or solver threads of the parent are inherited) without
-paying the imports again (measured on 2 cores: pool start 0.47 s, ``spawn`` 0.68 s).
+paying the imports again (faster to start than ``spawn``).
 
 Results: ``negotiation.experiments.results`` (run records, per-controller summaries, paired
 differences), built on ``negotiation.experiments.statistics`` (Student-t intervals).
