@@ -5,16 +5,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable, Sequence
-from dataclasses import asdict
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from negotiation.apps.cli_bench import bench_command
+from negotiation.apps.cli_common import add_ray_option, staged
 from negotiation.apps.cli_errors import OneLineParser, integer_at_least, run_guarded
+from negotiation.apps.cli_studies import add_stress_parser, add_sweep_parser
 
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from negotiation.experiments.result_folder import StagedFolder
 
 T = TypeVar("T")
 
@@ -113,40 +114,6 @@ def _check_recording_target(args: argparse.Namespace) -> None:
         require_spawnable()
 
 
-def _bench(args: argparse.Namespace) -> int:
-    from negotiation.apps import bench
-
-    if args.target == "env":
-        targets_us = {1: 50.0, 20: 200.0}
-        rows = [bench.bench_env(n, steps=args.steps or 20_000) for n in (1, 20)]
-        if args.json:
-            print(json.dumps([asdict(row) | {"target_us": targets_us[row.n_pedestrians]}
-                              for row in rows], indent=2))
-            return 0
-        print("env.step without recording (fixed actions, agents' decisions excluded)")
-        for row in rows:
-            target = targets_us[row.n_pedestrians]
-            print(f"  {row.n_pedestrians:>2} pedestrian(s): median {row.median_us:7.1f} us, "
-                  f"mean {row.mean_us:7.1f} us, p99 {row.p99_us:7.1f} us over {row.steps} "
-                  f"steps -> {_verdict(row.median_us, target)}")
-        return 0
-    if args.target == "mpc":
-        return _bench_mpc(args)
-    if args.target == "recording":
-        return _bench_recording(args)
-    if args.target in ("scale", "ray"):
-        return _bench_scaling(args)
-    timings = bench.bench_pedestrians(calls=(args.steps or 20_000) // 10)
-    if args.json:
-        print(json.dumps([asdict(row) for row in timings], indent=2))
-        return 0
-    print("social force model (median time per call)")
-    for timing in timings:
-        print(f"  {timing.what:<30} N={timing.n_pedestrians:<3} {timing.median_us:8.1f} us"
-              f" -> {_verdict(timing.median_us, timing.target_us)}")
-    return 0
-
-
 def _play(args: argparse.Namespace) -> int:
     try:
         from negotiation.apps.play import play
@@ -161,128 +128,13 @@ def _play(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench_recording(args: argparse.Namespace) -> int:
-    from negotiation.apps.bench import bench_recording
-
-    rows = bench_recording(episodes=args.seeds)
-    if args.json:
-        print(json.dumps([asdict(row) for row in rows], indent=2))
-        return 0
-    print(f"{rows[0].scenario} episodes with and without a Rerun recording (.rrd file), "
-          f"{args.seeds} paired seeds each")
-    for row in rows:
-        print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms, recorded "
-              f"{row.recorded_ms:7.2f} ms per episode ({row.steps // row.episodes} steps; "
-              f"opening the file {row.open_ms:.2f} ms of it)")
-        for what, ratio in (("recorded / unrecorded", row.ratio),
-                            ("without opening the file", row.ratio_without_open)):
-            verdict = ("" if row.target_ratio is None else
-                       f" -> target <= {row.target_ratio}: "
-                       f"{'met' if ratio <= row.target_ratio else 'MISSED'}")
-            print(f"      {what:<25} {ratio:.3f}{verdict}")
-    return 0
-
-
-def _bench_mpc(args: argparse.Namespace) -> int:
-    from negotiation.apps.bench import bench_mpc
-
-    rows = bench_mpc(seeds=args.seeds, reference=not args.no_reference, tuned=args.tuned)
-    by = {(row.variant, row.solver): row for row in rows}
-    comparisons = []
-    for variant, target_ms in (("explicit", 1.0), ("explicit-mixed", 2.0)):
-        fast, ref = by.get((variant, "fast")), by.get((variant, "reference"))
-        if fast is None:
-            continue
-        item: dict[str, object] = {
-            "variant": variant, "median_target_ms": target_ms, "p99_target_ms": 5.0,
-            "meets_median": fast.median_ms <= target_ms, "meets_p99": fast.p99_ms <= 5.0,
-        }
-        if ref is not None:
-            item["speedup"] = ref.median_ms / fast.median_ms
-            item["j_difference_percent"] = 100.0 * abs(fast.mean_j - ref.mean_j) / max(
-                abs(ref.mean_j), 1e-9)
-        comparisons.append(item)
-    if args.json:
-        print(json.dumps({"runs": [asdict(row) for row in rows], "comparison": comparisons},
-                         indent=2))
-        return 0
-    weights = "the scenarios' tuned" if args.tuned else "default"
-    print(f"closed-loop MPC solves, {args.seeds} seeds each (N = 30, dt = 0.1 s), {weights} "
-          "weights")
-    for row in rows:
-        print(f"  {row.variant:<15} {row.solver:<9} on {row.scenario:<11}: median "
-              f"{row.median_ms:7.3f} ms, p99 {row.p99_ms:7.3f} ms over {row.solves} solves; "
-              f"mean J {row.mean_j:7.3f}; fallbacks {row.fallbacks}; collisions "
-              f"{row.collisions}")
-    for item in comparisons:
-        line = (f"  {item['variant']}: median target {item['median_target_ms']} ms "
-                f"{'met' if item['meets_median'] else 'MISSED'}, p99 target 5 ms "
-                f"{'met' if item['meets_p99'] else 'MISSED'}")
-        if "speedup" in item:
-            line += (f"; {item['speedup']:.1f}x faster than the Ipopt reference (target 10x), "
-                     f"mean J differs by {item['j_difference_percent']:.2f}% (target 2%)")
-        print(line)
-    return 0
-
-
 def _add_scaling_options(bench: argparse.ArgumentParser) -> None:
     """Options of ``bench scale`` and ``bench ray``."""
     bench.add_argument("--plot", metavar="PATH", default="results/bench/scale.png",
                        help="scale: the log-log plot (default: results/bench/scale.png)")
     bench.add_argument("--runs", type=int, default=600,
                        help="ray: episodes of the evaluation timed on both (default: 600)")
-    _add_ray_option(bench)
-
-
-def _bench_scaling(args: argparse.Namespace) -> int:
-    from negotiation.apps import scaling
-
-    if args.target == "ray":
-        if args.ray is None:
-            raise ValueError("bench ray needs --ray ADDRESS (a running cluster, or 'local')")
-        cmp = scaling.bench_ray(args.ray, runs=args.runs)
-        if args.json:
-            print(json.dumps(asdict(cmp) | {"ratio": cmp.ratio}, indent=2))
-            return 0
-        print(f"evaluate {cmp.scenario} {','.join(cmp.controllers)}, {cmp.episodes} episodes")
-        print("  order: local, Ray, Ray, local")
-        print(f"  local pool (2 processes): {', '.join(f'{t:.2f}' for t in cmp.local_s)} s")
-        print(f"  Ray ({cmp.ray_cpus} CPUs at {args.ray}): "
-              f"{', '.join(f'{t:.2f}' for t in cmp.ray_s)} s")
-        print(f"  ratio of the totals Ray / local {cmp.ratio:.3f} -> "
-              f"{'meets' if cmp.ratio <= 1.15 else 'MISSES'} target 1.15; per-run results "
-              f"{'identical' if cmp.identical else 'DIFFER'}")
-        return 0 if cmp.identical else 1
-    rows = scaling.bench_scale(steps=args.steps or 60)
-    fits = scaling.exponents(rows)
-    episodes = scaling.crowd_episodes()
-    if args.json:
-        print(json.dumps({"steps": [asdict(row) for row in rows], "exponents": fits,
-                          "crowd_episodes": [asdict(row) for row in episodes]}, indent=2))
-    else:
-        print("full step (every agent's act + env.step), crowd scenario, wall time [ms]")
-        print("  controller     N    median     mean      p99      max  steps")
-        for row in rows:
-            print(f"  {row.controller:<12} {row.n_pedestrians:>3} {row.median_ms:9.2f} "
-                  f"{row.mean_ms:8.2f} {row.p99_ms:8.2f} {row.max_ms:8.2f} {row.steps:>6}")
-        for controller, k in fits.items():
-            target = " (target <= 1.5: " + ("met)" if k <= 1.5 else "MISSED)") if (
-                controller == "explicit-mpc") else ""
-            print(f"  growth exponent of the median, {controller}: {k:.2f}{target}")
-        print("50-pedestrian crowd episodes, explicit-mpc, every step timed [ms]")
-        for ep in episodes:
-            print(f"  seed {ep.seed}: {ep.steps} steps, median {ep.median_ms:.1f}, p99 "
-                  f"{ep.p99_ms:.1f}, max {ep.max_ms:.1f}; collided {ep.collided}, passed "
-                  f"{ep.passed}, truncated {ep.truncated}; slot overflows {ep.overflow_steps}")
-    path = scaling.plot_scale(rows, args.plot)
-    print(f"plot: {path}", file=sys.stderr)
-    return 0
-
-
-def _verdict(value_us: float, target_us: float | None) -> str:
-    if target_us is None:
-        return "no target"
-    return f"{'meets' if value_us < target_us else 'MISSES'} target {target_us:.0f} us"
+    add_ray_option(bench)
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -319,7 +171,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             recordings = record_representative_runs(result, staging)
         return result, files, recordings
 
-    made = _staged(folder, produce)
+    made = staged(folder, produce)
     if made is None:
         return 130
     result, files, recordings = made
@@ -341,25 +193,6 @@ def _evaluate(args: argparse.Namespace) -> int:
           f"{files.trajectories_png.name}, {files.speed_profiles_png.name} "
           f"({result.wall_time:.1f} s)")
     return 0
-
-
-def _staged(folder: StagedFolder, produce: Callable[[Path], T]) -> T | None:
-    """``produce(folder.staging)``, then commit the folder; on any error discard it.
-
-    Returns ``None`` after Ctrl-C (said on stderr), leaving the target as it was.
-    """
-    try:
-        made = produce(folder.staging)
-        folder.commit()
-    except KeyboardInterrupt:
-        folder.discard()
-        print(f"negotiation: interrupted; nothing written, {str(folder.target)!r} is as it was",
-              file=sys.stderr)
-        return None
-    except BaseException:
-        folder.discard()
-        raise
-    return made
 
 
 def _tune(args: argparse.Namespace) -> int:
@@ -395,14 +228,6 @@ def _tune(args: argparse.Namespace) -> int:
     print("command:")
     print(f"    {command}")
     return 0
-
-
-def _add_ray_option(parser: argparse.ArgumentParser) -> None:
-    """``--ray ADDRESS``: run the episodes as Ray tasks (``negotiation.experiments.executors``)."""
-    parser.add_argument("--ray", default=None, metavar="ADDRESS",
-                        help="run the episodes as tasks on the Ray cluster at ADDRESS (e.g. "
-                             "auto, HOST:6379, ray://HOST:10001; 'local' starts one in this "
-                             "process; needs negotiation[ray]); default: local process pool")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -453,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="mpc: the scenarios' tuned weights instead of the defaults")
     bench.add_argument("--json", action="store_true", help="print the figures as JSON")
     _add_scaling_options(bench)
-    bench.set_defaults(handler=_bench)
+    bench.set_defaults(handler=bench_command)
 
     play = commands.add_parser(
         "play", help="drive the pedestrian from the keyboard in a window",
@@ -500,7 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--record", action="store_true",
                             help="also write <out>/<controller>.rrd: a Rerun recording of each "
                                  "controller's representative run (the one with the median J)")
-    _add_ray_option(evaluation)
+    add_ray_option(evaluation)
     evaluation.set_defaults(handler=_evaluate)
 
     tuning = commands.add_parser(
@@ -537,154 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="episodes per stress case per trial; a trial with an avoidable "
                              "stress collision is infeasible (default: 2; 0: no constraint)")
     tuning.set_defaults(handler=_tune)
-    _add_stress_parser(commands)
-    _add_sweep_parser(commands)
+    add_stress_parser(commands)
+    add_sweep_parser(commands)
     return parser
-
-
-def _stress(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from negotiation.experiments.stress import (
-        STRESS_CASES,
-        StressConfig,
-        stress,
-        totals_table,
-        unshielded,
-        write_stress_report,
-    )
-    from negotiation.scenarios.setup import get_setup
-
-    setup = get_setup(args.scenario)
-    if args.no_shield:
-        setup = unshielded(setup)
-    scenario = setup.scenario
-    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
-    cases = STRESS_CASES
-    if args.cases:
-        wanted = [name.strip() for name in args.cases.split(",") if name.strip()]
-        known = {case.name: case for case in STRESS_CASES}
-        unknown = [name for name in wanted if name not in known]
-        if unknown:
-            raise ValueError(f"unknown stress cases {unknown}; known: {', '.join(known)}")
-        cases = tuple(known[name] for name in wanted)
-    config = StressConfig(runs=args.runs, seed=args.seed, jobs=args.jobs,
-                          progress=not args.quiet)
-    from negotiation.experiments.executors import ray_executor
-
-    with ray_executor(args.ray, config.jobs) as executor:
-        result = stress(setup, controllers, config, cases, executor=executor)
-    out = Path(args.out or Path("results") / "stress" / scenario.name)
-    csv_path, md_path = write_stress_report(result, out)
-    shield = "on" if scenario.shield.enabled else "OFF"
-    print(f"stress suite on {scenario.name} (shield {shield}): {args.runs} runs x "
-          f"{len(cases)} cases per controller")
-    for name in result.controllers:
-        avoidable, total = result.collisions(name)
-        print(f"  {name:<16} avoidable collisions {avoidable:>4}   total collisions "
-              f"{total:>4}   of {len(result.of(name))} episodes")
-    print()
-    print(totals_table(result), end="")
-    print(f"\nreport {md_path}; episodes {csv_path} ({result.wall_time:.1f} s)")
-    return 0
-
-
-def _add_stress_parser(commands: argparse._SubParsersAction[OneLineParser]) -> None:
-    stress = commands.add_parser(
-        "stress", help="controllers against adversarial pedestrians; collisions classified",
-        description="Play RUNS episodes of every adversarial case with every controller, "
-        "classify each collision (who hit whom, impact speed, avoidable by the stated rule) "
-        "and write report.md and episodes.csv into --out.")
-    stress.add_argument("--scenario", default="crossing", help="scenario (default: crossing)")
-    stress.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
-                        help="comma-separated vehicle controllers (default: the paper's three)")
-    stress.add_argument("--runs", type=integer_at_least(1), default=100,
-                        help="runs per case and controller (default: 100)")
-    stress.add_argument("--seed", type=integer_at_least(0), default=0,
-                        help="base seed (default: 0)")
-    stress.add_argument("--cases", default=None,
-                        help="comma-separated cases (default: all; e.g. 'liar,adversary x3')")
-    stress.add_argument("--jobs", type=integer_at_least(1), default=2, metavar="J",
-                        help="worker processes (default: 2; 1: no workers)")
-    _add_ray_option(stress)
-    stress.add_argument("--out", metavar="DIR", default=None,
-                        help="output folder (default: results/stress/<scenario>)")
-    stress.add_argument("--no-shield", action="store_true",
-                        help="switch the env's safety shield off (for comparisons)")
-    stress.add_argument("--quiet", action="store_true", help="no progress bar")
-    stress.set_defaults(handler=_stress)
-
-
-def _sweep(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from negotiation.experiments.executors import ray_executor
-    from negotiation.experiments.result_folder import StagedFolder
-    from negotiation.experiments.sweep import (
-        KNOBS,
-        SweepConfig,
-        SweepFiles,
-        SweepResult,
-        parse_knob,
-        sweep,
-        sweep_command,
-        write_sweep,
-    )
-    from negotiation.scenarios.setup import get_setup
-
-    setup = get_setup(args.scenario)
-    controllers = [name.strip() for name in args.controllers.split(",") if name.strip()]
-    knobs = [parse_knob(text) for text in args.knob] if args.knob else list(KNOBS)
-    config = SweepConfig(runs=args.runs, seed=args.seed, jobs=args.jobs, progress=not args.quiet)
-    out = Path(args.out)
-    folder = StagedFolder.open(out, force=args.force)  # before any episode is played
-    command = sweep_command(setup.name, controllers, knobs, config, args.ray, args.out)
-
-    def produce(staging: Path) -> tuple[SweepResult, SweepFiles]:
-        with ray_executor(args.ray, config.jobs) as executor:
-            result = sweep(setup, controllers, knobs, config, executor=executor)
-        return result, write_sweep(result, staging, command)
-
-    made = _staged(folder, produce)
-    if made is None:
-        return 130
-    result, files = made
-    print(f"sweep on {setup.name}: {result.evaluations} points x {len(result.controllers)} "
-          f"controllers x {config.runs} runs ({result.wall_time:.1f} s)")
-    print(f"report {out / files.report_md.name}; points {out / files.points_csv.name}; paired "
-          f"{out / files.paired_csv.name}; plots "
-          f"{', '.join(path.name for path in files.pngs)}")
-    return 0
-
-
-def _add_sweep_parser(commands: argparse._SubParsersAction[OneLineParser]) -> None:
-    sweep = commands.add_parser(
-        "sweep", help="sensitivity study: J per controller over the paper's open choices",
-        description="One at a time around the scenario: every level of every knob is an "
-        "evaluation with the same episode seeds; writes points.csv, paired.csv, report.md "
-        "and PNG plots into --out.")
-    sweep.add_argument("--scenario", default="paper-sfm", help="base scenario (default: "
-                       "paper-sfm)")
-    sweep.add_argument("--controllers", default="rule-based,implicit-mpc,explicit-mpc",
-                       help="comma-separated vehicle controllers (default: the paper's three)")
-    sweep.add_argument("--knob", action="append", default=None, metavar="NAME[=V1,V2,...]",
-                       help="a knob to sweep, over its default or the given levels; repeat "
-                            "for several (default: all six: ped_character, v_ped_ref, d_min, "
-                            "constant_speed_share, intention_noise, observation_noise)")
-    sweep.add_argument("--runs", type=integer_at_least(2), default=20,
-                       help="runs per point and controller (default: 20)")
-    sweep.add_argument("--seed", type=integer_at_least(0), default=0,
-                       help="base seed of every point (default: 0)")
-    sweep.add_argument("--jobs", type=integer_at_least(1), default=2, metavar="J",
-                       help="worker processes (default: 2; 1: no workers)")
-    _add_ray_option(sweep)
-    sweep.add_argument("--out", metavar="DIR", default="results/sweep",
-                       help="output folder (default: results/sweep)")
-    sweep.add_argument("--force", action="store_true",
-                       help="replace an earlier result in --out; without it such a folder is "
-                            "refused")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
-    sweep.set_defaults(handler=_sweep)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
