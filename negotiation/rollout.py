@@ -13,7 +13,7 @@ from negotiation.agents.protocol import Agent, BeliefHolder, Seat
 from negotiation.agents.registry import pedestrian_factory, vehicle_factory
 from negotiation.env import SharedSpaceEnv
 from negotiation.metrics import EpisodeMetrics
-from negotiation.scenarios.setup import Setup
+from negotiation.scenarios.setup import Setup, setup_for
 from negotiation.seeding import start_episode
 from negotiation.timing import fallback_count, timed, unwrapped
 
@@ -37,10 +37,10 @@ def build_agents(
             for every vehicle, or one name per vehicle in ``env.vehicle_agents`` order.
         pedestrian: pedestrian policy name; default: the set-up's ``pedestrian_model``.
         setup: the experiment set-up whose pedestrian model and agents' parameters to use;
-            default: ``Setup(env.scenario)`` (constant-speed pedestrians, default
-            parameters). ``negotiation.scenarios.setup.get_setup(name)`` gives a named one.
+            default: the set-up registered under the scenario's name (``setup_for``: the
+            same as ``--scenario NAME``), ``Setup(env.scenario)`` for an unregistered one.
     """
-    setup = setup or Setup(env.scenario)
+    setup = setup or setup_for(env.scenario)
     pedestrian = pedestrian or setup.pedestrian_model
     scenario = env.scenario
     seats = env.vehicle_agents

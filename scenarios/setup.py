@@ -256,3 +256,15 @@ def get_setup(name: str) -> Setup:
     scenario = get_scenario(name)
     return SETUPS[name]() if name in SETUPS else Setup(scenario)
 
+
+def setup_for(scenario: Scenario) -> Setup:
+    """The set-up registered under ``scenario``'s name, applied to ``scenario`` itself.
+
+    A scenario changed from a registered one (another pedestrian count, noise, …) keeps the
+    set-up of its name, so ``build_agents(SharedSpaceEnv("paper-sfm"), ...)`` plays what
+    ``--scenario paper-sfm`` plays; a name without a set-up gets ``Setup(scenario)``.
+    """
+    if scenario.name not in SETUPS:
+        return Setup(scenario)
+    return dataclasses.replace(SETUPS[scenario.name](), scenario=scenario)
+

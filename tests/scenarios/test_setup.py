@@ -190,7 +190,15 @@ class Remembering:
 
 def test_build_agents_hands_every_seat_its_parameters_from_the_setup() -> None:
     env = SharedSpaceEnv("paper-sfm", n_pedestrians=2)
-    plain = build_agents(env, "rule-based")  # default set-up: the agents' defaults
+    # default set-up: the one registered under the scenario's name, as --scenario gives it
+    named = build_agents(env, "rule-based")
+    assert isinstance(named[VEHICLE], RuleBasedVehicle)
+    assert named[VEHICLE].params == get_setup("paper-sfm").config_for("rule-based")
+    assert named[VEHICLE].params != RuleParams()
+    assert type(named["pedestrian_0"]).__name__ == "SocialForcePedestrian"
+    # a name without a registered set-up: the agents' defaults
+    unnamed = SharedSpaceEnv(dataclasses.replace(get_scenario("paper-sfm"), name="mine"))
+    plain = build_agents(unnamed, "rule-based")
     assert isinstance(plain[VEHICLE], RuleBasedVehicle) and plain[VEHICLE].params == RuleParams()
     assert type(plain["pedestrian_0"]).__name__ == "ConstantSpeedPedestrian"
     plug_in = "tests.scenarios.test_setup:Remembering"
