@@ -9,7 +9,7 @@ velocity prediction per hypothesis instead of a full Kalman filter each):
 * ``non-reactive``: the pedestrian keeps its velocity (constant velocity);
 * ``waiting``: the pedestrian stops before the road and stays: walking towards
   the road, it decelerates uniformly to stand at the stop line (``stop_line``
-  from the vehicle's path); at or past it, its velocity relaxes to zero with the
+  from the road's centreline); at or past it, its velocity relaxes to zero with the
   time constant ``stop_time``.
 
 Each step: mix the belief towards the cue prior (the Markov switch of an IMM
@@ -83,7 +83,7 @@ class PedestrianBelief:
     ) -> None:
         """Belief for ``n_pedestrians``, updated every ``dt`` [s].
 
-        ``stop_line`` [m]: distance from the vehicle's path (y = 0) at which a waiting
+        ``stop_line`` [m]: distance from the road's centreline (y = 0) at which a waiting
         pedestrian stands.
         """
         if isinstance(n_pedestrians, bool) or not isinstance(n_pedestrians, int) or (
@@ -140,8 +140,9 @@ class PedestrianBelief:
         """Take one observation and return the updated ``(N, 3)`` belief.
 
         Args:
-            positions: ``(N, 2)`` observed pedestrian positions now [m] (the vehicle's
-                path is y = 0).
+            positions: ``(N, 2)`` observed pedestrian positions now [m], ``y`` measured
+                from the road's centreline (``RoadFrame.to_road``: the vehicle's path
+                when it drives on the centreline).
             velocities: ``(N, 2)`` observed pedestrian velocities now [m/s].
             intention: ``(N,)`` signalled intention in [0, 1] (cue prior).
             interactive_next: ``(N, 2)`` the interactive model's velocity prediction for
@@ -193,7 +194,7 @@ class PedestrianBelief:
 
     def _stopping(self, y: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(N, 2)`` next-step velocity [m/s] of the waiting hypothesis from ``y``, ``v`` now."""
-        towards = -np.sign(y) * v[:, 1]  # [m/s] speed towards the vehicle's path
+        towards = -np.sign(y) * v[:, 1]  # [m/s] speed towards the road's centreline
         gap = np.abs(y) - self.stop_line  # [m] left to the stop line
         approaching = (towards > 0.0) & (gap > 0.05)
         # uniform deceleration v^2 / (2 gap) that stands the pedestrian at the stop line

@@ -7,7 +7,9 @@ to a built-in agent with an argument (pedestrians: ``scripted:PATH`` or
 ``module:attribute``. Every factory is called as ``factory(seat) -> Agent`` with a
 ``Seat`` (the agent's name, the scenario, the set-up's parameters for it; a class with
 that constructor works too). A built-in controller takes its parameter object of
-``CONFIG_TYPES`` from ``seat.config`` (``None``: the defaults).
+``CONFIG_TYPES`` from ``seat.config`` (``None``: the defaults); a built-in vehicle
+controller learns where the road is in its own path frame from the seat's name
+(``negotiation.road_frame.road_of``).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.scripted import ScriptedPedestrian, load_script
 from negotiation.agents.sfm_pedestrian import MixedPedestrian, SocialForcePedestrian
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseParams, CruiseVehicle
+from negotiation.road_frame import road_of
 from negotiation.scenarios.base import Scenario
 
 VEHICLE_GROUP = "negotiation.vehicles"
@@ -49,12 +52,15 @@ def _cruise(seat: Seat) -> CruiseVehicle:
 
 
 def _rule_based(seat: Seat) -> RuleBasedVehicle:
-    return RuleBasedVehicle(seat.scenario, config_of(seat, RuleParams))
+    return RuleBasedVehicle(
+        seat.scenario, config_of(seat, RuleParams), road_of(seat.scenario, seat.name)
+    )
 
 
 def _mpc(kind: str) -> AgentFactory:
     def factory(seat: Seat) -> Agent:
-        return build_mpc(seat.scenario, kind, config_of(seat, MpcConfig))
+        return build_mpc(seat.scenario, kind, config_of(seat, MpcConfig),
+                         road=road_of(seat.scenario, seat.name))
 
     return factory
 

@@ -17,6 +17,7 @@ import numpy as np
 from negotiation.agents.crossing_sides import StartSides
 from negotiation.agents.protocol import Action
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
+from negotiation.road_frame import RoadFrame, road_of
 from negotiation.scenarios.base import Scenario
 from negotiation.validation import require_non_negative, require_positive
 from negotiation.zones import Zone
@@ -57,8 +58,16 @@ class RuleParams:
 class RuleBasedVehicle:
     """Stops for any pedestrian the rules flag, else drives; signals YIELD while stopping."""
 
-    def __init__(self, scenario: Scenario, params: RuleParams | None = None) -> None:
+    def __init__(
+        self, scenario: Scenario, params: RuleParams | None = None, road: RoadFrame | None = None
+    ) -> None:
+        """The rules for ``scenario`` with thresholds ``params``.
+
+        ``road``: the road's centreline in this vehicle's path frame (the rules measure
+        the road from it); ``None``: the scenario's only vehicle's.
+        """
         self.scenario = scenario
+        self.road = road or road_of(scenario)
         self.params = params or RuleParams()
         self._start_sides = StartSides()  # (N,) sign of each pedestrian's first y
 
@@ -67,11 +76,15 @@ class RuleBasedVehicle:
         self._start_sides.reset()
 
     def crossed(self, pedestrians: np.ndarray) -> np.ndarray:
-        """Per pedestrian, whether it is off the road on the side opposite its start side."""
-        side = np.where(pedestrians[:, 1] > 0.0, 1.0, -1.0)
-        start = self._start_sides.sides(pedestrians)
+        """Per pedestrian, whether it is off the road on the side opposite its start side.
+
+        Sides are those of the road's centreline (``pedestrians`` in the vehicle's frame).
+        """
+        walkers = self.road.to_road(pedestrians)
+        side = np.where(walkers[:, 1] > 0.0, 1.0, -1.0)
+        start = self._start_sides.sides(walkers)
         radius = self.scenario.pedestrian.radius
-        off_road = np.abs(pedestrians[:, 1]) - radius > self.scenario.zones.road_half_width
+        off_road = np.abs(walkers[:, 1]) - radius > self.scenario.zones.road_half_width
         return off_road & (side != start)
 
     def must_stop(self, observation: Mapping[str, Any]) -> np.ndarray:
@@ -94,7 +107,7 @@ class RuleBasedVehicle:
         far = np.abs(ped_x - x) > p.interaction_range
         on_road = zones == Zone.ROAD
         near = zones == Zone.NEAR
-        distance_to_road = np.maximum(np.abs(ped_y) - half_road, 0.0)
+        distance_to_road = np.maximum(np.abs(self.road.lateral(ped_y)) - half_road, 0.0)
         go_first = (dx < distance_to_road) & (speed >= p.go_first_speed) & ~near & ~on_road
         crossing = (
             on_road

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.relevance import RelevanceParams
+from negotiation.road_frame import RoadFrame
 from negotiation.scenarios.base import Scenario
 
 MPC_FIELDS = tuple(f.name for f in dataclasses.fields(MpcParams))
@@ -63,7 +64,7 @@ class MpcConfig:
 
 def build_mpc(
     scenario: Scenario, kind: str, config: MpcConfig | None = None, *, solver: str = "fast",
-    tuned: bool = True,
+    tuned: bool = True, road: RoadFrame | None = None,
 ) -> MpcVehicle:
     """The ``<kind>-mpc`` controller for ``scenario`` with the set-up's ``config``.
 
@@ -74,10 +75,12 @@ def build_mpc(
         solver: ``"fast"`` or ``"reference"``.
         tuned: use ``config.params`` (the tuned weights); False keeps the default
             ``MpcParams`` and only the rest of ``config``.
+        road: the road's centreline in the vehicle's path frame; ``None``: the
+            scenario's only vehicle's.
     """
     config = config or MpcConfig()
     params = config.params if tuned else MpcParams()
     return MpcVehicle(
         scenario, kind, mixed=config.mixed, params=params, controller=config.controller,
-        solver=solver, relevance=config.relevance,
+        solver=solver, relevance=config.relevance, road=road,
     )

@@ -54,6 +54,7 @@ from negotiation.agents.social_force import (
     predict_positions,
 )
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
+from negotiation.road_frame import RoadFrame, road_of
 from negotiation.scenarios.base import Scenario
 from negotiation.validation import require_in_range, require_positive
 from negotiation.zones import Zone
@@ -146,6 +147,7 @@ class MpcVehicle:
         solver: str | BackendFactory = "fast",
         belief: BeliefParams | None = None,
         relevance: RelevanceParams | None = None,
+        road: RoadFrame | None = None,
     ) -> None:
         """Build the MPC once for the scenario's number of pedestrians.
 
@@ -163,10 +165,14 @@ class MpcVehicle:
             belief: noise model and priors of the behaviour belief.
             relevance: how many pedestrians the problem holds (``agents/mpc/relevance.py``:
                 each step only those that can reach the vehicle within the horizon).
+            road: the road's centreline in this vehicle's path frame (kerbs, waiting
+                points and the SFM prediction's road are measured from it); ``None``:
+                the scenario's only vehicle's (``negotiation.road_frame.road_of``).
         """
         if kind not in KINDS:
             raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
         self.scenario = scenario
+        self.road = road or road_of(scenario)
         self.kind = kind
         self.params = params or MpcParams()
         self.spec = ProblemSpec.for_scenario(scenario, self.params)
@@ -241,8 +247,9 @@ class MpcVehicle:
         if not c.intention_lowering:
             return np.ones(n), np.full(n, self.spec.d_min)
         factor = np.maximum(intention, c.min_lowered_intention)
-        towards_road = -np.sign(pedestrians[:, 1]) * pedestrians[:, 3]  # [m/s]
-        gap = np.maximum(np.abs(pedestrians[:, 1]) - self.scenario.zones.road_half_width, 0.0)
+        lateral = self.road.lateral(pedestrians[:, 1])  # [m] from the road's centreline
+        towards_road = -np.sign(lateral) * pedestrians[:, 3]  # [m/s]
+        gap = np.maximum(np.abs(lateral) - self.scenario.zones.road_half_width, 0.0)
         can_stop = np.sqrt(c.lowering_max_speed**2 + 2.0 * c.pedestrian_stop_deceleration * gap)
         waiting = (zones == Zone.NEAR) & (towards_road <= can_stop)
         if belief is not None:
@@ -268,7 +275,8 @@ class MpcVehicle:
         path = self._interactive_path
         if path is not None:
             steps = np.arange(path.shape[1])[None, :]
-            on_road = np.abs(path[:, :, 1]) < self.scenario.zones.road_half_width
+            lateral = self.road.lateral(path[:, :, 1])  # [m] from the road's centreline
+            on_road = np.abs(lateral) < self.scenario.zones.road_half_width
             off_road = ~(on_road & (steps <= self._pass_steps[:, None])).any(axis=1)
             p_wait += np.where(off_road, belief[:, INTERACTIVE], 0.0)
         return p_wait
@@ -282,22 +290,26 @@ class MpcVehicle:
         The vehicle does not know the pedestrians' goals or gap thresholds: it
         assumes each walks straight across at the model's mean desired speed,
         accepts the mean gap, and intends to cross if its intention exceeds
-        ``crossing_intention``.
+        ``crossing_intention``. The model's road is centred on its ``y = 0``: it runs with
+        ``d`` measured from the road's centreline (the vehicle's path ``road.offset`` to
+        the side of it) and its prediction is returned in the vehicle's path frame.
         """
         p = self.prediction
         n = pedestrians.shape[0]
+        walkers = self.road.to_road(pedestrians)
         far_side = p.road_half_width + self.scenario.zones.near_zone_depth
-        heading = self._sides.crossing_heading(pedestrians)
-        goals = np.column_stack([pedestrians[:, 0], heading * far_side])
+        heading = self._sides.crossing_heading(walkers)
+        goals = np.column_stack([walkers[:, 0], heading * far_side])
         state = initial_state(
-            pedestrians[:, 0:2], goals, intention > self.controller.crossing_intention,
+            walkers[:, 0:2], goals, intention > self.controller.crossing_intention,
             np.full(n, p.desired_speed_mean), np.full(n, p.gap_mean), p,
-            velocities=pedestrians[:, 2:4],
+            velocities=walkers[:, 2:4],
         )
         v = self.scenario.vehicle
-        vehicle = VehicleSnapshot(x=x, v=speed, length=v.length, width=v.width)
+        vehicle = VehicleSnapshot(x=x, v=speed, length=v.length, width=v.width,
+                                  origin=(0.0, 0.0 - self.road.offset))
         path = predict_positions(state, vehicle, p, self.spec.dt, self.params.horizon_steps)
-        return np.ascontiguousarray(np.swapaxes(path, 0, 1))
+        return self.road.to_path(np.ascontiguousarray(np.swapaxes(path, 0, 1)))
 
     def interactive_velocity(
         self, x: float, speed: float, pedestrians: NDArray[np.float64],
@@ -333,7 +345,7 @@ class MpcVehicle:
             self.scenario.vehicle.half_length)
         self._pass_steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.spec.dt)
         belief = self._belief.update(
-            pedestrians[:, 0:2], pedestrians[:, 2:4], intention,
+            self.road.to_road(pedestrians[:, 0:2]), pedestrians[:, 2:4], intention,
             self.interactive_velocity(x, speed, pedestrians, predicted),
             observation.get("decision"),
         )
