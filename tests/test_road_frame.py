@@ -18,8 +18,9 @@ def test_today_s_vehicle_drives_on_the_centreline() -> None:
     assert road.is_centred
     rows = np.array([[1.0, -3.5, 0.0, 1.0]])
     assert road.to_road(rows) is rows  # no copy on the centreline
-    assert road.to_path(rows[:, :2]) is not None
-    assert road.lateral(rows[:, 1]) is not None
+    points, lateral = rows[:, :2], rows[:, 1]
+    assert road.to_path(points) is points
+    assert road.lateral(lateral) is lateral
 
 
 def test_both_lanes_of_two_way_see_the_road_half_a_road_to_their_left() -> None:
