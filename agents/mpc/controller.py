@@ -181,8 +181,12 @@ class MpcVehicle:
         self.relevance = Relevance(
             scenario.n_pedestrians, self.spec, scenario.pedestrian.max_speed, relevance
         )
-        slots = self.relevance.slots
-        self.problem = MpcProblem(self.spec, kind, slots, mixed=mixed, backend=backend)
+        # one problem per block count, all built here (a build takes seconds, a step 0.1 s)
+        self.problems = {
+            blocks: MpcProblem(self.spec, kind, blocks, mixed=mixed, backend=backend)
+            for blocks in self.relevance.block_counts
+        }
+        self.problem = self.problems[self.relevance.slots]  # the default (smallest) problem
         # [m] floor on the lowered d_min of eq. (8): W/2 + (r + margin)
         self.lowered_distance_floor = scenario.vehicle.half_width + (
             scenario.pedestrian.radius + self.controller.lowered_floor_margin)
@@ -209,8 +213,9 @@ class MpcVehicle:
 
     def reset(self, seed: int | None = None) -> None:
         """Forget plans, warm starts and counters."""
-        self.problem.reset()
-        self.relevance.overflows = 0
+        for problem in self.problems.values():
+            problem.reset()
+        self.relevance.reset()
         self.fallbacks = 0
         self.overrides = 0
         self.last_solution = None
@@ -356,7 +361,12 @@ class MpcVehicle:
         lo, hi = self.spec.v_init_range
         try:
             self.last_inputs = self.inputs(observation)
-            solution = self.problem.solve(x, min(max(speed, lo), hi), self.last_inputs)
+            selection = self.relevance.last
+            if selection is not None and selection.brake:
+                solution = None  # no plan is provably safe for the left-out pedestrians
+            else:
+                problem = self.problems[len(np.asarray(self.last_inputs.x))]
+                solution = problem.solve(x, min(max(speed, lo), hi), self.last_inputs)
         except ValueError:
             solution = None  # inputs the problem cannot take: treated as a failed solve
         self.last_solution = solution
@@ -369,7 +379,15 @@ class MpcVehicle:
         if self._plan is None:
             return None
         self._plan = shifted(self._plan)
-        return self._plan if self.acceptable(self._plan) else None
+        return self._plan if self.acceptable(self._plan) and self.within_cap(self._plan) else None
+
+    def within_cap(self, solution: MpcSolution) -> bool:
+        """A fallback plan also stays below this step's wall (``relevance.py``), if any."""
+        selection = self.relevance.last
+        if selection is None or selection.x_cap is None:
+            return True
+        reach = float(solution.vehicle_states[:, 0].max())
+        return not selection.brake and reach <= selection.x_cap + self.controller.max_soft_violation
 
     def acceptable(self, solution: MpcSolution) -> bool:
         """A plan is used if it solved and keeps (nearly) ``d_min`` from every prediction."""

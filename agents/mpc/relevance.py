@@ -18,13 +18,25 @@ Selection (a reachability test, so it holds whatever the pedestrians do):
   constraints can be active, so leaving it out changes no constraint of the problem (only
   its cost term ``w3 / d^4``, which is below ``w3 / d_min^4``, is dropped).
 
-The problem is built once with ``slots`` pedestrian blocks (``min(N, max_pedestrians)``).
-Relevant pedestrians fill the slots in index order; the unused slots get an inert
-pedestrian (far behind the vehicle and off the road, ~no weight, no distance). If more are
-relevant than there are slots, the earliest reachable ones are kept (ties: the nearer) and
-the step is counted as an overflow: then the selection is *not* safe by this argument, and
-only the operational safety layer, which always checks every pedestrian, stands behind the
-plan.
+The controller builds one problem per block count of ``block_counts`` (``max_pedestrians``,
+then the larger ``larger_blocks``, each at most N). Each step the smallest problem that holds
+every relevant pedestrian is solved: relevant pedestrians fill its slots in index order and
+the unused slots get an inert pedestrian (far behind the vehicle and off the road, ~no
+weight, no distance). Every relevant pedestrian is then in the problem, and the argument
+above holds.
+
+If more are relevant than even the largest problem holds (an *overflow*), the largest
+problem keeps the ``K - 1`` pedestrians whose reach starts lowest on the road (the smallest
+vehicle position at which they can reach the band, ``lowest_reach``) and its last slot
+holds a *wall*: a still pedestrian on the vehicle's line at ``x_cap + d_min``, where
+``x_cap`` is ``WALL_MARGIN`` below the lowest reach of every pedestrian left out. Its
+distance constraint ``(x - x_wall)^2 >= d_min^2`` keeps every planned position at or
+below ``x_cap`` (a step of at most ``v_max dt < 2 d_min`` cannot jump past the wall), so
+a left-out pedestrian cannot reach the band of any position the plan takes; full braking
+stays below the cap, so the problem keeps a feasible plan. If even full braking passes the
+cap (``x_cap < x_lo(N)``: too many pedestrians can reach the vehicle's stopping range) no
+plan is provably safe for the left-out ones; the step counts as *uncovered* and the
+selection asks the controller to brake (``Selection.brake``).
 """
 
 from __future__ import annotations
@@ -50,16 +62,28 @@ INERT_OFFSET = 1000.0
 INERT_WEIGHT = 1e-12
 """[-] an unused slot's ``w3`` factor: not 0, where the cost's square root has no derivative."""
 
+WALL_MARGIN = 0.1
+"""[m] the wall's cap stays this far below the lowest reach of a left-out pedestrian: more
+than the soft distance violation a controller accepts (``max_soft_violation``, 0.05 m)."""
+
+WALL_SPEED = 0.05
+"""[m/s] the wall's ``v_ref``, the lowest the problem takes (the explicit model divides by
+it): its explicit model lets the wall drift off the line by at most ``WALL_SPEED · t``."""
+
 
 @dataclass(frozen=True, slots=True)
 class RelevanceParams:
-    """How many pedestrians the MPC problem holds, and the speed it assumes they reach."""
+    """How many pedestrians the MPC problems hold, and the speed it assumes they reach."""
 
-    # [-] pedestrian blocks of the MPC problem at most: the solve grows with it (20 is the
-    # problem's limit); the paper's scenes (N = 1) are unaffected
+    # [-] pedestrian blocks of the smallest MPC problem, solved while the relevant
+    # pedestrians fit: the solve grows with it (20 is the problem's limit); the paper's
+    # scenes (N = 1) are unaffected
     max_pedestrians: int = 20
     # [m/s] pedestrians' top speed for the reachability test; None: the scenario's cap
     max_speed: float | None = None
+    # [-] block counts of the larger problems solved when the relevant pedestrians overflow
+    # the smaller ones (ascending; those up to max_pedestrians are not built)
+    larger_blocks: tuple[int, ...] = (12, 20)
 
     def __post_init__(self) -> None:
         if (
@@ -76,6 +100,35 @@ class RelevanceParams:
                 f"RelevanceParams.max_speed must be a finite speed > 0 m/s or None, got "
                 f"{self.max_speed!r}"
             )
+        blocks = self.larger_blocks
+        if (
+            not isinstance(blocks, tuple)
+            or not all(
+                isinstance(b, int) and not isinstance(b, bool) and 2 <= b <= MAX_SLOTS
+                for b in blocks
+            )
+            or list(blocks) != sorted(set(blocks))
+        ):
+            raise ValueError(
+                f"RelevanceParams.larger_blocks must be a strictly ascending tuple of integers "
+                f"in [2, {MAX_SLOTS}], got {blocks!r}"
+            )
+
+    def block_counts(self, n_pedestrians: int) -> tuple[int, ...]:
+        """The problems' block counts for ``n_pedestrians``, ascending (the first: the default)."""
+        first = min(n_pedestrians, self.max_pedestrians)
+        return tuple(sorted({first, *(min(n_pedestrians, b) for b in self.larger_blocks
+                                      if b > first)}))
+
+
+@dataclass(frozen=True, slots=True)
+class Selection:
+    """One step's pedestrians for a problem of ``blocks`` slots."""
+
+    chosen: IntArray  # indices of the pedestrians in the problem, ascending
+    blocks: int  # the problem's pedestrian blocks
+    x_cap: float | None = None  # [m] highest planned position allowed (a wall); None: no wall
+    brake: bool = False  # uncovered overflow: full braking passes the cap, brake
 
 
 def reachable_interval(
@@ -116,6 +169,29 @@ def earliest_reach(
     return first
 
 
+def lowest_reach(
+    x0: float, v0: float, positions: FloatArray, spec: ProblemSpec, max_speed: float
+) -> FloatArray:
+    """Per pedestrian the lowest vehicle position [m] where it can reach the band; ``inf``: never.
+
+    At step ``i`` a pedestrian at ``(px, py)`` reaches the band around a vehicle centre ``x``
+    if ``|px - x| <= d_min + r_i`` with ``r_i = sqrt((max_speed t_i)^2 - dy^2)`` and
+    ``dy = max(|py| - d_min, 0)`` (the test of ``earliest_reach``); the lowest such ``x``
+    within ``[x_lo(i), x_hi(i)]``, over all steps. A plan whose positions all stay below it
+    keeps that pedestrian out of the band at every step.
+    """
+    x_lo, x_hi = reachable_interval(x0, v0, spec)
+    band = spec.d_min
+    walk = max_speed * spec.dt * np.arange(spec.horizon_steps + 1)
+    dy = np.maximum(np.abs(positions[:, 1:2]) - band, 0.0)
+    r = np.sqrt(np.maximum(walk**2 - dy**2, 0.0))  # (K, N+1)
+    low = positions[:, 0:1] - band - r
+    high = positions[:, 0:1] + band + r
+    reaches = (walk >= dy) & (low <= x_hi) & (high >= x_lo)
+    lowest = np.where(reaches, np.maximum(low, x_lo), np.inf)
+    return np.asarray(lowest.min(axis=1), dtype=np.float64)
+
+
 def crossing_heading(pedestrians: FloatArray) -> FloatArray:
     """Per pedestrian +1 if it crosses towards +y, -1 towards -y, from ``(x, y, vx, vy)`` rows.
 
@@ -127,7 +203,7 @@ def crossing_heading(pedestrians: FloatArray) -> FloatArray:
 
 
 class Relevance:
-    """Picks each step's pedestrians for a problem of ``slots`` pedestrian blocks."""
+    """Picks each step's pedestrians and the problem (block count) that holds them."""
 
     def __init__(
         self, n_pedestrians: int, spec: ProblemSpec, scenario_max_speed: float,
@@ -135,39 +211,74 @@ class Relevance:
     ) -> None:
         self.config = relevance or RelevanceParams()
         self.spec = spec
-        self.slots = min(n_pedestrians, self.config.max_pedestrians)
+        self.block_counts = self.config.block_counts(n_pedestrians)
+        self.slots = self.block_counts[0]  # the default problem's blocks
         cap = self.config.max_speed if self.config.max_speed is not None else scenario_max_speed
         self.max_speed = max(cap, spec.params.ped_v_ref)
-        self.overflows = 0  # steps on which more pedestrians were relevant than slots
+        self.enlarged = 0  # steps solved with a larger problem than the default one
+        self.overflows = 0  # steps on which more were relevant than the largest problem holds
+        self.uncovered = 0  # overflows on which no wall could stand ahead of the vehicle
+        self.last: Selection | None = None
 
-    def select(self, x0: float, v0: float, positions: FloatArray) -> IntArray:
-        """Indices of the pedestrians to consider, ascending, at most ``slots`` of them."""
+    def reset(self) -> None:
+        """Zero the counters."""
+        self.enlarged = self.overflows = self.uncovered = 0
+        self.last = None
+
+    def select(self, x0: float, v0: float, positions: FloatArray) -> Selection:
+        """The pedestrians to consider and the problem for them (see the module)."""
         first = earliest_reach(x0, v0, positions, self.spec, self.max_speed)
         relevant = np.flatnonzero(np.isfinite(first))
-        if relevant.shape[0] <= self.slots:
-            return relevant
+        count = relevant.shape[0]
+        for blocks in self.block_counts:
+            if count <= blocks:
+                self.enlarged += blocks > self.slots
+                return Selection(relevant, blocks)
         self.overflows += 1
-        distance = np.abs(positions[relevant, 0] - x0) + np.abs(positions[relevant, 1])
-        order = np.lexsort((distance, first[relevant]))
-        return np.sort(relevant[order[: self.slots]])
+        blocks = self.block_counts[-1]
+        lowest = lowest_reach(x0, v0, positions[relevant], self.spec, self.max_speed)
+        order = np.argsort(lowest, kind="stable")
+        kept = np.sort(relevant[order[: blocks - 1]])
+        x_cap = float(lowest[order[blocks - 1 :]].min()) - WALL_MARGIN
+        x_lo, _ = reachable_interval(x0, v0, self.spec)
+        if x_cap < x_lo[-1]:  # even full braking passes the cap
+            self.uncovered += 1
+            return Selection(kept, blocks, x_cap, brake=True)
+        return Selection(kept, blocks, x_cap)
+
+    def wall_distance(self) -> float:
+        """[m] the least ``|x - x_wall|`` the wall's distance constraint allows over the horizon.
+
+        ``(x - x_wall)^2 + y_wall^2 >= d_min^2`` with ``|y_wall| <= WALL_SPEED · T``.
+        """
+        drift = WALL_SPEED * self.spec.dt * self.spec.horizon_steps
+        return float(np.sqrt(self.spec.d_min**2 - drift**2))
 
     def pick(self, inputs: PedestrianInputs, x0: float, v0: float) -> PedestrianInputs:
-        """The problem's inputs: the selected pedestrians' rows, inert rows in unused slots.
+        """The problem's inputs: the selected pedestrians' rows, then the wall, then inert rows.
 
         ``inputs`` holds every pedestrian (arrays of length N). When all of them are
-        selected and fill the slots, ``inputs`` is returned as it is.
+        selected and fill the default problem, ``inputs`` is returned as it is. The
+        selection is kept in ``last``; the problem's block count is the rows' length.
         """
         x = np.asarray(inputs.x, dtype=np.float64)
         y = np.asarray(inputs.y, dtype=np.float64)
-        chosen = self.select(x0, v0, np.column_stack((x, y)))
-        if chosen.shape[0] == self.slots == x.shape[0]:
+        selection = self.select(x0, v0, np.column_stack((x, y)))
+        self.last = selection
+        chosen = selection.chosen
+        if chosen.shape[0] == selection.blocks == x.shape[0]:
             return inputs
         p = self.spec
         far_x, far_y = x0 - INERT_OFFSET, -INERT_OFFSET
         inert = {"x": far_x, "y": far_y, "vy": 0.0, "v_ref": p.params.ped_v_ref,
                  "w3_scale": INERT_WEIGHT,
                  "d_min": 0.0, "heading": 1.0, "vx": 0.0, "d_min_contingency": 0.0}
-        defaults = {"w3_scale": 1.0, "d_min": p.d_min}  # fields an inert row must override
+        wall_x = 0.0 if selection.x_cap is None else selection.x_cap + self.wall_distance()
+        wall = {**inert, "x": wall_x, "y": 0.0, "v_ref": WALL_SPEED,
+                "d_min": p.d_min, "d_min_contingency": p.d_min}
+        walls = int(selection.x_cap is not None)
+        # fields an inert row or the wall must override
+        defaults = {"w3_scale": 1.0, "d_min": p.d_min, "v_ref": p.params.ped_v_ref}
         picked: dict[str, FloatArray | None] = {}
         for name, fill in inert.items():
             raw = getattr(inputs, name)
@@ -178,14 +289,17 @@ class Relevance:
                 np.full(x.shape[0], defaults[name]) if raw is None
                 else np.asarray(raw, dtype=np.float64).reshape(-1)
             )
-            picked[name] = self._padded(values, chosen, np.array(fill))
+            picked[name] = self._padded(
+                values, selection, np.array(fill), np.array(wall[name]), walls)
         for name in ("predicted", "cv_predicted"):
             raw = getattr(inputs, name)
             if raw is None:
                 picked[name] = None
                 continue
             still = np.tile((far_x, far_y), (p.horizon_steps + 1, 1))
-            picked[name] = self._padded(np.asarray(raw, dtype=np.float64), chosen, still)
+            wall_still = np.tile((wall_x, 0.0), (p.horizon_steps + 1, 1))
+            picked[name] = self._padded(
+                np.asarray(raw, dtype=np.float64), selection, still, wall_still, walls)
         return PedestrianInputs(
             x=picked["x"], y=picked["y"], vy=picked["vy"], v_ref=picked["v_ref"],
             w3_scale=picked["w3_scale"], d_min=picked["d_min"], heading=picked["heading"],
@@ -194,9 +308,15 @@ class Relevance:
             contingency_weight=inputs.contingency_weight,
         )
 
-    def _padded(self, values: FloatArray, chosen: IntArray, inert: FloatArray) -> FloatArray:
-        """``values[chosen]`` followed by ``inert`` rows up to ``slots`` rows."""
-        out = np.empty((self.slots, *values.shape[1:]))
-        out[: chosen.shape[0]] = values[chosen]
-        out[chosen.shape[0] :] = inert
+    @staticmethod
+    def _padded(
+        values: FloatArray, selection: Selection, inert: FloatArray, wall: FloatArray,
+        walls: int,
+    ) -> FloatArray:
+        """``values[chosen]``, then ``walls`` wall rows, then ``inert`` rows up to ``blocks``."""
+        out = np.empty((selection.blocks, *values.shape[1:]))
+        k = selection.chosen.shape[0]
+        out[:k] = values[selection.chosen]
+        out[k : k + walls] = wall
+        out[k + walls :] = inert
         return out
