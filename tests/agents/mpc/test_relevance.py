@@ -232,3 +232,31 @@ def test_block_counts_stay_within_the_crowd_and_start_with_the_default() -> None
     assert RelevanceParams(max_pedestrians=6).block_counts(1) == (1,)
     assert RelevanceParams().block_counts(50) == (20,)
     assert RelevanceParams(max_pedestrians=14).block_counts(50) == (14, 20)
+
+
+def test_an_uncovered_overflow_brakes_without_solving() -> None:
+    from negotiation.env import SharedSpaceEnv
+
+    env = SharedSpaceEnv(SCENARIO)
+    config = dataclasses.replace(
+        get_setup("crowd").config_for("explicit-mpc"),
+        relevance=RelevanceParams(max_pedestrians=3, larger_blocks=()),
+    )
+    vehicle = vehicle_factory("explicit-mpc")(Seat(VEHICLE, SCENARIO, config))
+    assert isinstance(vehicle, MpcVehicle)
+    assert sorted(vehicle.problems) == [3]
+    observations, _ = env.reset(seed=0)
+    vehicle.reset(0)
+    observation = dict(observations[VEHICLE])
+    x = float(observation["vehicle"][0])
+    crowd = np.array(observation["pedestrians"], dtype=np.float64)
+    crowd[:, 0] += 500.0  # all far ahead but four beside the vehicle
+    crowd[:4, 0:2] = [[x + 0.5, 3.0], [x + 1.0, -3.0], [x - 0.5, 3.5], [x, -4.0]]
+    observation["pedestrians"] = crowd
+    action = vehicle.act(observation)
+    selection = vehicle.relevance.last
+    assert selection is not None and selection.brake
+    assert (vehicle.relevance.overflows, vehicle.relevance.uncovered) == (1, 1)
+    assert vehicle.last_solution is None and vehicle.fallbacks == 1
+    assert float(np.asarray(action["acceleration"]).reshape(-1)[0]) <= (
+        SCENARIO.vehicle.min_acceleration + 1e-12)
