@@ -83,7 +83,7 @@ class RelevanceParams:
     max_speed: float | None = None
     # [-] block counts of the larger problems solved when the relevant pedestrians overflow
     # the smaller ones (ascending; those up to max_pedestrians are not built)
-    larger_blocks: tuple[int, ...] = (12, 20)
+    larger_blocks: tuple[int, ...] = (8, 12, 20)
 
     def __post_init__(self) -> None:
         if (

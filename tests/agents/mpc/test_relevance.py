@@ -204,7 +204,7 @@ def test_an_mpc_for_the_50_pedestrian_crowd_solves_with_its_slots(kind: str) -> 
     vehicle = vehicle_factory(kind)(Seat(VEHICLE, SCENARIO, get_setup("crowd").config_for(kind)))
     assert isinstance(vehicle, MpcVehicle)
     assert vehicle.problem.n_pedestrians == 6
-    assert {k: p.n_pedestrians for k, p in vehicle.problems.items()} == {6: 6, 12: 12, 20: 20}
+    assert {k: p.n_pedestrians for k, p in vehicle.problems.items()} == {6: 6, 8: 8, 12: 12, 20: 20}
     observations, _ = env.reset(seed=0)
     vehicle.reset(0)
     action = vehicle.act(observations[VEHICLE])
@@ -227,8 +227,8 @@ def test_bad_relevance_params_are_rejected(field: str, value: float, message: st
 
 
 def test_block_counts_stay_within_the_crowd_and_start_with_the_default() -> None:
-    assert RelevanceParams(max_pedestrians=6).block_counts(50) == (6, 12, 20)
-    assert RelevanceParams(max_pedestrians=6).block_counts(8) == (6, 8)
+    assert RelevanceParams(max_pedestrians=6).block_counts(50) == (6, 8, 12, 20)
+    assert RelevanceParams(max_pedestrians=6).block_counts(10) == (6, 8, 10)
     assert RelevanceParams(max_pedestrians=6).block_counts(1) == (1,)
     assert RelevanceParams().block_counts(50) == (20,)
     assert RelevanceParams(max_pedestrians=14).block_counts(50) == (14, 20)
