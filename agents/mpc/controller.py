@@ -146,7 +146,7 @@ class MpcVehicle:
         belief: BeliefParams | None = None,
         relevance: RelevanceParams | None = None,
     ) -> None:
-        """Build the MPC once for the scenario's number of pedestrians.
+        """Build the MPC's problems once for the scenario's number of pedestrians.
 
         Args:
             scenario: the running scenario.
@@ -160,8 +160,9 @@ class MpcVehicle:
             solver: ``"fast"`` (SQP, built once, warm-started), ``"reference"`` (the same
                 problem solved by Ipopt, for the benchmark) or a backend factory (tests).
             belief: noise model and priors of the behaviour belief.
-            relevance: how many pedestrians the problem holds (``agents/mpc/relevance.py``:
-                each step only those that can reach the vehicle within the horizon).
+            relevance: how many pedestrians the problems hold (``agents/mpc/relevance.py``:
+                each step only those that can reach the vehicle within the horizon, in the
+                smallest problem that holds them all).
         """
         if kind not in KINDS:
             raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
