@@ -160,9 +160,8 @@ class MpcVehicle:
             solver: ``"fast"`` (SQP, built once, warm-started), ``"reference"`` (the same
                 problem solved by Ipopt, for the benchmark) or a backend factory (tests).
             belief: noise model and priors of the behaviour belief.
-            relevance: how many pedestrians the problems hold (``agents/mpc/relevance.py``:
-                each step only those that can reach the vehicle within the horizon, in the
-                smallest problem that holds them all).
+            relevance: how many pedestrians the problem holds (``agents/mpc/relevance.py``:
+                each step only those that can reach the vehicle within the horizon).
         """
         if kind not in KINDS:
             raise ValueError(f"MPC kind must be one of {KINDS}, got {kind!r}")
