@@ -18,7 +18,7 @@ from negotiation.scenarios.crossing import (
     paper_sfm,
     paper_sfm_noisy,
 )
-from negotiation.scenarios.crowd import crowd
+from negotiation.scenarios.crowd import crowd, crowd_two_way
 from negotiation.scenarios.two_way import two_way
 
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
@@ -27,6 +27,7 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "paper-sfm": paper_sfm,
     "paper-mixed": paper_mixed,
     "crowd": crowd,
+    "crowd-two-way": crowd_two_way,
     "paper-sfm-noisy": paper_sfm_noisy,
     "paper-mixed-noisy": paper_mixed_noisy,
     "two-way": two_way,

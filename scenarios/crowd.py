@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from negotiation.scenarios.base import InitialStateDistribution, Scenario
+from negotiation.scenarios.two_way import two_way
 
 CROWD_SIZE = 50
 """[-] pedestrians of the ``crowd`` scenario."""
@@ -29,3 +32,25 @@ def crowd() -> Scenario:
             flow_depth_spacing=2.5,
         ),
     )
+
+
+def crowd_two_way() -> Scenario:
+    """The crowd of ``crowd`` on the two-lane road of ``two-way``, with its two vehicles.
+
+    The two flows start at the crowd's distances from the kerb (one lane farther from the
+    road's centre than in ``crowd``) and cross both lanes; ``vehicle_0`` drives +x in the
+    lower lane, ``vehicle_1`` -x in the upper one.
+    """
+    road = two_way()
+    initial = dataclasses.replace(
+        crowd().initial,
+        pedestrian_distance_mean=road.initial.pedestrian_distance_mean,
+        pedestrian_distance_min=road.initial.pedestrian_distance_min,
+    )
+    return dataclasses.replace(
+        crowd(), name="crowd-two-way",
+        description="50 SFM pedestrians in two opposing flows cross a two-lane road in front of "
+                    "two vehicles in opposite lanes.",
+        zones=road.zones, paths=road.paths, initial=initial,
+    )
+

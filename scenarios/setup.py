@@ -225,6 +225,11 @@ def crowd() -> Setup:
     })
 
 
+def crowd_two_way() -> Setup:
+    """The crowd on the two-lane road: SFM pedestrians, the MPCs of ``crowd``."""
+    return dataclasses.replace(crowd(), scenario=get_scenario("crowd-two-way"))
+
+
 def two_way() -> Setup:
     """Two vehicles, SFM pedestrians from both sides; paper-sfm's controllers in each vehicle.
 
@@ -238,6 +243,7 @@ SETUPS: dict[str, Callable[[], Setup]] = {
     "paper-sfm": paper_sfm,
     "paper-mixed": paper_mixed,
     "crowd": crowd,
+    "crowd-two-way": crowd_two_way,
     "paper-sfm-noisy": lambda: paper_sfm("paper-sfm-noisy"),
     "paper-mixed-noisy": lambda: paper_mixed("paper-mixed-noisy"),
     "two-way": two_way,

@@ -109,6 +109,7 @@ def _bench_mpc(args: argparse.Namespace) -> int:
 
 def _bench_scaling(args: argparse.Namespace) -> int:
     from negotiation.apps import scaling
+    from negotiation.scenarios import get_scenario
 
     if args.target == "ray":
         if args.ray is None:
@@ -128,7 +129,8 @@ def _bench_scaling(args: argparse.Namespace) -> int:
         return 0 if cmp.identical else 1
     rows = scaling.bench_scale(steps=args.steps or 60)
     fits = scaling.exponents(rows)
-    episodes = scaling.crowd_episodes()
+    episodes = [row for scenario in scaling.CROWD_SCENARIOS
+                for row in scaling.crowd_episodes(scenario=scenario)]
     if args.json:
         print(json.dumps({"steps": [asdict(row) for row in rows], "exponents": fits,
                           "crowd_episodes": [asdict(row) for row in episodes]}, indent=2))
@@ -142,11 +144,14 @@ def _bench_scaling(args: argparse.Namespace) -> int:
             target = " (target <= 1.5: " + ("met)" if k <= 1.5 else "MISSED)") if (
                 controller == "explicit-mpc") else ""
             print(f"  growth exponent of the median, {controller}: {k:.2f}{target}")
-        print("50-pedestrian crowd episodes, explicit-mpc, every step timed [ms]")
+        print("50-pedestrian crowd episodes, explicit-mpc, every full step timed [ms]")
         for ep in episodes:
-            print(f"  seed {ep.seed}: {ep.steps} steps, median {ep.median_ms:.1f}, p99 "
-                  f"{ep.p99_ms:.1f}, max {ep.max_ms:.1f}; collided {ep.collided}, passed "
-                  f"{ep.passed}, truncated {ep.truncated}; slot overflows {ep.overflow_steps}")
+            dt_ms = get_scenario(ep.scenario).dt * 1e3
+            real_time = "below dt" if ep.max_ms < dt_ms else "ABOVE dt"
+            print(f"  {ep.scenario:<13} seed {ep.seed}: {ep.steps} steps, median "
+                  f"{ep.median_ms:.1f}, p99 {ep.p99_ms:.1f}, max {ep.max_ms:.1f} ({real_time}); "
+                  f"collided {ep.collided}, passed {ep.passed}, truncated {ep.truncated}; "
+                  f"slot overflows {ep.overflow_steps}")
     path = scaling.plot_scale(rows, args.plot)
     print(f"plot: {path}", file=sys.stderr)
     return 0

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from negotiation.actions import VEHICLE
 from negotiation.agents.mpc.controller import MpcVehicle
 from negotiation.agents.protocol import Agent
 from negotiation.env import SharedSpaceEnv
@@ -51,6 +50,7 @@ class ScaleRow:
 class EpisodeRow:
     """One whole crowd episode."""
 
+    scenario: str
     controller: str
     seed: int
     steps: int
@@ -60,7 +60,9 @@ class EpisodeRow:
     collided: bool
     passed: bool
     truncated: bool
-    overflow_steps: int  # steps on which more pedestrians could reach the vehicle than slots
+    # steps on which more pedestrians could reach a vehicle than its largest problem holds,
+    # summed over the vehicles
+    overflow_steps: int
 
 
 def _timed_steps(
@@ -163,12 +165,16 @@ def plot_scale(rows: Sequence[ScaleRow], path: str | Path) -> Path:
     return out
 
 
+CROWD_SCENARIOS = ("crowd", "crowd-two-way")
+"""The 50-pedestrian scenes whose whole episodes ``bench scale`` times: one and two vehicles."""
+
+
 def crowd_episodes(
-    controller: str = "explicit-mpc", seeds: Sequence[int] = range(5)
+    controller: str = "explicit-mpc", seeds: Sequence[int] = range(5), scenario: str = "crowd"
 ) -> list[EpisodeRow]:
-    """Whole episodes of the 50-pedestrian ``crowd`` scenario, every step timed."""
+    """Whole episodes of a 50-pedestrian crowd scenario, every step timed."""
     rows = []
-    setup = get_setup("crowd")
+    setup = get_setup(scenario)
     env = SharedSpaceEnv(setup.scenario)
     agents = build_agents(env, controller, setup=setup)
     _timed_steps(env, agents, 0, 1)  # warm-up
@@ -176,13 +182,14 @@ def crowd_episodes(
         times = _timed_steps(env, agents, seed, None)
         metrics = env.episode_metrics
         assert metrics is not None
-        vehicle = agents[VEHICLE]
-        relevance = vehicle.relevance if isinstance(vehicle, MpcVehicle) else None
         ms = np.array(times) * 1e3
+        vehicles = [agents[name] for name in env.vehicle_agents]
+        overflows = sum(int(vehicle.relevance.overflows) for vehicle in vehicles
+                        if isinstance(vehicle, MpcVehicle))  # counted since the reset
         rows.append(EpisodeRow(
-            controller, seed, len(ms), float(np.median(ms)), float(np.percentile(ms, 99)),
-            float(ms.max()), metrics.collided, metrics.passed, metrics.truncated,
-            int(relevance.overflows) if relevance is not None else 0,
+            scenario, controller, seed, len(ms), float(np.median(ms)),
+            float(np.percentile(ms, 99)), float(ms.max()), metrics.collided, metrics.passed,
+            metrics.truncated, overflows,
         ))
     return rows
 

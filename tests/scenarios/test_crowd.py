@@ -34,3 +34,31 @@ def test_defaults_keep_every_pedestrian_on_the_near_side() -> None:
 def test_bad_flow_fields_are_rejected(field: str, value: float, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         InitialStateDistribution(**{field: value})
+
+
+def test_the_two_lane_crowd_is_the_crowd_in_front_of_two_vehicles() -> None:
+    crowd, both = get_scenario("crowd"), get_scenario("crowd-two-way")
+    two_way = get_scenario("two-way")
+    assert both.n_pedestrians == 50 and both.n_vehicles == 2
+    assert both.paths == two_way.paths and both.zones == two_way.zones
+    assert get_setup("crowd-two-way").configs == get_setup("crowd").configs
+    state = both.sample(np.random.default_rng(0))
+    far = state.positions[:, 1] > 0.0
+    assert far.tolist() == [k % 2 == 1 for k in range(50)]
+    # every walker starts beyond the two-lane road's kerb, the flows queued as in crowd
+    assert (np.abs(state.positions[:, 1]) > both.zones.road_half_width).all()
+    assert both.initial.flow_depth_spacing == crowd.initial.flow_depth_spacing
+
+
+def test_a_two_lane_crowd_episode_starts_and_steps() -> None:
+    from negotiation.env import SharedSpaceEnv
+    from negotiation.rollout import build_agents
+    from negotiation.seeding import start_episode
+
+    env = SharedSpaceEnv("crowd-two-way")
+    agents = build_agents(env, "rule-based")
+    observations = start_episode(env, agents, 0)
+    for _ in range(5):
+        observations, *_ = env.step(
+            {name: agents[name].act(observations[name]) for name in env.agents})
+    assert env.vehicle_agents == ["vehicle_0", "vehicle_1"] and env.world.step == 5
