@@ -29,7 +29,6 @@ from negotiation.actions import (
     vehicle_names,
 )
 from negotiation.bus import deliver, deliver_each
-from negotiation.dynamics import VehicleState
 from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.metrics import EpisodeMetrics, FleetTracker
 from negotiation.observers import StepObserver, StepRecord, StepRecorder
@@ -448,10 +447,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         vehicles = []
         shields = []
         seen = self._seen
-        for m, (row, signals) in enumerate(zip(world.vehicles.tolist(), sent, strict=True)):
-            vehicle, shield = apply_shield(
-                signals, VehicleState._make(row), seen[m], self.scenario
-            )
+        for m, (state, signals) in enumerate(zip(world.states, sent, strict=True)):
+            vehicle, shield = apply_shield(signals, state, seen[m], self.scenario)
             if shield.reason:  # overridden (NONE is 0)
                 self._tracker.trackers[m].count_shield(
                     REASON_NAMES[shield.reason], shield.emergency

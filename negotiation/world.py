@@ -38,6 +38,9 @@ class WorldState(NamedTuple):
         positions: ``(N, 2)`` pedestrian positions [m] (world frame).
         velocities: ``(N, 2)`` pedestrian velocities [m/s] (world frame).
         zones: ``(N,)`` pedestrian zones (``Zone`` codes) on the zone map.
+        states: the rows of ``vehicles`` as ``VehicleState``s, one per vehicle (the same
+            numbers, kept beside the array so no stage rebuilds them; ``initial_world`` and
+            ``world_step`` build both, ``with_vehicles`` replaces both).
 
     """
 
@@ -47,11 +50,23 @@ class WorldState(NamedTuple):
     positions: NDArray[np.float64]
     velocities: NDArray[np.float64]
     zones: NDArray[np.int64]
+    states: tuple[VehicleState, ...]
 
     @property
     def vehicle(self) -> VehicleState:
         """The single vehicle's state (a ``ValueError`` in a scene with several)."""
+        if len(self.states) == 1:
+            return self.states[0]
         return single_vehicle(self.vehicles)
+
+    def with_vehicles(self, vehicles: NDArray[np.float64]) -> WorldState:
+        """This world with the vehicle rows ``(M, 3)`` replaced (array and states together)."""
+        return self._replace(vehicles=vehicles, states=vehicle_states(vehicles))
+
+
+def vehicle_states(vehicles: NDArray[np.float64]) -> tuple[VehicleState, ...]:
+    """The rows ``(s, speed, acceleration)`` of ``vehicles`` ``(M, 3)`` as ``VehicleState``s."""
+    return tuple([VehicleState._make(row) for row in vehicles.tolist()])
 
 
 class Contact(NamedTuple):
@@ -87,13 +102,15 @@ def _reach(half_length: float, half_width: float, radius: float) -> NDArray[np.f
 
 def initial_world(initial: InitialState, scenario: Scenario) -> WorldState:
     """The world at time 0."""
+    vehicles = initial.vehicles.copy()
     return WorldState(
         step=0,
         time=0.0,
-        vehicles=initial.vehicles.copy(),
+        vehicles=vehicles,
         positions=initial.positions.copy(),
         velocities=initial.velocities.copy(),
         zones=scenario.zones.zones_at(initial.positions),
+        states=vehicle_states(vehicles),
     )
 
 
@@ -116,22 +133,23 @@ def world_step(
     """
     dt = scenario.dt
     params = scenario.vehicle
-    rows = [
-        vehicle_step(VehicleState._make(row), acceleration, emergency, params, dt)
-        for row, acceleration, emergency in zip(
-            world.vehicles.tolist(), accelerations, emergency_brakes, strict=True
+    states = tuple([
+        vehicle_step(state, acceleration, emergency, params, dt)
+        for state, acceleration, emergency in zip(
+            world.states, accelerations, emergency_brakes, strict=True
         )
-    ]
+    ])
     positions, velocities = pedestrian_step(
         world.positions, pedestrian_velocities, scenario.pedestrian, dt
     )
     return WorldState(
         step=world.step + 1,
         time=(world.step + 1) * dt,
-        vehicles=np.array(rows, dtype=np.float64),
+        vehicles=np.array(states, dtype=np.float64),
         positions=positions,
         velocities=velocities,
         zones=scenario.zones.zones_at(positions),
+        states=states,
     )
 
 
@@ -150,10 +168,10 @@ def contacts(world: WorldState, scenario: Scenario) -> tuple[Contact, ...]:
     positions, velocities = world.positions, world.velocities
     of = contact_scalar if positions.shape[0] <= SCALAR_CONTACT_MAX else contact_vectorised
     return tuple([
-        of(VehicleState._make(row), positions, velocities, scenario) if path.is_identity
-        else of(VehicleState._make(row), path.local_coordinates(positions),
+        of(state, positions, velocities, scenario) if path.is_identity
+        else of(state, path.local_coordinates(positions),
                 path.local_velocities(velocities), scenario)
-        for path, row in zip(scenario.paths, world.vehicles.tolist(), strict=True)
+        for path, state in zip(scenario.paths, world.states, strict=True)
     ])
 
 

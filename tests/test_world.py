@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from negotiation.scenarios import get_scenario
-from negotiation.world import WorldState, contact_scalar, contact_vectorised
+from negotiation.world import WorldState, contact_scalar, contact_vectorised, vehicle_states
 from negotiation.zones import Zone
 
 SCENARIO = get_scenario("crossing")
@@ -13,7 +13,8 @@ SCENARIO = get_scenario("crossing")
 def world(vehicle_x: float, speed: float, positions: np.ndarray, velocities: np.ndarray
           ) -> WorldState:
     zones = np.full(len(positions), int(Zone.SAFE), dtype=np.int64)
-    return WorldState(0, 0.0, np.array([[vehicle_x, speed, 0.0]]), positions, velocities, zones)
+    vehicles = np.array([[vehicle_x, speed, 0.0]])
+    return WorldState(0, 0.0, vehicles, positions, velocities, zones, vehicle_states(vehicles))
 
 
 def assert_same_contact(state: WorldState) -> None:
