@@ -44,7 +44,7 @@ from negotiation.rewards import (
 from negotiation.scenarios import Scenario, get_scenario
 from negotiation.scenarios.base import InitialState
 from negotiation.seeding import episode_generator
-from negotiation.shield import REASON_NAMES, ShieldVerdict, apply_shield
+from negotiation.shield import REASON_NAMES, ShieldVerdict, apply_shield, geometry
 from negotiation.spaces import (
     pedestrian_action_space,
     pedestrian_observation_space,
@@ -179,6 +179,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 if isinstance(value, np.ndarray):
                     _frozen(value)
         self._max_steps = scenario.max_steps  # a property that divides: read once, not per step
+        self._shield_constants = geometry(scenario, scenario.shield)  # derived once, not per step
         self._rng = episode_generator(None)
         # per vehicle, (N, 4) the pedestrians' (s, d, v_s, v_d) in its path frame as it last
         # observed them: the shield acts on what the vehicle's sensors see, noise included
@@ -289,7 +290,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         )
         per_vehicle = contacts(world, self.scenario)
         touch = combined(per_vehicle)
-        self._tracker.update(world.time, world.vehicles[:, 2].tolist(), per_vehicle)
+        self._tracker.update(
+            world.time, [state.acceleration for state in world.states], per_vehicle
+        )
         self._world = world
         terminated = touch.collided or self._tracker.all_passed
         truncated = not terminated and world.step >= self._max_steps
@@ -447,8 +450,9 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         vehicles = []
         shields = []
         seen = self._seen
+        constants = self._shield_constants
         for m, (state, signals) in enumerate(zip(world.states, sent, strict=True)):
-            vehicle, shield = apply_shield(signals, state, seen[m], self.scenario)
+            vehicle, shield = apply_shield(signals, state, seen[m], self.scenario, constants)
             if shield.reason:  # overridden (NONE is 0)
                 self._tracker.trackers[m].count_shield(
                     REASON_NAMES[shield.reason], shield.emergency

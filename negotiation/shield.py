@@ -210,6 +210,7 @@ def shield_command(
     pedestrians: NDArray[np.float64] | Sequence[Sequence[float]],
     scenario: Scenario,
     params: ShieldParams,
+    constants: ShieldGeometry | None = None,
 ) -> ShieldVerdict:
     """The command to execute instead of ``planned`` [m/s^2] (see the module docstring).
 
@@ -222,8 +223,10 @@ def shield_command(
             (an array or plain rows).
         scenario: geometry and limits.
         params: margins and predictions.
+        constants: ``geometry(scenario, params)`` when the caller derived it once (a step
+            loop); ``None`` derives it here.
     """
-    g = geometry(scenario, params)
+    g = geometry(scenario, params) if constants is None else constants
     rear = x - g.half_length
     dt = g.dt
     _, unclipped = double_integrator(x, speed, planned, dt)
@@ -259,21 +262,24 @@ def apply_shield(
     vehicle: VehicleState,
     seen: NDArray[np.float64],
     scenario: Scenario,
+    constants: ShieldGeometry | None = None,
 ) -> tuple[VehicleSignals, ShieldVerdict]:
     """The env's shield stage for one vehicle: its signals with the shielded command.
 
     ``vehicle`` is its state before this step (along its path); ``seen`` the ``(N, 4)``
     pedestrian states ``(s, d, v_s, v_d)`` in its path frame as it observed them (sensor
     noise included). On an override the tactical plan becomes the braking plan, so what the
-    pedestrians receive matches what the vehicle does. Returns the signals and the verdict.
+    pedestrians receive matches what the vehicle does. ``constants``: the shield's
+    ``geometry`` of the scenario, when the caller derived it once. Returns the signals and
+    the verdict.
     """
     params = scenario.shield
     if not params.enabled:
         return signals, PASS
     x, speed = vehicle.x, vehicle.speed
-    rows = [tuple(row) for row in seen.tolist()]
     verdict = shield_command(
-        x, speed, signals.acceleration, signals.emergency_brake, rows, scenario, params
+        x, speed, signals.acceleration, signals.emergency_brake, seen, scenario, params,
+        constants,
     )
     if not verdict.overridden:
         return signals, verdict
