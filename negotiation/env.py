@@ -317,7 +317,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 observer.on_step(record)
 
         agents = self.agents
-        plans = tuple(vehicle.plan for vehicle in vehicles)
+        plans = tuple([vehicle.plan for vehicle in vehicles])
         for plan in plans:
             plan.flags.writeable = False
         observations = self._views.observe(

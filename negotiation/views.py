@@ -51,6 +51,8 @@ class Views:
         self.added_to_vehicle = tuple(added_to_vehicle)
         self.added_to_pedestrians = tuple(added_to_pedestrians)
         self.adds = bool(self.added_to_vehicle or self.added_to_pedestrians)  # a table adds rows
+        # per vehicle, its path and whether its frame is the world's (read once, not per step)
+        self.frames = tuple((path, path.is_identity) for path in scenario.paths)
         self.silent_plan = np.zeros((scenario.plan_horizon, 2))
         self.silent_plan.flags.writeable = False
         # (6,) per pedestrian: what it knows of itself (``negotiation.spaces.Persona``)
@@ -99,12 +101,13 @@ class Views:
         poses = vehicle_poses(world.vehicles, self.scenario.paths) if several else None
         if poses is not None:
             poses.flags.writeable = False
-        for m, name in enumerate(self.vehicle_agents):
+        for m, (name, (path, identity)) in enumerate(
+            zip(self.vehicle_agents, self.frames, strict=True)
+        ):
             if name not in live:
                 continue
-            path = self.scenario.paths[m]
             delivery = deliveries[m]
-            if path.is_identity:
+            if identity:
                 seen[m] = sense(states)
             else:
                 local = path.local_states(states)
@@ -118,8 +121,7 @@ class Views:
                 "channel_open": delivery.channel_open,
                 "intention": delivery.intention,
                 "decision": delivery.pedestrian_decision,
-                "plan": (delivery.pedestrian_plan if path.is_identity
-                         else local_plans(path, delivery)),
+                "plan": delivery.pedestrian_plan if identity else local_plans(path, delivery),
                 "plan_length": delivery.pedestrian_plan_length,
             }
             if poses is not None:

@@ -8,7 +8,6 @@ paths are lanes of that road; the zones do not depend on them.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -42,6 +41,8 @@ class ZoneGeometry:
     road_width: float = 3.0  # [m] Varga's public crossing simulator
     near_zone_depth: float = 2.0  # [m] a pedestrian at the paper's 3.5 m starts at its edge
     centreline: StraightPath = field(default_factory=StraightPath)
+    # derived once in __post_init__ (read-only): every env step looks the zones up
+    _edges: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.road_width) and self.road_width > 0.0):
@@ -55,6 +56,7 @@ class ZoneGeometry:
             raise ValueError(
                 f"ZoneGeometry.centreline must be a StraightPath, got {self.centreline!r}"
             )
+        object.__setattr__(self, "_edges", _bounds(self.road_width, self.near_zone_depth))
 
     @property
     def road_half_width(self) -> float:
@@ -102,15 +104,12 @@ class ZoneGeometry:
         """
         # searchsorted puts a value equal to a bound into the inner zone; the method of an
         # array skips np.searchsorted's conversion of a tuple (half the cost on small input)
-        zones: NDArray[np.int64] = _bounds(self.road_width, self.near_zone_depth).searchsorted(
-            np.abs(y)
-        )
+        zones: NDArray[np.int64] = self._edges.searchsorted(np.abs(y))
         return zones
 
 
-@functools.lru_cache(maxsize=16)
 def _bounds(road_width: float, near_zone_depth: float) -> NDArray[np.float64]:
-    """The outer edges of the road and of the near zone [m], built once per geometry."""
+    """The outer edges of the road and of the near zone [m] (read-only)."""
     edges = np.array((0.5 * road_width, 0.5 * road_width + near_zone_depth))
     edges.flags.writeable = False
     return edges
