@@ -129,9 +129,9 @@ def deliver_each(
     Delivery ``m`` holds the channels between vehicle ``m`` and each pedestrian: what
     reached vehicle ``m`` and what each pedestrian received from it (see ``deliver``).
     """
-    return tuple(
+    return tuple([
         deliver(gating_table, zones, vehicle, pedestrians, added) for vehicle in vehicles
-    )
+    ])
 
 
 def _gated(

@@ -10,6 +10,7 @@ from negotiation.shield import (
     ShieldParams,
     ShieldReason,
     ShieldVerdict,
+    geometry,
     shield_command,
     stopping_distance,
 )
@@ -133,3 +134,15 @@ def test_the_env_shield_acts_on_what_the_vehicle_saw() -> None:
     walk = {"velocity": np.zeros(2), "intention": np.array([0.5])}
     observations, *_ = env.step({"vehicle": action, "pedestrian_0": walk})
     assert observations["pedestrian_0"]["emergency_brake"] == 1
+
+
+def test_constants_derived_once_give_the_verdict_of_the_cached_ones(scenario: Scenario) -> None:
+    params = scenario.shield
+    constants = geometry(scenario, params)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        pedestrians = rng.uniform((-6.0, -4.0, -1.5, -1.5), (8.0, 4.0, 1.5, 1.5), (3, 4))
+        x, speed, planned = rng.uniform(-8.0, 0.0), rng.uniform(0.0, 8.0), rng.uniform(-3, 2)
+        assert shield_command(x, speed, planned, False, pedestrians, scenario, params,
+                              constants) == shield_command(x, speed, planned, False,
+                                                           pedestrians, scenario, params)

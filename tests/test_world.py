@@ -3,8 +3,16 @@
 import numpy as np
 import pytest
 
+from negotiation.dynamics import VehicleState
 from negotiation.scenarios import get_scenario
-from negotiation.world import WorldState, contact_scalar, contact_vectorised, vehicle_states
+from negotiation.world import (
+    WorldState,
+    contact_scalar,
+    contact_vectorised,
+    initial_world,
+    vehicle_states,
+    world_step,
+)
 from negotiation.zones import Zone
 
 SCENARIO = get_scenario("crossing")
@@ -55,3 +63,22 @@ def test_scalar_contact_equals_the_vectorised_one_on_edge_cases() -> None:
         for k in range(len(positions)):
             assert_same_contact(world(0.0, speed, positions[k:k + 1], velocities[k:k + 1]))
         assert_same_contact(world(0.0, speed, positions, velocities))
+
+
+def test_the_world_keeps_each_vehicle_row_as_its_vehicle_state() -> None:
+    two_way = get_scenario("two-way")
+    state = initial_world(two_way.sample(np.random.default_rng(3)), two_way)
+    for _ in range(5):
+        assert len(state.states) == state.vehicles.shape[0] == two_way.n_vehicles
+        assert all(isinstance(row, VehicleState) for row in state.states)
+        assert [list(row) for row in state.states] == state.vehicles.tolist()
+        m = two_way.n_vehicles
+        state = world_step(state, [1.0] * m, [False] * m, np.zeros_like(state.positions), two_way)
+
+
+def test_with_vehicles_replaces_the_array_and_the_states_together() -> None:
+    state = world(0.0, 1.0, np.zeros((1, 2)), np.zeros((1, 2)))
+    moved = state.with_vehicles(np.array([[2.5, 3.0, -1.0]]))
+    assert moved.states == (VehicleState(2.5, 3.0, -1.0),)
+    assert moved.vehicle == VehicleState(2.5, 3.0, -1.0)
+    assert moved.positions is state.positions

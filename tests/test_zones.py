@@ -1,4 +1,6 @@
+import dataclasses
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -56,3 +58,13 @@ def test_zones_at_on_todays_centreline_equal_zones_of_y() -> None:
 def test_the_centreline_must_be_a_path() -> None:
     with pytest.raises(ValueError, match="ZoneGeometry.centreline must be a StraightPath, got 0"):
         ZoneGeometry(centreline=0)  # type: ignore[arg-type]
+
+
+def test_the_zone_edges_follow_a_replaced_or_unpickled_map() -> None:
+    base = ZoneGeometry()
+    wider = dataclasses.replace(base, road_width=5.0)
+    y = np.array([1.4, 1.6, 2.6, 4.4, 4.6])
+    assert base.zones_of(y).tolist() == [Zone.ROAD, Zone.NEAR, Zone.NEAR, Zone.SAFE, Zone.SAFE]
+    assert wider.zones_of(y).tolist() == [Zone.ROAD, Zone.ROAD, Zone.NEAR, Zone.NEAR, Zone.SAFE]
+    assert pickle.loads(pickle.dumps(wider)).zones_of(y).tolist() == wider.zones_of(y).tolist()
+    assert wider == dataclasses.replace(base, road_width=5.0) and hash(wider) != hash(base)
