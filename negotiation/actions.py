@@ -225,7 +225,7 @@ class ActionCheck:
 
     __slots__ = ("acceleration", "horizon", "intention", "n_ehmi", "n_emergency_brake",
                  "n_pedestrian_decisions", "n_pedestrians", "n_vehicle_decisions",
-                 "pedestrian_added", "pedestrian_fields", "speed_limit", "vehicle_added",
+                 "pedestrian_added", "pedestrian_fields", "seats", "speed_limit", "vehicle_added",
                  "vehicle_fields", "vehicles")
 
     def __init__(self, scenario: Scenario, signals: SignalTable = SIGNALS) -> None:
@@ -252,6 +252,7 @@ class ActionCheck:
         rows = {(row.sender, row.name): row.space_of(scenario) for row in signals.rows}
         self.n_pedestrians = scenario.n_pedestrians
         self.vehicles = vehicle_names(scenario.n_vehicles)
+        self.seats = _seat_names(self.n_pedestrians, self.vehicles)  # vehicles, then pedestrians
         self.horizon = scenario.plan_horizon
         self.vehicle_fields = signals.fields(Role.VEHICLE)
         self.pedestrian_fields = signals.fields(Role.PEDESTRIAN)
@@ -293,7 +294,7 @@ class ActionCheck:
         v_max = self.speed_limit
         low, high = self.intention
         n_decisions = self.n_pedestrian_decisions
-        names = _seat_names(self.n_pedestrians, vehicles)
+        names = self.seats
         given = [actions[name] for name in names]
         motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
         decisions = []
