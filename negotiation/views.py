@@ -98,6 +98,11 @@ class Views:
         observations: dict[str, Observation] = {}
         live = set(agents)
         several = len(deliveries) > 1
+        # each vehicle's (s, v, a) as a view of the clock; one vehicle: the rest of it
+        rows = (
+            tuple([clock[1 + 3 * m : 4 + 3 * m] for m in range(len(deliveries))]) if several
+            else (clock[1:],)
+        )
         poses = vehicle_poses(world.vehicles, self.scenario.paths) if several else None
         if poses is not None:
             poses.flags.writeable = False
@@ -108,15 +113,16 @@ class Views:
                 continue
             delivery = deliveries[m]
             if identity:
-                seen[m] = sense(states)
+                sensed = sense(states)
             else:
                 local = path.local_states(states)
                 local.flags.writeable = False
-                seen[m] = sense(local)
+                sensed = sense(local)
+            seen[m] = sensed
             observation = {
                 "time": time,
-                "vehicle": clock[1 + 3 * m : 4 + 3 * m],
-                "pedestrians": seen[m],
+                "vehicle": rows[m],
+                "pedestrians": sensed,
                 "zones": zones,
                 "channel_open": delivery.channel_open,
                 "intention": delivery.intention,
@@ -137,7 +143,7 @@ class Views:
                 self._observe_added(observations, deliveries)
             return observations
         delivery = deliveries[0]
-        vehicle_state = clock[1:]
+        vehicle_state = rows[0]
         vehicle_plan = vehicle_plans[0]
         channel_open = delivery.channel_open
         emergency = int(emergency_brakes[0])
