@@ -290,7 +290,7 @@ class ActionCheck:
         horizon = self.horizon
         vehicles = self.vehicles
         m = len(vehicles)
-        scalars = [self._vehicle_scalars(name, actions[name]) for name in vehicles]
+        scalars = list(map(self._vehicle_scalars, vehicles, map(actions.__getitem__, vehicles)))
         v_max = self.speed_limit
         low, high = self.intention
         n_decisions = self.n_pedestrian_decisions

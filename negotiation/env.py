@@ -12,6 +12,7 @@ today's crossing drives on any path. The signals are the rows of a signal table
 from __future__ import annotations
 
 import dataclasses
+import operator
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -23,12 +24,13 @@ from pettingzoo import ParallelEnv
 from negotiation.actions import (
     BUILT_IN,
     ActionCheck,
+    PedestrianSignals,
     VehicleSignals,
     pedestrian_name,
     silent_signals,
     vehicle_names,
 )
-from negotiation.bus import deliver, deliver_each
+from negotiation.bus import Delivery, deliver
 from negotiation.levels.table import SIGNALS, Role, SignalTable
 from negotiation.metrics import EpisodeMetrics, FleetTracker
 from negotiation.observers import StepObserver, StepRecord, StepRecorder
@@ -57,6 +59,10 @@ from negotiation.views import Observation, Views
 from negotiation.world import Contact, WorldState, combined, contacts, initial_world, world_step
 
 RENDER_MODES = ["human", "rgb_array"]
+# readers of one field of each vehicle's signals or state, for map (no comprehension frame)
+_ACCELERATION = operator.attrgetter("acceleration")
+_EMERGENCY_BRAKE = operator.attrgetter("emergency_brake")
+_PLAN = operator.attrgetter("plan")
 
 __all__ = ["RENDER_MODES", "Observation", "SharedSpaceEnv", "StepRecord"]
 
@@ -274,25 +280,21 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             )
         sent, pedestrians = self._check.every_vehicle(actions)
         # the shield, for every controller, on what its vehicle saw
-        vehicles, shields = self._shield(world, sent)
-        deliveries = deliver_each(
-            self._gating_table, world.zones, vehicles, pedestrians, self._added
-        )
+        # and each vehicle's signals through the bus (one walk over the vehicles)
+        vehicles, shields, deliveries = self._shield_and_deliver(world, sent, pedestrians)
         sent_world = world
         sent_zones = world.zones
-        emergencies = tuple([vehicle.emergency_brake for vehicle in vehicles])
+        emergencies = tuple(map(_EMERGENCY_BRAKE, vehicles))
         world = world_step(
             world,
-            [vehicle.acceleration for vehicle in vehicles],
+            tuple(map(_ACCELERATION, vehicles)),
             emergencies,
             pedestrians.velocity,
             self.scenario,
         )
         per_vehicle = contacts(world, self.scenario)
         touch = combined(per_vehicle)
-        self._tracker.update(
-            world.time, [state.acceleration for state in world.states], per_vehicle
-        )
+        self._tracker.update(world.time, tuple(map(_ACCELERATION, world.states)), per_vehicle)
         self._world = world
         terminated = touch.collided or self._tracker.all_passed
         truncated = not terminated and world.step >= self._max_steps
@@ -317,7 +319,7 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 observer.on_step(record)
 
         agents = self.agents
-        plans = tuple([vehicle.plan for vehicle in vehicles])
+        plans = tuple(map(_PLAN, vehicles))
         for plan in plans:
             plan.flags.writeable = False
         observations = self._views.observe(
@@ -443,14 +445,20 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
             self._renderer = SceneRenderer(self.scenario, self.render_params)
         return self._renderer.draw(self.world, self._shown_plans, self._shown_emergencies)
 
-    def _shield(
-        self, world: WorldState, sent: tuple[VehicleSignals, ...]
-    ) -> tuple[tuple[VehicleSignals, ...], tuple[ShieldVerdict, ...]]:
-        """Every vehicle's signals through the shield, on what it saw; overrides counted."""
+    def _shield_and_deliver(
+        self, world: WorldState, sent: tuple[VehicleSignals, ...], pedestrians: PedestrianSignals
+    ) -> tuple[tuple[VehicleSignals, ...], tuple[ShieldVerdict, ...], tuple[Delivery, ...]]:
+        """Every vehicle's signals through the shield and then the bus, one vehicle at a time.
+
+        The shield acts on what the vehicle saw (overrides counted); the bus delivers its
+        shielded signals and the pedestrians' as ``deliver_each`` does.
+        """
         vehicles = []
         shields = []
+        deliveries = []
         seen = self._seen
         constants = self._shield_constants
+        gating_table, zones, added = self._gating_table, world.zones, self._added
         for m, (state, signals) in enumerate(zip(world.states, sent, strict=True)):
             vehicle, shield = apply_shield(signals, state, seen[m], self.scenario, constants)
             if shield.reason:  # overridden (NONE is 0)
@@ -459,7 +467,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
                 )
             vehicles.append(vehicle)
             shields.append(shield)
-        return tuple(vehicles), tuple(shields)
+            deliveries.append(deliver(gating_table, zones, vehicle, pedestrians, added))
+        return tuple(vehicles), tuple(shields), tuple(deliveries)
 
     def _dense_rewards(
         self, before: WorldState, after: WorldState, touch: Contact,

@@ -133,12 +133,12 @@ def world_step(
     """
     dt = scenario.dt
     params = scenario.vehicle
-    states = tuple([
-        vehicle_step(state, acceleration, emergency, params, dt)
-        for state, acceleration, emergency in zip(
-            world.states, accelerations, emergency_brakes, strict=True
-        )
-    ])
+    moved = []  # a loop, not a comprehension: no frame of its own per step
+    for state, acceleration, emergency in zip(
+        world.states, accelerations, emergency_brakes, strict=True
+    ):
+        moved.append(vehicle_step(state, acceleration, emergency, params, dt))
+    states = tuple(moved)
     positions, velocities = pedestrian_step(
         world.positions, pedestrian_velocities, scenario.pedestrian, dt
     )
@@ -167,12 +167,14 @@ def contacts(world: WorldState, scenario: Scenario) -> tuple[Contact, ...]:
     """Each vehicle's contact with the pedestrians, in its own path frame (one per vehicle)."""
     positions, velocities = world.positions, world.velocities
     of = contact_scalar if positions.shape[0] <= SCALAR_CONTACT_MAX else contact_vectorised
-    return tuple([
-        of(state, positions, velocities, scenario) if path.is_identity
-        else of(state, path.local_coordinates(positions),
-                path.local_velocities(velocities), scenario)
-        for path, state in zip(scenario.paths, world.states, strict=True)
-    ])
+    each = []  # a loop, not a comprehension: no frame of its own per step
+    for path, state in zip(scenario.paths, world.states, strict=True):
+        each.append(
+            of(state, positions, velocities, scenario) if path.is_identity
+            else of(state, path.local_coordinates(positions),
+                    path.local_velocities(velocities), scenario)
+        )
+    return tuple(each)
 
 
 def combined(per_vehicle: Sequence[Contact]) -> Contact:
