@@ -295,7 +295,7 @@ class ActionCheck:
         low, high = self.intention
         n_decisions = self.n_pedestrian_decisions
         names = self.seats
-        given = [actions[name] for name in names]
+        given = list(map(actions.__getitem__, names))
         motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
         decisions = []
         for name, action in zip(names[m:], given[m:], strict=True):
@@ -311,18 +311,17 @@ class ActionCheck:
         )
         pedestrian_added = (self._pedestrian_added(names[m:], given[m:])
                             if self.pedestrian_added else NO_SIGNALS)
-        lengths = [
-            _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
-            for name, action in zip(names, given, strict=True)
-        ]
+        lengths = []  # plain loops here, not comprehensions: no frame of their own per step
+        for name, action in zip(names, given, strict=True):
+            lengths.append(_choice(name, "plan_length", action.get("plan_length", 0), horizon + 1))
         plans = _plans(names, given, horizon, lengths)
         motion = np.array(motions)
         codes = np.array((decisions, lengths[m:]), dtype=np.int64)
+        checked = []
+        for i in range(m):
+            checked.append(VehicleSignals(*scalars[i], plans[i], lengths[i], vehicle_added[i]))
         return (
-            tuple([
-                VehicleSignals(*scalars[i], plans[i], lengths[i], vehicle_added[i])
-                for i in range(m)
-            ]),
+            tuple(checked),
             PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[m:], codes[1],
                               pedestrian_added),
         )

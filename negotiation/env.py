@@ -269,8 +269,8 @@ class SharedSpaceEnv(ParallelEnv[str, Observation, Mapping[str, Any]]):
         if self._world is None or not self.agents:
             raise RuntimeError("step() needs a running episode: call reset() first")
         world = self._world
-        missing = [agent for agent in self.agents if agent not in actions]
-        if missing:
+        if not actions.keys() >= set(self.agents):  # a set test, not a comprehension per step
+            missing = [agent for agent in self.agents if agent not in actions]
             raise ValueError(f"actions lack the live agents {missing}")
         if len(actions) > len(self.agents):
             live = set(self.agents)
