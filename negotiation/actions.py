@@ -225,7 +225,7 @@ class ActionCheck:
 
     __slots__ = ("acceleration", "horizon", "intention", "n_ehmi", "n_emergency_brake",
                  "n_pedestrian_decisions", "n_pedestrians", "n_vehicle_decisions",
-                 "pedestrian_added", "pedestrian_fields", "speed_limit", "vehicle_added",
+                 "pedestrian_added", "pedestrian_fields", "seats", "speed_limit", "vehicle_added",
                  "vehicle_fields", "vehicles")
 
     def __init__(self, scenario: Scenario, signals: SignalTable = SIGNALS) -> None:
@@ -252,6 +252,7 @@ class ActionCheck:
         rows = {(row.sender, row.name): row.space_of(scenario) for row in signals.rows}
         self.n_pedestrians = scenario.n_pedestrians
         self.vehicles = vehicle_names(scenario.n_vehicles)
+        self.seats = _seat_names(self.n_pedestrians, self.vehicles)  # vehicles, then pedestrians
         self.horizon = scenario.plan_horizon
         self.vehicle_fields = signals.fields(Role.VEHICLE)
         self.pedestrian_fields = signals.fields(Role.PEDESTRIAN)
@@ -289,12 +290,12 @@ class ActionCheck:
         horizon = self.horizon
         vehicles = self.vehicles
         m = len(vehicles)
-        scalars = [self._vehicle_scalars(name, actions[name]) for name in vehicles]
+        scalars = list(map(self._vehicle_scalars, vehicles, map(actions.__getitem__, vehicles)))
         v_max = self.speed_limit
         low, high = self.intention
         n_decisions = self.n_pedestrian_decisions
-        names = _seat_names(self.n_pedestrians, vehicles)
-        given = [actions[name] for name in names]
+        names = self.seats
+        given = list(map(actions.__getitem__, names))
         motions = []  # (vx, vy, intention) of each pedestrian: one array for all three
         decisions = []
         for name, action in zip(names[m:], given[m:], strict=True):
@@ -310,18 +311,17 @@ class ActionCheck:
         )
         pedestrian_added = (self._pedestrian_added(names[m:], given[m:])
                             if self.pedestrian_added else NO_SIGNALS)
-        lengths = [
-            _choice(name, "plan_length", action.get("plan_length", 0), horizon + 1)
-            for name, action in zip(names, given, strict=True)
-        ]
+        lengths = []  # plain loops here, not comprehensions: no frame of their own per step
+        for name, action in zip(names, given, strict=True):
+            lengths.append(_choice(name, "plan_length", action.get("plan_length", 0), horizon + 1))
         plans = _plans(names, given, horizon, lengths)
         motion = np.array(motions)
         codes = np.array((decisions, lengths[m:]), dtype=np.int64)
+        checked = []
+        for i in range(m):
+            checked.append(VehicleSignals(*scalars[i], plans[i], lengths[i], vehicle_added[i]))
         return (
-            tuple([
-                VehicleSignals(*scalars[i], plans[i], lengths[i], vehicle_added[i])
-                for i in range(m)
-            ]),
+            tuple(checked),
             PedestrianSignals(motion[:, :2], motion[:, 2], codes[0], plans[m:], codes[1],
                               pedestrian_added),
         )

@@ -51,6 +51,8 @@ class Views:
         self.added_to_vehicle = tuple(added_to_vehicle)
         self.added_to_pedestrians = tuple(added_to_pedestrians)
         self.adds = bool(self.added_to_vehicle or self.added_to_pedestrians)  # a table adds rows
+        # per vehicle, its path and whether its frame is the world's (read once, not per step)
+        self.frames = tuple((path, path.is_identity) for path in scenario.paths)
         self.silent_plan = np.zeros((scenario.plan_horizon, 2))
         self.silent_plan.flags.writeable = False
         # (6,) per pedestrian: what it knows of itself (``negotiation.spaces.Persona``)
@@ -96,30 +98,36 @@ class Views:
         observations: dict[str, Observation] = {}
         live = set(agents)
         several = len(deliveries) > 1
+        # each vehicle's (s, v, a) as a view of the clock; one vehicle: the rest of it
+        rows = (
+            tuple([clock[1 + 3 * m : 4 + 3 * m] for m in range(len(deliveries))]) if several
+            else (clock[1:],)
+        )
         poses = vehicle_poses(world.vehicles, self.scenario.paths) if several else None
         if poses is not None:
             poses.flags.writeable = False
-        for m, name in enumerate(self.vehicle_agents):
+        for m, (name, (path, identity)) in enumerate(
+            zip(self.vehicle_agents, self.frames, strict=True)
+        ):
             if name not in live:
                 continue
-            path = self.scenario.paths[m]
             delivery = deliveries[m]
-            if path.is_identity:
-                seen[m] = sense(states)
+            if identity:
+                sensed = sense(states)
             else:
                 local = path.local_states(states)
                 local.flags.writeable = False
-                seen[m] = sense(local)
+                sensed = sense(local)
+            seen[m] = sensed
             observation = {
                 "time": time,
-                "vehicle": clock[1 + 3 * m : 4 + 3 * m],
-                "pedestrians": seen[m],
+                "vehicle": rows[m],
+                "pedestrians": sensed,
                 "zones": zones,
                 "channel_open": delivery.channel_open,
                 "intention": delivery.intention,
                 "decision": delivery.pedestrian_decision,
-                "plan": (delivery.pedestrian_plan if path.is_identity
-                         else local_plans(path, delivery)),
+                "plan": delivery.pedestrian_plan if identity else local_plans(path, delivery),
                 "plan_length": delivery.pedestrian_plan_length,
             }
             if poses is not None:
@@ -135,7 +143,7 @@ class Views:
                 self._observe_added(observations, deliveries)
             return observations
         delivery = deliveries[0]
-        vehicle_state = clock[1:]
+        vehicle_state = rows[0]
         vehicle_plan = vehicle_plans[0]
         channel_open = delivery.channel_open
         emergency = int(emergency_brakes[0])
