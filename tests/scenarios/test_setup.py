@@ -40,7 +40,8 @@ OLD_OVERRIDES = {
 }
 OLD_PEDESTRIANS = {"paper-sfm": "social-force", "paper-mixed": "mixed", "crowd": "social-force",
                    "paper-sfm-noisy": "social-force", "paper-mixed-noisy": "mixed",
-                   "two-way": "social-force"}  # two-way: new with the set-ups
+                   "two-way": "social-force",  # two-way: new with the set-ups
+                   "crowd-two-way": "social-force"}  # new with the two-vehicle crowd
 
 
 def test_every_scenario_name_resolves_to_a_setup_of_that_scenario() -> None:
