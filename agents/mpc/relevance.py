@@ -192,16 +192,6 @@ def lowest_reach(
     return np.asarray(lowest.min(axis=1), dtype=np.float64)
 
 
-def crossing_heading(pedestrians: FloatArray) -> FloatArray:
-    """Per pedestrian +1 if it crosses towards +y, -1 towards -y, from ``(x, y, vx, vy)`` rows.
-
-    A pedestrian on the far side (``y > 0``) walking towards the road (``vy < 0``) crosses
-    towards -y; every other one towards +y (the paper's pedestrians start at ``y < 0``).
-    """
-    towards_minus = (pedestrians[:, 1] > 0.0) & (pedestrians[:, 3] < 0.0)
-    return np.where(towards_minus, -1.0, 1.0)
-
-
 class Relevance:
     """Picks each step's pedestrians and the problem (block count) that holds them."""
 
