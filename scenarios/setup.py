@@ -259,8 +259,7 @@ def get_setup(name: str) -> Setup:
         ValueError: ``name`` is not a registered scenario (the message lists them).
 
     """
-    scenario = get_scenario(name)
-    return SETUPS[name]() if name in SETUPS else Setup(scenario)
+    return setup_for(get_scenario(name))
 
 
 def setup_for(scenario: Scenario) -> Setup:
