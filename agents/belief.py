@@ -30,9 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from negotiation.levels.table import BELIEF_HYPOTHESES
 from negotiation.validation import require_in_range, require_positive
 
-HYPOTHESES: tuple[str, ...] = ("interactive", "non-reactive", "waiting")
+HYPOTHESES: tuple[str, ...] = BELIEF_HYPOTHESES  # the column order the vehicle sends
 INTERACTIVE, NON_REACTIVE, WAITING = range(3)
 _H = len(HYPOTHESES)
 _DECISION_CROSS, _DECISION_WAIT = 1, 2  # PedestrianDecision.CROSS / WAIT

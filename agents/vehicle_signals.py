@@ -36,6 +36,7 @@ def signalled_action(
     engaged: bool,
     scenario: Scenario,
     emergency_brake: bool = False,
+    belief: NDArray[np.float64] | None = None,
 ) -> Action:
     """The vehicle's action on all four levels.
 
@@ -46,8 +47,11 @@ def signalled_action(
         engaged: a pedestrian is within interaction range: the eHMI shows READY.
         scenario: the running scenario.
         emergency_brake: operational emergency flag.
+        belief: cooperation level: ``(N, 3)`` probabilities of each pedestrian's behaviour
+            (``BELIEF_HYPOTHESES``), row ``k`` to pedestrian ``k``; ``None``: not sent
+            (a controller that holds no belief).
     """
-    return vehicle_action(
+    action = vehicle_action(
         acceleration,
         emergency_brake=emergency_brake,
         ehmi=Ehmi.READY if engaged else Ehmi.OFF,
@@ -55,3 +59,6 @@ def signalled_action(
         plan=plan,
         horizon=scenario.plan_horizon,
     )
+    if belief is not None:
+        action["belief"] = belief
+    return action

@@ -14,7 +14,11 @@ the play HUD are derived from the table; a new signal is a new row::
 
 A receiver observes every signal of the other role except the operational command
 (which it sees as motion in the states), under the signal's name: a vehicle's signal as
-the row's space, the pedestrians' signals stacked over the pedestrians.
+the row's space, the pedestrians' signals stacked over the pedestrians. A vehicle row
+marked ``per_pedestrian`` says something different to each pedestrian: its value holds
+one entry per pedestrian along the first axis, the channel to pedestrian ``k`` carries
+entry ``k``, and a pedestrian observes one entry (``Signal.received_space_of``). The
+built-in ``belief`` is one: the vehicle's belief about each pedestrian's behaviour.
 """
 
 from __future__ import annotations
@@ -65,6 +69,9 @@ class Signal:
             signal has no text of its own (a plan's rows: its length tells).
         command: the sender's operational command: it may not be left out of an action
             and is observed as motion, not as a signal.
+        per_pedestrian: a vehicle's row whose value holds one entry per pedestrian along
+            the first axis of its ``Box``; the channel to pedestrian ``k`` carries entry
+            ``k`` (``False``: every pedestrian receives the whole value).
     """
 
     name: str
@@ -74,6 +81,7 @@ class Signal:
     silent: float = 0.0
     reads: ReadsAs | None = None
     command: bool = False
+    per_pedestrian: bool = False
 
     def __post_init__(self) -> None:
         if not (isinstance(self.name, str) and self.name.isidentifier()):
@@ -89,15 +97,40 @@ class Signal:
             )
         if not np.isfinite(self.silent):
             raise ValueError(f"Signal.silent of {self.name} must be finite, got {self.silent!r}")
+        if self.per_pedestrian and (self.sender is not Role.VEHICLE or self.command):
+            raise ValueError(
+                f"Signal {self.name} is per_pedestrian: only a vehicle's signal that is not "
+                "its command can say something different to each pedestrian"
+            )
 
     def space_of(self, scenario: Scenario) -> spaces.Box | spaces.Discrete:
-        """The signal's space in ``scenario`` (``ValueError`` for another kind of space)."""
+        """The signal's space in ``scenario`` (``ValueError`` for another kind of space).
+
+        A ``per_pedestrian`` row's space must be a ``Box`` of ``N`` entries along its first
+        axis, ``N`` the scenario's pedestrians.
+        """
         space = self.space(scenario)
         if not isinstance(space, (spaces.Box, spaces.Discrete)):
             raise ValueError(
                 f"the space of signal {self.name} must be a Box or a Discrete, got {space!r}"
             )
+        n = scenario.n_pedestrians
+        if self.per_pedestrian and not (
+            isinstance(space, spaces.Box) and len(space.shape) >= 2 and space.shape[0] == n
+        ):
+            raise ValueError(
+                f"the space of per_pedestrian signal {self.name} must be a Box of shape "
+                f"({n}, ...): one entry per pedestrian, got {space!r}"
+            )
         return space
+
+    def received_space_of(self, scenario: Scenario) -> spaces.Box | spaces.Discrete:
+        """What one receiver observes of the signal: one entry of a ``per_pedestrian`` row."""
+        space = self.space_of(scenario)
+        if not self.per_pedestrian:
+            return space
+        assert isinstance(space, spaces.Box)  # space_of holds it
+        return spaces.Box(low=space.low[0], high=space.high[0], dtype=space.dtype)
 
     def silent_value(self, scenario: Scenario) -> Any:
         """The silent value in the space's form: an ``int`` or an array of the Box's shape."""
@@ -269,6 +302,31 @@ def _path(length: Any, scenario: Scenario) -> str:
     return f"path, {points} points ({points * scenario.dt:.1f} s)" if points else "no path"
 
 
+BELIEF_HYPOTHESES = ("interactive", "non-reactive", "waiting")
+"""The hypotheses of the vehicle's belief about a pedestrian's behaviour, in column order:
+it reacts to the vehicle, it keeps its velocity whatever the vehicle does, it waits at
+the kerb (``negotiation.agents.belief``)."""
+
+
+def _belief_space(scenario: Scenario) -> spaces.Box:
+    # [-] per pedestrian, the probability of each hypothesis
+    shape = (scenario.n_pedestrians, len(BELIEF_HYPOTHESES))
+    return spaces.Box(low=0.0, high=1.0, shape=shape, dtype=np.float64)
+
+
+def _belief(value: Any, scenario: Scenario) -> str:
+    """``belief pedestrian_0: interactive 0.7 / non-reactive 0.2 / waiting 0.1``, per entry.
+
+    Silent entries (all 0) say nothing.
+    """
+    return ", ".join([
+        f"belief pedestrian_{k}: " + " / ".join(
+            f"{hypothesis} {probability:.1f}"
+            for hypothesis, probability in zip(BELIEF_HYPOTHESES, row, strict=True))
+        for k, row in enumerate(np.asarray(value).tolist()) if any(row)
+    ])
+
+
 def _acceleration_space(scenario: Scenario) -> spaces.Box:
     vehicle = scenario.vehicle
     return number_space(vehicle.min_acceleration, vehicle.max_acceleration)  # [m/s^2]
@@ -298,8 +356,11 @@ def _velocity(value: Any, scenario: Scenario) -> str:
 
 
 SIGNALS = SignalTable((
-    # cooperation: "I see you" and the pedestrian's intention I_ped
+    # cooperation: "I see you", how the vehicle reads each pedestrian (all 0: it says
+    # nothing, told apart from a uniform belief) and the pedestrian's intention I_ped
     Signal("ehmi", Role.VEHICLE, Level.COOPERATION, _ehmi_space, reads=_ehmi),
+    Signal("belief", Role.VEHICLE, Level.COOPERATION, _belief_space, reads=_belief,
+           per_pedestrian=True),
     Signal("intention", Role.PEDESTRIAN, Level.COOPERATION, _intention_space, reads=_intention),
     # strategic: who goes first
     Signal("decision", Role.VEHICLE, Level.STRATEGIC, _vehicle_decision_space,

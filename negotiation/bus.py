@@ -147,7 +147,8 @@ def _gated(
     for row in rows:
         if row.sender is Role.VEHICLE:
             sent = np.asarray(vehicle.added[row.name])
-            value = np.broadcast_to(sent, (n, *sent.shape))
+            # a per-pedestrian row holds each channel's entry; any other goes to every channel
+            value = sent if row.per_pedestrian else np.broadcast_to(sent, (n, *sent.shape))
             received = to_pedestrians
         else:
             value = pedestrians.added[row.name]

@@ -96,7 +96,8 @@ def pedestrian_observation_space(
 ) -> spaces.Dict:
     """What a pedestrian observes: itself, the others, and the vehicle's delivered signals."""
     n = scenario.n_pedestrians
-    received = {row.name: row.space_of(scenario) for row in signals.received(Role.PEDESTRIAN)}
+    received = {row.name: row.received_space_of(scenario)
+                for row in signals.received(Role.PEDESTRIAN)}
     return spaces.Dict(
         {
             "time": _box((1,), 0.0),  # [s]

@@ -5,7 +5,8 @@ flat ``float64`` vector (as ``gymnasium.spaces.flatten``: discrete fields one-ho
 and acts with one vector in ``[-1, 1]^d``:
 
 - a continuous field (the vehicle's ``acceleration``, a pedestrian's ``velocity``
-  and, with signals, its ``intention``) takes one component per number, scaled
+  and, with signals, its ``intention`` and the vehicle's ``belief``) takes one component
+  per number (in the field's shape in the dict action), scaled
   to the field's bounds: ``c · |low|`` below 0 and ``c · high`` above when
   ``low < 0 < high`` (0 stays "no command"), otherwise affinely ``[-1, 1] → [low, high]``;
 - a discrete field (with signals: ``emergency_brake``, ``ehmi``, ``decision``)
@@ -81,6 +82,7 @@ class _Slot:
     stop: int
     low: NDArray[np.float64] | None  # bounds of a continuous field, None for a discrete one
     high: NDArray[np.float64] | None
+    shape: tuple[int, ...] = ()  # the continuous field's shape in the dict action
 
 
 class ActionCodec:
@@ -98,7 +100,7 @@ class ActionCodec:
                 size = int(np.prod(sub.shape))
                 low = np.asarray(sub.low, dtype=np.float64).reshape(-1)
                 high = np.asarray(sub.high, dtype=np.float64).reshape(-1)
-                slots.append(_Slot(field, start, start + size, low, high))
+                slots.append(_Slot(field, start, start + size, low, high, sub.shape))
             elif isinstance(sub, spaces.Discrete):
                 size = int(sub.n)
                 slots.append(_Slot(field, start, start + size, None, None))
@@ -132,7 +134,7 @@ class ActionCodec:
             if slot.low is None or slot.high is None:
                 action[slot.field] = int(np.argmax(part))
             else:
-                action[slot.field] = _scaled(part, slot.low, slot.high)
+                action[slot.field] = _scaled(part, slot.low, slot.high).reshape(slot.shape)
         return action
 
 

@@ -41,15 +41,17 @@ def test_flat_actions_decode_to_valid_dict_actions() -> None:
 
 def test_discrete_signals_take_the_highest_score() -> None:
     env = FlatBoxEnv(SharedSpaceEnv(), FlatViewParams(signals=True))
-    # fields in the space's order: acceleration, decision (3), ehmi (2), emergency_brake (2)
-    assert env.action_space("vehicle").shape == (8,)
-    vector = np.array([0.5, -0.2, 0.1, 0.3, 0.9, -1.0, 0.0, 0.0])
+    # fields in the space's order: acceleration, belief (1 x 3), decision (3), ehmi (2),
+    # emergency_brake (2)
+    assert env.action_space("vehicle").shape == (11,)
+    vector = np.array([0.5, -1.0, 0.0, 1.0, -0.2, 0.1, 0.3, 0.9, -1.0, 0.0, 0.0])
     action = env.decode("vehicle", vector)
     assert action["acceleration"] == pytest.approx([1.0])  # 0.5 of the 2 m/s^2 maximum
+    assert action["belief"] == pytest.approx(np.array([[0.0, 0.5, 1.0]]))  # [0, 1] affinely
     assert action["decision"] == 2 and action["ehmi"] == 0 and action["emergency_brake"] == 0
     # gymnasium's own unflatten reads the one-hot slots as they are: no valid choice
     assert not env.unwrapped.action_space("vehicle")["decision"].contains(
-        unflatten(gymnasium.spaces.Box(-1, 1, (3,)), vector[1:4])
+        unflatten(gymnasium.spaces.Box(-1, 1, (3,)), vector[4:7])
     )
 
 

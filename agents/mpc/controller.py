@@ -439,5 +439,5 @@ class MpcVehicle:
         yielding = engaged and float(rows[:, 1].min()) < speed - self.controller.yield_speed_drop
         return signalled_action(
             verdict.acceleration, rows, yielding, engaged, scenario,
-            emergency_brake=verdict.emergency,
+            emergency_brake=verdict.emergency, belief=self._belief.probabilities,
         )

@@ -1,24 +1,25 @@
 import dataclasses
 import re
 
+import numpy as np
 import pytest
 from gymnasium import spaces
 
 from negotiation.actions import VEHICLE_FIELDS, ActionCheck
 from negotiation.levels import SIGNALS, Level, Role, Signal, SignalTable
 from negotiation.levels.table import flag_space, number_space
-from negotiation.scenarios import get_scenario
+from negotiation.scenarios import Scenario, get_scenario
 
 
 def test_the_built_in_table_lists_every_field_once_per_sender() -> None:
     assert SIGNALS.fields(Role.VEHICLE) == VEHICLE_FIELDS == {
-        "acceleration", "emergency_brake", "ehmi", "decision", "plan", "plan_length"}
+        "acceleration", "emergency_brake", "ehmi", "belief", "decision", "plan", "plan_length"}
     assert SIGNALS.fields(Role.PEDESTRIAN) == {
         "velocity", "intention", "decision", "plan", "plan_length"}
     assert SIGNALS.command(Role.VEHICLE) == "acceleration"
     assert SIGNALS.command(Role.PEDESTRIAN) == "velocity"
     assert [row.name for row in SIGNALS.received(Role.PEDESTRIAN)] == [
-        "ehmi", "decision", "plan", "plan_length", "emergency_brake"]
+        "ehmi", "belief", "decision", "plan", "plan_length", "emergency_brake"]
 
 
 def test_bounds_come_from_the_scenario() -> None:
@@ -35,7 +36,7 @@ def test_bounds_come_from_the_scenario() -> None:
 def test_a_value_reads_as_in_the_recording() -> None:
     scenario = get_scenario("crossing")
     sent = {"decision": 1, "ehmi": 1, "acceleration": -2.04, "emergency_brake": 1,
-            "plan": None, "plan_length": 30}
+            "plan": None, "plan_length": 30, "belief": np.zeros((1, 3))}
     text = SIGNALS.text
     assert text(Role.VEHICLE, Level.STRATEGIC, sent.__getitem__, scenario) == "YIELD (I yield)"
     assert text(Role.VEHICLE, Level.COOPERATION, sent.__getitem__, scenario) == "eHMI READY"
@@ -93,3 +94,33 @@ def test_a_space_other_than_box_or_discrete_is_rejected() -> None:
 def test_number_space_is_one_bounded_number() -> None:
     space = number_space(-1.0, 2.0)
     assert space.shape == (1,) and (space.low[0], space.high[0]) == (-1.0, 2.0)
+
+
+def test_the_belief_reads_per_pedestrian_and_silent_entries_say_nothing() -> None:
+    scenario = dataclasses.replace(get_scenario("crossing"), n_pedestrians=2)
+    belief = next(row for row in SIGNALS.rows if row.name == "belief")
+    assert belief.reads is not None
+    assert belief.reads(np.array([[0.0, 0.0, 0.0], [0.04, 0.35, 0.61]]), scenario) == (
+        "belief pedestrian_1: interactive 0.0 / non-reactive 0.3 / waiting 0.6")
+    assert belief.reads(np.zeros((2, 3)), scenario) == ""
+    assert belief.space_of(scenario).shape == (2, 3)
+    assert belief.received_space_of(scenario) == spaces.Box(0.0, 1.0, (3,), np.float64)
+
+
+def test_bad_per_pedestrian_rows_are_rejected() -> None:
+    def per_pedestrian_space(scenario: Scenario) -> spaces.Box:
+        return spaces.Box(0.0, 1.0, (scenario.n_pedestrians, 2), np.float64)
+
+    message = ("Signal look is per_pedestrian: only a vehicle's signal that is not its command "
+               "can say something different to each pedestrian")
+    with pytest.raises(ValueError, match=re.escape(message)):
+        Signal("look", Role.PEDESTRIAN, Level.COOPERATION, per_pedestrian_space,
+               per_pedestrian=True)
+    look = Signal("look", Role.VEHICLE, Level.COOPERATION, per_pedestrian_space,
+                  per_pedestrian=True)
+    assert look.received_space_of(get_scenario("crossing")).shape == (2,)
+    flat = dataclasses.replace(look, space=lambda scenario: number_space(0.0, 1.0))
+    with pytest.raises(ValueError, match=re.escape(
+            "the space of per_pedestrian signal look must be a Box of shape (1, ...): one entry "
+            "per pedestrian, got Box(0.0, 1.0, (1,), float64)")):
+        flat.space_of(get_scenario("crossing"))
