@@ -266,11 +266,11 @@ class ActionCheck:
         self.n_vehicle_decisions = choices[Role.VEHICLE, "decision"]
         self.n_pedestrian_decisions = choices[Role.PEDESTRIAN, "decision"]
         self.vehicle_added = tuple(
-            (row, rows[Role.VEHICLE, row.name]) for row in signals.of(Role.VEHICLE)
+            AddedField.of(row, rows[Role.VEHICLE, row.name]) for row in signals.of(Role.VEHICLE)
             if row.name not in BUILT_IN[Role.VEHICLE])
         self.pedestrian_added = tuple(
-            (row, rows[Role.PEDESTRIAN, row.name]) for row in signals.of(Role.PEDESTRIAN)
-            if row.name not in BUILT_IN[Role.PEDESTRIAN])
+            AddedField.of(row, rows[Role.PEDESTRIAN, row.name])
+            for row in signals.of(Role.PEDESTRIAN) if row.name not in BUILT_IN[Role.PEDESTRIAN])
 
     def __call__(
         self, actions: Mapping[str, Mapping[str, Any]]
@@ -339,19 +339,36 @@ class ActionCheck:
         return acceleration, emergency_brake, ehmi, decision
 
     def _vehicle_added(self, name: str, action: Mapping[str, Any]) -> Mapping[str, Any]:
-        return {row.name: _signal(name, row, space, action, silent_of(row, space))
-                for row, space in self.vehicle_added}
+        return {field.row.name: _signal(name, field, action) for field in self.vehicle_added}
 
     def _pedestrian_added(
         self, names: Sequence[str], actions: Sequence[Mapping[str, Any]]
     ) -> Mapping[str, Any]:
         added = {}
-        for row, space in self.pedestrian_added:
-            silent = silent_of(row, space)
-            values = [_signal(name, row, space, action, silent)
+        for field in self.pedestrian_added:
+            values = [_signal(name, field, action)
                       for name, action in zip(names, actions, strict=True)]
-            added[row.name] = _stacked(values, space)
+            added[field.row.name] = _stacked(values, field.space)
         return added
+
+
+class AddedField(NamedTuple):
+    """A row the env does not read itself, with what checking its value needs (built once)."""
+
+    row: Signal
+    space: spaces.Box | spaces.Discrete
+    silent: Any  # the silent value, read-only: a value left out is this very object
+    low: float  # the bounds of a Box (0 for a Discrete)
+    high: float
+
+    @classmethod
+    def of(cls, row: Signal, space: spaces.Box | spaces.Discrete) -> AddedField:
+        """The field of ``row``, whose space is ``space``."""
+        silent = silent_of(row, space)
+        if isinstance(silent, np.ndarray):
+            silent.flags.writeable = False
+        low, high = _bounds(space) if isinstance(space, spaces.Box) else (0.0, 0.0)
+        return cls(row, space, silent, low, high)
 
 
 def silent_of(row: Signal, space: spaces.Box | spaces.Discrete) -> Any:
@@ -361,24 +378,24 @@ def silent_of(row: Signal, space: spaces.Box | spaces.Discrete) -> Any:
     return np.full(space.shape, row.silent, dtype=np.float64)
 
 
-def _signal(
-    name: str, row: Signal, space: spaces.Box | spaces.Discrete, action: Mapping[str, Any],
-    silent: Any,
-) -> Any:
+def _signal(name: str, field: AddedField, action: Mapping[str, Any]) -> Any:
     """The checked value of an added signal: an ``int``, or an array of the Box's shape."""
+    row, space, silent, low, high = field
     value = action.get(row.name, silent)
+    if value is silent:  # left out: nothing to check
+        return silent
     if isinstance(space, spaces.Discrete):
         return _choice(name, row.name, value, int(space.n))
-    low, high = _bounds(space)
     if space.shape == (1,):
         return np.array([_number(name, row.name, value, low, high)])
-    try:
-        array = np.asarray(value, dtype=np.float64)
+    try:  # a copy: the sender may change its own array after sending it
+        array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"{name}.{row.name} must hold numbers, got {repr(value)[:60]}") from None
     if array.shape != space.shape:
         raise ValueError(f"{name}.{row.name} must have shape {space.shape}, got {array.shape}")
-    if not (np.all(array >= space.low) and np.all(array <= space.high)):  # also rejects NaN
+    inside = (array >= space.low) & (array <= space.high)  # also rejects NaN
+    if not np.logical_and.reduce(inside, axis=None):  # .all() without its Python wrapper
         raise ValueError(f"{name}.{row.name} must lie in [{low}, {high}], got {array.tolist()}")
     return array
 

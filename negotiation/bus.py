@@ -85,12 +85,13 @@ def deliver(
 
     """
     open_ = gating_table.take(zones, axis=0)  # take: a third of the cost of fancy indexing
-    if added:
-        to_vehicle, to_pedestrians = _gated(added, open_, vehicle, pedestrians)
-        return deliver(gating_table, zones, vehicle, pedestrians)._replace(
-            to_vehicle=to_vehicle, to_pedestrians=to_pedestrians)
     # every level open on every channel: everything is delivered (.all() without its wrapper)
-    if np.logical_and.reduce(open_, axis=None):
+    every_level = bool(np.logical_and.reduce(open_, axis=None))
+    to_vehicle, to_pedestrians = (
+        _gated(added, open_, vehicle, pedestrians, every_level) if added
+        else (NO_SIGNALS, NO_SIGNALS)
+    )
+    if every_level:
         return Delivery(
             channel_open=open_,
             intention=pedestrians.intention,
@@ -100,6 +101,8 @@ def deliver(
             ehmi=_broadcast(zones.size, vehicle.ehmi),
             vehicle_decision=_broadcast(zones.size, vehicle.decision),
             vehicle_plan_length=_broadcast(zones.size, vehicle.plan_length),
+            to_vehicle=to_vehicle,
+            to_pedestrians=to_pedestrians,
         )
     cooperation = open_[:, COOPERATION]
     strategic = open_[:, STRATEGIC]
@@ -114,6 +117,8 @@ def deliver(
         ehmi=cooperation * vehicle.ehmi,
         vehicle_decision=strategic * vehicle.decision,
         vehicle_plan_length=tactical * vehicle.plan_length,
+        to_vehicle=to_vehicle,
+        to_pedestrians=to_pedestrians,
     )
 
 
@@ -139,8 +144,12 @@ def _gated(
     open_: NDArray[np.int8],
     vehicle: VehicleSignals,
     pedestrians: PedestrianSignals,
+    every_level: bool,
 ) -> tuple[dict[str, NDArray[Any]], dict[str, NDArray[Any]]]:
-    """The added signals per channel: sent where their level is open, silent elsewhere."""
+    """The added signals per channel: sent where their level is open, silent elsewhere.
+
+    ``every_level``: every level is open on every channel (nothing to silence).
+    """
     n = open_.shape[0]
     to_vehicle: dict[str, NDArray[Any]] = {}
     to_pedestrians: dict[str, NDArray[Any]] = {}
@@ -153,6 +162,10 @@ def _gated(
         else:
             value = pedestrians.added[row.name]
             received = to_vehicle
-        is_open = open_[:, row.level].astype(bool).reshape((n,) + (1,) * (value.ndim - 1))
+        level_open = open_[:, row.level]
+        if every_level or np.logical_and.reduce(level_open):  # open on every channel
+            received[row.name] = value
+            continue
+        is_open = level_open.astype(bool).reshape((n,) + (1,) * (value.ndim - 1))
         received[row.name] = np.where(is_open, value, np.asarray(row.silent, dtype=value.dtype))
     return to_vehicle, to_pedestrians

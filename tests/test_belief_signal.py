@@ -93,6 +93,13 @@ def test_each_pedestrian_receives_the_row_about_itself() -> None:
         assert observations[pedestrian_name(k)]["belief"].tolist() == BELIEFS[k].tolist()
 
 
+def test_what_a_pedestrian_received_does_not_change_with_the_senders_array() -> None:
+    sent = BELIEFS[:2].copy()
+    observations, _ = received((2.5, 0.5), belief=sent)
+    sent[:] = 0.5
+    assert observations["pedestrian_1"]["belief"].tolist() == BELIEFS[1].tolist()
+
+
 def test_the_belief_is_dropped_where_the_zones_close_its_level() -> None:
     observations, zones = received((6.0, 2.5, 8.0), belief=BELIEFS)
     assert zones == [Zone.SAFE, Zone.NEAR, Zone.SAFE]
