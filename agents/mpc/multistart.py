@@ -207,7 +207,7 @@ class Multistart:
         dec = self.decision
         if not dec.mixed:
             return u
-        if not np.any(self.inputs.d_min_contingency > 0.0):
+        if self.branch_idle():
             return np.concatenate([u, u[dec.shared :]])
         dt = self.spec.dt
         v = v0 + dt * float(np.sum(u[: dec.shared]))
@@ -218,13 +218,61 @@ class Multistart:
             v += dt * a
         return np.concatenate([u, uc])
 
+    def branch_idle(self) -> bool:
+        """Is the contingency branch idle (mixed, every contingency d_min is 0)?
+
+        No pedestrian is then a plausible non-reactive one: the branch has nothing to
+        keep its distance from.
+        """
+        return self.decision.mixed and not np.any(self.inputs.d_min_contingency > 0.0)
+
+    def idle_branch(self, g: Guess) -> Guess:
+        """A stored plan for this solve: an idle branch restarts as a copy of the nominal.
+
+        A branch stored while it braked for a plausible non-reactive pedestrian is far
+        from the idle branch's optimum (the nominal plan's copy), and the Gauss-Newton
+        SQP started there can stall at a braking plan many times as costly. The
+        multipliers of the branch's bounds and rows are dropped with it.
+        """
+        if not self.branch_idle():
+            return g
+        dec, n = self.decision, self.spec.horizon_steps
+        u = g.u.copy()
+        u[n:] = u[dec.shared : n]
+        lam_x, lam_g = g.lam_x, g.lam_g
+        if lam_x is not None and lam_g is not None:
+            lam_x = lam_x.copy()
+            lam_x[n:] = 0.0
+            lam_g = lam_g.copy()
+            m = dec.distance_rows
+            rows = lam_g[n : n + n * m].reshape(n, self.decision.n_pedestrians, 2)
+            rows[:, :, 1] = 0.0  # the contingency rows (a view into lam_g)
+            lam_g[n + n * m :] = 0.0  # the branch's speed rows
+        return Guess(g.name, u, lam_x, lam_g)
+
+    def braking_branch(self, first: Guess, result: Attempt, v0: float) -> Guess | None:
+        """The warm nominal plan with a fresh braking branch, after a failed warm start.
+
+        Only if the warm attempt failed or violated d_min while the branch is active
+        (mixed); else None.
+
+        A stored branch that braked late for the pedestrian's earlier motion can lead the
+        Gauss-Newton SQP to a stationary point of the exact penalty that violates d_min,
+        where the same nominal plan with a branch braking at once is clean.
+        """
+        if first.name != "warm" or not self.decision.mixed or self.branch_idle():
+            return None
+        if result.ok and not result.soft:
+            return None
+        return Guess("warm-braking", self.with_contingency(first.u[: self.spec.horizon_steps], v0))
+
     def guesses(self, x0: float, v0: float, ctx: DecisionContext) -> list[Guess]:
         """Initial guesses: warm start, plus one of the opposite class if open.
 
         The opposite-class guess is the tracked plan of that class from the
         previous step when there is one, else the ``rush``/``yield`` heuristic.
         """
-        first = self.warm
+        first = None if self.warm is None else self.idle_branch(self.warm)
         if first is None:
             first = self.heuristic("go", x0, v0, ctx)
         out = [first]
@@ -233,7 +281,7 @@ class Multistart:
             tracked = self.alt
             if tracked is not None and self.passes(tracked.u, x0, v0, ctx) == alt_go:
                 name = "go-tracked" if alt_go else "yield-tracked"
-                out.append(Guess(name, tracked.u, tracked.lam_x, tracked.lam_g))
+                out.append(self.idle_branch(Guess(name, tracked.u, tracked.lam_x, tracked.lam_g)))
             elif self.cooldown <= 0 or self.warm is None:
                 out.append(self.heuristic("rush" if alt_go else "yield", x0, v0, ctx))
             else:
@@ -309,6 +357,9 @@ class Multistart:
         guesses = self.guesses(x0, v0, ctx)
         mode = self.primary_mode
         attempts = [run(mode, g) for g in guesses]
+        braking = self.braking_branch(guesses[0], attempts[0], v0)
+        if braking is not None:
+            attempts.append(run(mode, braking))
         chosen = self.select([a for a in attempts if not a.soft], exposure)
         if chosen is not None or self.decision.n_pedestrians == 0:
             return chosen, attempts

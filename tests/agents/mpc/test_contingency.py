@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from negotiation.agents.mpc.backend import Attempt, Guess
+from negotiation.agents.mpc.multistart import CLOSED
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import MpcProblem
 from negotiation.agents.mpc.reference import reference_problem
@@ -113,3 +117,41 @@ def test_an_unlikely_walker_only_needs_an_emergency_stop() -> None:
     assert likely.success and problem.multistart.floors().min() == spec.comfort_bound
     # the branch's own inputs obey the floor of their belief
     assert likely.accelerations.min() >= spec.comfort_bound - 1e-6
+
+
+def test_a_warm_branch_that_braked_restarts_as_a_copy_once_it_is_idle() -> None:
+    problem = MpcProblem(SPEC, "explicit", 1, mixed=True)
+    assert problem.solve(-10.0, 6.0, walker(SPEC.d_min, 0.5)).success  # the branch brakes
+    ms = problem.multistart
+    warm = ms.warm
+    assert warm is not None and warm.lam_x is not None and warm.lam_g is not None
+    assert warm.u[N:].min() < -1.0
+    # the next solve: the non-reactive hypothesis became implausible
+    ms.inputs = dataclasses.replace(ms.inputs, d_min_contingency=np.zeros(1))
+    first = ms.guesses(-9.4, 6.0, CLOSED)[0]
+    shared = PRM.contingency_shared_steps
+    assert first.name == "warm" and first.u[N:] == pytest.approx(first.u[shared:N])
+    assert first.u[:N] == pytest.approx(warm.u[:N])
+    assert first.lam_x is not None and first.lam_g is not None
+    assert not first.lam_x[N:].any() and first.lam_x[:N] == pytest.approx(warm.lam_x[:N])
+    rows = first.lam_g[N : N + 2 * N].reshape(N, 2)
+    assert not rows[:, 1].any() and not first.lam_g[N + 2 * N :].any()
+    assert rows[:, 0] == pytest.approx(warm.lam_g[N : N + 2 * N].reshape(N, 2)[:, 0])
+
+
+def test_a_failed_warm_start_is_retried_with_a_fresh_braking_branch() -> None:
+    problem = MpcProblem(SPEC, "explicit", 1, mixed=True)
+    problem.solve(-10.0, 6.0, walker(SPEC.d_min, 0.5))
+    ms = problem.multistart
+    warm = ms.warm
+    assert warm is not None
+    soft = Attempt("warm", warm.u, 1e4, True, "Solve_Succeeded", 5, soft=True)
+    clean = Attempt("warm", warm.u, 10.0, True, "Solve_Succeeded", 5, soft=False)
+    retry = ms.braking_branch(warm, soft, 6.0)
+    assert retry is not None and retry.name == "warm-braking" and retry.lam_x is None
+    assert retry.u[:N] == pytest.approx(warm.u[:N])
+    assert retry.u[N:] == pytest.approx(ms.with_contingency(warm.u[:N], 6.0)[N:])
+    assert ms.braking_branch(warm, clean, 6.0) is None  # a clean warm plan is kept
+    assert ms.braking_branch(Guess("go", warm.u), soft, 6.0) is None  # only the warm start
+    ms.inputs = dataclasses.replace(ms.inputs, d_min_contingency=np.zeros(1))
+    assert ms.braking_branch(warm, soft, 6.0) is None  # an idle branch has nothing to brake for
