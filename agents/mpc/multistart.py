@@ -341,7 +341,8 @@ class Multistart:
         return best
 
     def solve_staged(
-        self, run: Run, exposure: Exposure, x0: float, v0: float, ctx: DecisionContext
+        self, run: Run, exposure: Exposure, x0: float, v0: float, ctx: DecisionContext,
+        soft_fallback: bool = True,
     ) -> tuple[Attempt | None, list[Attempt]]:
         """Run the guesses in stages; return the chosen attempt and all attempts.
 
@@ -351,7 +352,8 @@ class Multistart:
            the previous plan already violated d_min: the violation persists);
         3. if still none, the per-step-slack problem from the previous soft
            plan and/or the least exposed successful attempts (or the first
-           guess and ``yield``), chosen by speed-weighted violation.
+           guess and ``yield``), chosen by speed-weighted violation (only with
+           ``soft_fallback``).
         A violating primary plan is returned if nothing better succeeded.
         """
         guesses = self.guesses(x0, v0, ctx)
@@ -371,7 +373,7 @@ class Multistart:
             chosen = self.select([a for a in attempts if not a.soft], exposure)
             if chosen is not None:
                 return chosen, attempts
-        if self.spec.params.soft_fallback and self.fallback_mode is not None:
+        if soft_fallback and self.spec.params.soft_fallback and self.fallback_mode is not None:
             nu = self.decision.n_inputs
             ok = sorted((a for a in attempts if a.ok), key=lambda a: exposure(a.w))
             seeds = [self.warm] if self.soft_streak and self.warm is not None else []
@@ -391,14 +393,18 @@ class Multistart:
     ) -> tuple[Attempt | None, list[Attempt]]:
         """Staged attempts under the comfort bound, relaxed to ``a_min`` if none is clean.
 
-        ``set_floors`` hands the input bounds of the next attempts to the backend.
+        ``set_floors`` hands the input bounds of the next attempts to the backend. The
+        soft fallback runs only in the last stage: the relaxed problem holds every plan
+        of the bounded one, so its fallback searches a superset.
         """
         spec = self.spec
         comfort = spec.comfort_bound
+        relaxable = comfort > spec.a_min
         self.input_floor = comfort
         set_floors(self.floors())
-        chosen, attempts = self.solve_staged(run, exposure, x0, v0, ctx)
-        if (chosen is None or chosen.soft) and comfort > spec.a_min:
+        chosen, attempts = self.solve_staged(
+            run, exposure, x0, v0, ctx, soft_fallback=not relaxable)
+        if (chosen is None or chosen.soft) and relaxable:
             # no clean plan within the comfort bound: relax it to full braking
             self.input_floor = spec.a_min
             set_floors(self.floors())

@@ -171,7 +171,7 @@ def test_a_clean_first_attempt_ends_the_solve_under_the_comfort_bound() -> None:
     assert stand.floors == [SPEC.comfort_bound]
 
 
-def test_no_clean_plan_tries_the_heuristics_the_fallback_then_full_braking() -> None:
+def test_no_clean_plan_tries_the_heuristics_then_full_braking() -> None:
     s = strategy()
     stand = Stand(clean_below=SPEC.comfort_bound)  # clean only once relaxed to a_min
     chosen, attempts = s.solve(stand.run, lambda w: 0.0, stand.set_floors, -12.5, 6.0, CLOSED)
@@ -179,9 +179,22 @@ def test_no_clean_plan_tries_the_heuristics_the_fallback_then_full_braking() -> 
     modes = [mode for mode, _ in stand.calls]
     names = [name for _, name in stand.calls]
     assert names[:3] == ["go", "rush", "yield"]  # the first guess, then the other heuristics
-    assert "step" in modes  # the per-step-slack fallback ran under the comfort bound
+    # no per-step-slack fallback under the comfort bound: the relaxed problem holds its plans
+    assert "step" not in modes and names[3] == "go" and len(names) == 4
     assert chosen is not None and not chosen.soft  # the relaxed solve's clean plan
     assert len(attempts) == len(stand.calls)
+
+
+def test_the_soft_fallback_runs_once_relaxed_if_no_plan_is_clean() -> None:
+    s = strategy()
+    stand = Stand(soft_modes=("linf", "step"))  # nothing is ever clean
+    chosen, attempts = s.solve(stand.run, lambda w: 0.0, stand.set_floors, -12.5, 6.0, CLOSED)
+    assert stand.floors == [SPEC.comfort_bound, SPEC.a_min]
+    comfort = stand.calls[:3]
+    relaxed = stand.calls[3:]
+    assert [mode for mode, _ in comfort] == ["linf"] * 3
+    assert [mode for mode, _ in relaxed][:3] == ["linf"] * 3 and "step" in dict(relaxed)
+    assert chosen is not None and chosen.soft and len(attempts) == len(stand.calls)
 
 
 def test_after_a_failed_solve_the_warm_start_is_shifted_not_forgotten() -> None:
