@@ -109,9 +109,11 @@ class MpcParams:
     # that violates d_min is never preferred over such a feasible plan.
     accept_feasible_iterate: bool = True
     tol_primal: float = 1e-4  # [m^2 | m/s]: SQP primal infeasibility tolerance
-    # [cost/(m/s^2)]: SQP stationarity tolerance (absolute; the Gauss-Newton SQP
-    # converges linearly; 0.2 stops once the plan no longer changes materially, which
-    # the hard-state corpus test checks against Ipopt at tol 1e-8)
+    # [m/s^2]: SQP stationarity tolerance per unit of w_acc: the solver stops once the
+    # Lagrangian gradient is below tol_dual * w_acc, so the input error it leaves, about
+    # tol_dual / 2 (the cost's least curvature is 2 w_acc), is the same whatever the
+    # weights (the Gauss-Newton SQP converges linearly; the hard-state corpus test
+    # checks the plans against Ipopt at tol 1e-8)
     tol_dual: float = 0.2
     # [m/s^2]: SQP stops ("Search_Direction_Becomes_Too_Small", accepted if the
     # point is feasible) when the QP step's largest input change is below this

@@ -10,9 +10,11 @@ parts are scaled by their belief weights. Its convergence needs well-conditioned
 
 Each attempt writes parameters and the warm start (previous plan and multipliers) into
 persistent buffers (``Buffered``), then checks status, finiteness and feasibility. Stops:
-``tol_dual``, ``min_step`` (a small QP step, "Search_Direction_Becomes_Too_Small") or
-``max_sqp_iter``; with ``accept_feasible_iterate`` an iterate stopped by the cap that
-satisfies every constraint is used (real-time-iteration semantics).
+``tol_dual * w_acc`` (stationarity, scaled with the cost's least curvature 2 w_acc so the
+input error left is the same for any weights), ``min_step`` (a small QP step,
+"Search_Direction_Becomes_Too_Small") or ``max_sqp_iter``; with ``accept_feasible_iterate``
+an iterate stopped by the cap that satisfies every constraint is used (real-time-iteration
+semantics).
 """
 
 from __future__ import annotations
@@ -116,7 +118,7 @@ class SqpBackend:
             "max_iter": prm.soft_max_sqp_iter if mode == "step" else prm.max_sqp_iter,
             "min_step_size": prm.min_step,
             "tol_pr": prm.tol_primal,
-            "tol_du": prm.tol_dual,
+            "tol_du": prm.tol_dual * prm.w_acc,  # the same input error for any weights
             "print_header": False,
             "print_iteration": False,
             "print_status": False,
