@@ -93,8 +93,23 @@ class MpcControllerParams:
     crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
     # [m] a soft (slacked) solution may undercut d_min by this much and still be used
     max_soft_violation: float = 0.05
+    # when the on-path check rejects the planned command but full braking is not yet needed
+    # (no emergency), execute the highest acceleration after which full braking still stops
+    # short (the check's own invariant) instead of full braking: the least intervention
+    # (|a_max| enters J one to one). False: full braking, as the paper's safety layer
+    least_braking_override: bool = False
+    # [m/s^2] resolution of the search for that acceleration (bisection)
+    override_resolution: float = 0.01
 
     def __post_init__(self) -> None:
+        if not isinstance(self.least_braking_override, bool):
+            raise ValueError(
+                "MpcControllerParams.least_braking_override must be a bool, got "
+                f"{self.least_braking_override!r}"
+            )
+        require_positive(
+            "MpcControllerParams.override_resolution", self.override_resolution, "m/s^2"
+        )
         require_in_range(
             "MpcControllerParams.min_lowered_intention", self.min_lowered_intention, 0.0, 1.0,
             "-",
@@ -412,6 +427,24 @@ class MpcVehicle:
             not solution.soft or solution.max_violation_m <= self.controller.max_soft_violation
         )
 
+    def least_braking(
+        self, x: float, speed: float, planned: float, pedestrians: NDArray[np.float64]
+    ) -> float:
+        """Highest acceleration [m/s^2] in ``[a_min, planned]`` the on-path check accepts.
+
+        Full braking is accepted (the check found no emergency) and ``planned`` is not;
+        acceptance falls with the acceleration, so bisection finds the boundary within
+        ``override_resolution`` and returns its accepted side.
+        """
+        low, high = self.scenario.vehicle.min_acceleration, planned
+        while high - low > self.controller.override_resolution:
+            middle = 0.5 * (low + high)
+            if check_command(x, speed, middle, pedestrians, self.scenario, self.safety).overridden:
+                high = middle
+            else:
+                low = middle
+        return low
+
     def act(self, observation: Mapping[str, Any]) -> Action:
         """One MPC step on all four levels."""
         x, speed, _ = observation["vehicle"].tolist()
@@ -428,9 +461,12 @@ class MpcVehicle:
         verdict = check_command(
             x, speed, planned, observation["pedestrians"], scenario, self.safety
         )
+        command = verdict.acceleration
         if verdict.overridden:
             self.overrides += 1
-            rows = constant_acceleration_plan(x, speed, verdict.acceleration, scenario)
+            if self.controller.least_braking_override and not verdict.emergency:
+                command = self.least_braking(x, speed, planned, observation["pedestrians"])
+            rows = constant_acceleration_plan(x, speed, command, scenario)
         pedestrians = observation["pedestrians"]
         ahead = pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length
         engaged = bool(
@@ -438,6 +474,6 @@ class MpcVehicle:
         )
         yielding = engaged and float(rows[:, 1].min()) < speed - self.controller.yield_speed_drop
         return signalled_action(
-            verdict.acceleration, rows, yielding, engaged, scenario,
+            command, rows, yielding, engaged, scenario,
             emergency_brake=verdict.emergency,
         )

@@ -12,7 +12,10 @@ pedestrian states are explicit functions of them in one CasADi SX graph:
 * ``implicit``: pedestrian positions over the horizon are parameters (eq. 9-10);
 * ``mixed``: a contingency branch against each pedestrian's constant-velocity prediction
   shares the first ``contingency_shared_steps`` inputs; the cost is the belief-weighted sum
-  ``(1 - P) J_nominal + P J_contingency``.
+  ``(1 - P) J_nominal + P J_contingency``;
+* terminal condition (mixed, ``MpcParams.terminal_deceleration > 0``): at step N a branch
+  can stop short of the d_min circle of every pedestrian still within d_min of its path,
+  unless it has passed it (``Formulation.terminal_rows``).
 """
 
 from __future__ import annotations
@@ -75,9 +78,22 @@ class Formulation:
         self.n_pedestrians = n_pedestrians
         self.mixed = bool(mixed)
         n = spec.horizon_steps
+        prm = spec.params
         self.parameters = ParameterLayout(n, n_pedestrians, kind == "implicit", self.mixed)
+        if prm.terminal_deceleration > 0.0 and not self.mixed:
+            raise ValueError(
+                f"MpcParams.terminal_deceleration={prm.terminal_deceleration!r} needs a mixed "
+                "problem (the terminal rows follow the contingency rows); use 0 (off) here"
+            )
+        # branches carrying the terminal stop condition: False nominal, True contingency
+        self.terminal_branches: tuple[bool, ...] = (
+            {"nominal": (False,), "contingency": (True,), "both": (False, True)}[
+                prm.terminal_branch]
+            if prm.terminal_deceleration > 0.0 else ()
+        )
         self.decision = DecisionLayout(
-            n, n_pedestrians, self.mixed, min(spec.params.contingency_shared_steps, n)
+            n, n_pedestrians, self.mixed, min(prm.contingency_shared_steps, n),
+            terminal=n_pedestrians * len(self.terminal_branches),
         )
 
     # ------------------------------------------------------------ model
@@ -155,7 +171,7 @@ class Formulation:
     def constraints_and_cost(
         self, m: Prediction, p: Any, s: Any | None, mode: SlackLayout = "none"
     ) -> tuple[Any, Any]:
-        """Stack g = [v(1..N); distance rows; v_c] and the objective f.
+        """Stack g = [v(1..N); distance rows; v_c; terminal rows] and the objective f.
 
         ``mode`` is the slack layout: ``none``, ``linf`` (one slack per
         pedestrian, shared by all its rows) or ``step`` (one per step, shared
@@ -175,13 +191,51 @@ class Formulation:
                 elif s is not None and mode == "step":
                     gi = gi + s[i]  # dx^2 + dy^2 + s_i >= d_min^2
                 g_d.append(gi)
-        g = ca.vertcat(*g_v, *g_d, *g_c)
+        g_t = []
+        for k, row in self.terminal_rows(m, p):
+            if s is not None and mode == "linf":
+                row = row + s[k]
+            elif s is not None and mode == "step":
+                row = row + s[self.spec.horizon_steps - 1]
+            g_t.append(row)
+        g = ca.vertcat(*g_v, *g_d, *g_c, *g_t)
         f = ca.sumsqr(ca.vertcat(*m.linear))
         if m.distance:
             f = f + ca.sumsqr(ca.vertcat(*m.distance))
         if s is not None and s.numel():
             f = f + prm.slack_l1_weight * ca.sum1(s) + prm.slack_l2_weight * ca.sumsqr(s)
         return g, f
+
+    def terminal_rows(self, m: Prediction, p: Any) -> list[tuple[int, Any]]:
+        """The terminal stop condition, ``(k, row)`` with ``row >= 0``, per branch and pedestrian.
+
+        With pedestrian k at ``(x_k, y_k)`` at step N (the branch's prediction), the
+        branch's ``x_N, v_N``, its ``d_k`` and ``a = terminal_deceleration``::
+
+            max(2a (x_k - d_k - margin - x_N) - v_N^2,   # can stop short of the circle
+                2a (x_N - x_k),                          # or has passed the pedestrian
+                2a (|y_k| - d_k)) >= 0                   # or the circle is off its path
+        """
+        prm, lay, n = self.spec.params, self.parameters, self.spec.horizon_steps
+        a = prm.terminal_deceleration
+        rows = []
+        for contingency in self.terminal_branches:
+            x_n, v_n = (m.xc[-1], m.vc[-1]) if contingency else (m.x[-1], m.v[-1])
+            for k in range(self.n_pedestrians):
+                if contingency:
+                    ix, iy = lay.cv_predicted(k, n - 1)
+                    x_k, y_k = p[ix], p[iy]
+                elif self.kind == "explicit":
+                    x_k, y_k = p[lay.slot(k, "x")], m.y[k][-1]
+                else:
+                    ix, iy = lay.predicted(k, n - 1)
+                    x_k, y_k = p[ix], p[iy]
+                d_k = p[lay.slot(k, "d_min_contingency" if contingency else "d_min")]
+                stop = 2.0 * a * (x_k - d_k - prm.terminal_margin - x_n) - v_n * v_n
+                passed = 2.0 * a * (x_n - x_k)
+                off_path = 2.0 * a * (ca.fabs(y_k) - d_k)
+                rows.append((k, ca.fmax(ca.fmax(stop, passed), off_path)))
+        return rows
 
     def bounds(self, mode: SlackLayout) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """lbx, ubx (eq. 6e: a_min <= u <= a_max; s >= 0), lbg, ubg."""
@@ -190,9 +244,11 @@ class Formulation:
         ns = dec.n_slacks(mode)
         lbx = np.concatenate([np.full(nu, spec.a_min), np.zeros(ns)])
         ubx = np.concatenate([np.full(nu, spec.a_max), np.full(ns, np.inf)])
-        nd = n * dec.distance_rows
-        lbg = np.concatenate([np.full(n, spec.v_min), np.zeros(nd), np.full(nc, spec.v_min)])
-        ubg = np.concatenate([np.full(n, spec.v_max), np.full(nd, np.inf), np.full(nc, spec.v_max)])
+        nd, nt = n * dec.distance_rows, dec.terminal
+        lbg = np.concatenate([np.full(n, spec.v_min), np.zeros(nd), np.full(nc, spec.v_min),
+                              np.zeros(nt)])
+        ubg = np.concatenate([np.full(n, spec.v_max), np.full(nd, np.inf), np.full(nc, spec.v_max),
+                              np.full(nt, np.inf)])
         return lbx, ubx, lbg, ubg
 
     def symbols(self, mode: SlackLayout) -> tuple[Any, Any | None, Any]:

@@ -93,13 +93,16 @@ class DecisionLayout:
 
     ``u_c`` (mixed only) are the contingency branch's own inputs: it shares the first
     ``shared`` inputs with the nominal plan. ``g = [v(1..N); N blocks of distance rows;
-    v_c(shared+1..N)]``, a block holding per pedestrian one row per prediction.
+    v_c(shared+1..N); terminal rows]``, a block holding per pedestrian one row per
+    prediction; ``terminal`` rows (mixed only) hold the terminal stop condition, one per
+    pedestrian per branch that carries it.
     """
 
     horizon_steps: int
     n_pedestrians: int
     mixed: bool
     shared: int  # inputs the contingency branch shares with the nominal plan
+    terminal: int = 0  # rows of the terminal stop condition (after the v_c rows)
 
     @property
     def n_contingency(self) -> int:
@@ -125,7 +128,7 @@ class DecisionLayout:
     def n_constraints(self) -> int:
         """Rows of ``g``."""
         n = self.horizon_steps
-        return n + n * self.distance_rows + self.n_contingency
+        return n + n * self.distance_rows + self.n_contingency + self.terminal
 
     def n_slacks(self, mode: SlackLayout) -> int:
         """Slacks in ``w`` of slack layout ``mode``."""

@@ -39,7 +39,12 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "contingency_shared_steps": (1, 200, True, True),
     "contingency_min_weight": (0.0, 0.5, True, True),
     "contingency_emergency_belief": (0.0, 1.0, True, True),
+    "terminal_deceleration": (0.0, 15.0, True, True),
+    "terminal_margin": (0.0, 10.0, True, True),
 }
+
+TERMINAL_BRANCHES = ("nominal", "contingency", "both")
+"""The branches of a mixed problem that carry the terminal stop condition."""
 
 _INT_FIELDS = frozenset(
     {"horizon_steps", "max_sqp_iter", "soft_max_sqp_iter", "ref_max_iter", "alt_retry_steps",
@@ -144,6 +149,16 @@ class MpcParams:
     # binding late); at or above it they obey the comfort bound (a likely one gets a
     # comfortable stop). 0: always the comfort bound
     contingency_emergency_belief: float = 0.0
+    # --- terminal condition (mixed problems) ------------------------------
+    # [m/s^2]: at the horizon's end a branch must be able to stop, braking at this, short of
+    # the d_min circle (``terminal_margin`` before it) of every pedestrian still within d_min
+    # of its path, unless it has passed the pedestrian: the horizon (3 s) is shorter than a
+    # walker's 3.6 s through the circle, so a plan may end at speed against an occupied
+    # circle. 0: off (the paper has no terminal condition)
+    terminal_deceleration: float = 0.0
+    terminal_margin: float = 0.5  # [m]: the terminal stop line lies this far before the circle
+    # which branches carry it: "nominal", "contingency" or "both"
+    terminal_branch: str = "contingency"
 
     def __post_init__(self) -> None:
         """Check every field's type and range; raise ValueError on a bad one."""
@@ -154,6 +169,12 @@ class MpcParams:
                     raise ValueError(f"MpcParams.{f.name}={value!r} must be a bool")
                 continue
             if f.name == "d_min" and value is None:
+                continue
+            if f.name == "terminal_branch":
+                if value not in TERMINAL_BRANCHES:
+                    raise ValueError(
+                        f"MpcParams.terminal_branch={value!r} must be one of {TERMINAL_BRANCHES}"
+                    )
                 continue
             if f.name in _INT_FIELDS:
                 if isinstance(value, bool) or not isinstance(value, int):
