@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import TypeVar
 
 from negotiation.agents.mpc.config import MpcConfig
+from negotiation.agents.mpc.controller import MpcControllerParams
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.relevance import RelevanceParams
 from negotiation.agents.registry import CONFIG_TYPES
@@ -182,17 +183,27 @@ PAPER_MIXED_RULES = RuleParams(
 )
 
 
-def _mixed(params: MpcParams) -> MpcConfig:
+def _mixed(params: MpcParams, controller: MpcControllerParams | None = None) -> MpcConfig:
     """paper-mixed's MPC: a contingency branch against a constant-speed prediction.
 
     Both MPCs keep it for each pedestrian the belief still holds plausibly non-reactive
     (paper Sec. IV-B), with paper-sfm's weights, a 2.5 m/s^2 comfort bound and an
-    emergency-stop contingency for unlikely non-reactive pedestrians.
+    emergency-stop contingency for unlikely non-reactive pedestrians; ``controller``: the
+    controller's choices (default ``MpcControllerParams()``).
     """
     return MpcConfig(
         params=dataclasses.replace(params, a_comfort=-2.5, contingency_emergency_belief=0.5),
+        controller=controller or MpcControllerParams(),
         mixed=True,
     )
+
+
+PAPER_MIXED_EXPLICIT_CONTROLLER = MpcControllerParams(
+    non_reactive_waiting=True, least_braking_override=True
+)
+"""paper-mixed's explicit MPC: a walker standing at the kerb counts as waiting under both
+hypotheses it fits (no kerb deadlock), and a rejected command brakes no harder than the
+on-path check and the shield need (chosen on training seeds, base 1000: see the README)."""
 
 
 CROWD_MPC = MpcConfig(relevance=RelevanceParams(max_pedestrians=6))
@@ -212,7 +223,7 @@ def paper_sfm(name: str = "paper-sfm") -> Setup:
 def paper_mixed(name: str = "paper-mixed") -> Setup:
     """Table II: per episode an SFM pedestrian or a constant-speed walker (``mixed``)."""
     return Setup(get_scenario(name), pedestrian_model="mixed", configs={
-        "explicit-mpc": _mixed(PAPER_SFM_EXPLICIT),
+        "explicit-mpc": _mixed(PAPER_SFM_EXPLICIT, PAPER_MIXED_EXPLICIT_CONTROLLER),
         "implicit-mpc": _mixed(PAPER_SFM_IMPLICIT),
         "rule-based": PAPER_MIXED_RULES,
     })

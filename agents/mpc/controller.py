@@ -56,6 +56,7 @@ from negotiation.agents.social_force import (
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
 from negotiation.road_frame import RoadFrame, road_of
 from negotiation.scenarios.base import Scenario
+from negotiation.shield import ShieldReason, geometry, shield_command
 from negotiation.validation import require_in_range, require_positive
 from negotiation.zones import Zone
 
@@ -93,20 +94,28 @@ class MpcControllerParams:
     crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
     # [m] a soft (slacked) solution may undercut d_min by this much and still be used
     max_soft_violation: float = 0.05
-    # when the on-path check rejects the planned command but full braking is not yet needed
-    # (no emergency), execute the highest acceleration after which full braking still stops
-    # short (the check's own invariant) instead of full braking: the least intervention
-    # (|a_max| enters J one to one). False: full braking, as the paper's safety layer
+    # when the on-path check or the scenario's safety shield (``negotiation.shield``, which
+    # the env applies next) rejects the planned command and neither needs an emergency stop,
+    # execute the highest acceleration both accept (after it, full braking still stops
+    # short: their own invariant), but at most the comfort bound (margin for a pedestrian
+    # who speeds up), instead of full braking: |a_max| enters J one to one. False: the
+    # on-path check brakes fully and the shield acts in the env
     least_braking_override: bool = False
     # [m/s^2] resolution of the search for that acceleration (bisection)
     override_resolution: float = 0.01
+    # P(non-reactive) also counts as waiting (``MpcVehicle.waiting_probability``) for a
+    # pedestrian whose constant-velocity path stays off the road until the vehicle has
+    # passed: one standing at the kerb fits both hypotheses equally, so the belief splits
+    # between them and neither reaches ``waiting_belief`` (a kerb deadlock). False: only
+    # P(waiting) counts
+    non_reactive_waiting: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.least_braking_override, bool):
-            raise ValueError(
-                "MpcControllerParams.least_braking_override must be a bool, got "
-                f"{self.least_braking_override!r}"
-            )
+        for name in ("least_braking_override", "non_reactive_waiting"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(
+                    f"MpcControllerParams.{name} must be a bool, got {getattr(self, name)!r}"
+                )
         require_positive(
             "MpcControllerParams.override_resolution", self.override_resolution, "m/s^2"
         )
@@ -223,6 +232,8 @@ class MpcVehicle:
         belief = dataclasses.replace(belief, observation_std=max(belief.observation_std, noise))
         self._interactive_path: NDArray[np.float64] | None = None
         self._pass_steps = np.zeros(scenario.n_pedestrians)
+        self._observed = np.zeros((scenario.n_pedestrians, 4))  # (x, y, vx, vy) [m, m/s]
+        self._shield_geometry = geometry(scenario, scenario.shield)
         self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
         self._sides = StartSides()  # heading of a walker from either side of the path
         self._belief = PedestrianBelief(
@@ -289,9 +300,18 @@ class MpcVehicle:
 
         P(waiting), plus P(interactive) where the interactive model's own prediction
         (the implicit MPC's social-force path) keeps the pedestrian off the road until
-        the vehicle, at its current speed, has passed it.
+        the vehicle, at its current speed, has passed it, plus (``non_reactive_waiting``)
+        P(non-reactive) where the constant-velocity path does.
         """
         p_wait = belief[:, WAITING].copy()
+        if self.controller.non_reactive_waiting:
+            walkers = self._observed
+            lateral = self.road.lateral(walkers[:, 1])  # [m] from the road's centreline
+            towards_road = -np.sign(lateral) * walkers[:, 3]  # [m/s]
+            gap = np.abs(lateral) - self.scenario.zones.road_half_width  # [m] to the road
+            reach = np.where(towards_road > 0.0, gap / np.maximum(towards_road, 1e-9), np.inf)
+            stays_off = (gap > 0.0) & (reach > self._pass_steps * self.spec.dt)
+            p_wait += np.where(stays_off, belief[:, NON_REACTIVE], 0.0)
         path = self._interactive_path
         if path is not None:
             steps = np.arange(path.shape[1])[None, :]
@@ -360,6 +380,7 @@ class MpcVehicle:
             if self.kind == "implicit" else None
         )
         self._interactive_path = predicted
+        self._observed = pedestrians
         # [steps] until the vehicle's rear passes each pedestrian at the current speed
         behind = pedestrians[:, 0] + self.scenario.pedestrian.radius - x + (
             self.scenario.vehicle.half_length)
@@ -378,6 +399,7 @@ class MpcVehicle:
                 "d_min_contingency": np.where(plausible, d_min, 0.0),
                 "contingency_weight": float(p_nr[plausible].max()) if plausible.any() else 0.0,
             }
+
         every = PedestrianInputs(
             x=pedestrians[:, 0], y=pedestrians[:, 1], vy=pedestrians[:, 3],
             vx=pedestrians[:, 2], w3_scale=scale, d_min=d_min, predicted=predicted,
@@ -430,20 +452,33 @@ class MpcVehicle:
     def least_braking(
         self, x: float, speed: float, planned: float, pedestrians: NDArray[np.float64]
     ) -> float:
-        """Highest acceleration [m/s^2] in ``[a_min, planned]`` the on-path check accepts.
+        """Highest acceleration [m/s^2] in ``[a_min, planned]`` that ``accepted`` holds.
 
-        Full braking is accepted (the check found no emergency) and ``planned`` is not;
-        acceptance falls with the acceleration, so bisection finds the boundary within
-        ``override_resolution`` and returns its accepted side.
+        ``planned`` is rejected; acceptance falls with the acceleration (a lower one stops
+        shorter), so bisection finds the boundary within ``override_resolution`` and
+        returns its accepted side (full braking if nothing above it is accepted).
         """
         low, high = self.scenario.vehicle.min_acceleration, planned
         while high - low > self.controller.override_resolution:
             middle = 0.5 * (low + high)
-            if check_command(x, speed, middle, pedestrians, self.scenario, self.safety).overridden:
-                high = middle
-            else:
+            if self.accepted(x, speed, middle, pedestrians):
                 low = middle
+            else:
+                high = middle
         return low
+
+    def accepted(
+        self, x: float, speed: float, acceleration: float, pedestrians: NDArray[np.float64]
+    ) -> bool:
+        """The on-path check and the scenario's shield (if enabled) pass ``acceleration``."""
+        scenario = self.scenario
+        if check_command(x, speed, acceleration, pedestrians, scenario, self.safety).overridden:
+            return False
+        if not scenario.shield.enabled:
+            return True
+        verdict = shield_command(x, speed, acceleration, False, pedestrians, scenario,
+                                 scenario.shield, self._shield_geometry)
+        return verdict.reason == ShieldReason.NONE
 
     def act(self, observation: Mapping[str, Any]) -> Action:
         """One MPC step on all four levels."""
@@ -464,8 +499,12 @@ class MpcVehicle:
         command = verdict.acceleration
         if verdict.overridden:
             self.overrides += 1
-            if self.controller.least_braking_override and not verdict.emergency:
-                command = self.least_braking(x, speed, planned, observation["pedestrians"])
+        if (self.controller.least_braking_override and not verdict.emergency
+                and not self.accepted(x, speed, planned, observation["pedestrians"])):
+            # at least the comfort bound: margin for a pedestrian who speeds up
+            command = min(self.least_braking(x, speed, planned, observation["pedestrians"]),
+                          self.spec.comfort_bound)
+        if command != planned:
             rows = constant_acceleration_plan(x, speed, command, scenario)
         pedestrians = observation["pedestrians"]
         ahead = pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length

@@ -14,7 +14,13 @@ from negotiation.agents.simple import CruiseParams
 from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents
 from negotiation.scenarios import SCENARIOS, get_scenario
-from negotiation.scenarios.setup import SETUPS, Setup, as_code, get_setup
+from negotiation.scenarios.setup import (
+    PAPER_MIXED_EXPLICIT_CONTROLLER,
+    SETUPS,
+    Setup,
+    as_code,
+    get_setup,
+)
 
 # The string-keyed overrides the scenarios carried before the set-ups existed.
 OLD_OVERRIDES = {
@@ -65,7 +71,10 @@ def test_the_mpcs_get_the_parameters_the_old_overrides_gave(name: str, kind: str
     assert isinstance(vehicle, MpcVehicle)
     assert vehicle.params == dataclasses.replace(MpcParams(), **old)
     assert vehicle.problem.mixed == mixed
-    assert vehicle.controller == MpcControllerParams()
+    # paper-mixed's explicit MPC has its own controller choices (kerb waiting, least braking)
+    explicit_mixed = kind == "explicit" and name.startswith("paper-mixed")
+    assert vehicle.controller == (
+        PAPER_MIXED_EXPLICIT_CONTROLLER if explicit_mixed else MpcControllerParams())
     expected = RelevanceParams() if slots is None else RelevanceParams(int(slots))
     assert vehicle.relevance.slots == min(expected.max_pedestrians, setup.scenario.n_pedestrians)
     untuned = build_mpc(setup.scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig),

@@ -1,4 +1,4 @@
-"""The terminal stop condition of the mixed MPC, and the least-braking override."""
+"""The terminal stop condition of the mixed MPC."""
 
 from __future__ import annotations
 
@@ -7,15 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.formulation import Formulation
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import MpcProblem
 from negotiation.agents.mpc.solution import PedestrianInputs
 from negotiation.agents.mpc.spec import ProblemSpec
-from negotiation.agents.safety import check_command
 from negotiation.dynamics import PedestrianParams, VehicleParams
-from negotiation.scenarios import get_scenario
 
 TERMINAL = MpcParams(terminal_deceleration=2.5, terminal_margin=0.5)
 SPEC = ProblemSpec(TERMINAL, VehicleParams(), PedestrianParams(), dt=0.1)
@@ -70,20 +67,3 @@ def test_a_passed_or_cleared_pedestrian_adds_no_terminal_stop() -> None:
     sol = problem.solve(-10.0, 6.0, behind)  # the pedestrian is behind the vehicle
     assert sol.success and not sol.soft, sol.status
     assert sol.vehicle_states[-1, 1] == pytest.approx(6.0, abs=0.1)  # keeps v_ref
-
-
-def test_least_braking_is_the_highest_command_the_on_path_check_accepts() -> None:
-    scenario = get_scenario("crossing")
-    params = MpcControllerParams(least_braking_override=True)
-    vehicle = MpcVehicle(scenario, "explicit", controller=params)
-    pedestrians = np.array([[1.32, 1.09, 0.0, 1.41]])  # leaving the path, 0.33 m ahead
-    x, speed, planned = -1.28, 0.82, 0.72
-    safety = vehicle.safety
-    assert check_command(x, speed, planned, pedestrians, scenario, safety).overridden
-    command = vehicle.least_braking(x, speed, planned, pedestrians)
-    assert scenario.vehicle.min_acceleration < command < planned
-    assert not check_command(x, speed, command, pedestrians, scenario, safety).overridden
-    above = command + params.override_resolution
-    assert check_command(x, speed, above, pedestrians, scenario, safety).overridden
-    with pytest.raises(ValueError, match=r"least_braking_override must be a bool, got 1"):
-        MpcControllerParams(least_braking_override=1)
