@@ -73,7 +73,8 @@ def test_local_pool_equals_one_process(local_result: EvaluationResult) -> None:
 
 
 def test_ray_local_starts_and_stops_an_in_process_cluster() -> None:
-    import ray
+    # the `ray` extra: `make test` installs it; a plain `make install` venv does not
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed (make install-ray)")
 
     if ray.is_initialized():
         pytest.skip("a Ray session is already open in this process")
