@@ -39,6 +39,7 @@ from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
+from negotiation.recording_blueprint import send_default_blueprint
 from negotiation.recording_columns import ColumnBuffer
 from negotiation.recording_layout import (
     LABEL_COLOUR,
@@ -148,16 +149,16 @@ class Recorder:
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
         """Record into an ``.rrd`` file (its folder is created), with the default blueprint.
 
-        The blueprint goes through the file's own stream (``send_blueprint``): ``save``'s
-        ``default_blueprint`` encodes it into memory first and costs about four times as much.
+        The blueprint is built once per process (``recording_blueprint``). The stream's
+        batcher never flushes on its own: the rows are sent as columns at ``flush`` and
+        ``close``, so a timer thread would only add work.
         """
         params = params or RecorderParams()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        stream = rr.RecordingStream(APPLICATION_ID)
+        stream = rr.RecordingStream(APPLICATION_ID, batcher_config=rr.ChunkBatcherConfig.NEVER())
         stream.save(path)
-        stream.send_blueprint(default_blueprint(params.layout), make_active=False,
-                              make_default=True)
+        send_default_blueprint(stream, APPLICATION_ID, params.layout)
         return cls(stream, params)
 
     @classmethod

@@ -1,19 +1,108 @@
 """A column buffer: rows gathered per entity, sent to Rerun as columns (``send_columns``).
 
-One ``send_columns`` per entity for a whole batch of steps costs about as much as a single
-``rr.log`` (README, Benchmarks). Each row is one time on the
-timeline and a batch of instances (the instance count may change from row to row: plans
-come and go, pedestrians are several).
+Each row is one time on the timeline and a batch of instances (the instance count may
+change from row to row: plans come and go, pedestrians are several). At a flush every
+entity's rows go out in one ``send_columns`` call, each field as one Arrow array built
+straight from numpy: Rerun's own conversion is asked once per process and field, for the
+component's descriptor and Arrow type (``component_type``), and its per-call Python work
+is not repeated for every batch.
 """
 
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
+
+COLOUR_COMPONENT = "rerun.components.Color"
+"""Colours travel as one ``uint32`` per instance, ``0xRRGGBBAA``."""
+
+
+@dataclass(frozen=True, slots=True)
+class ComponentType:
+    """What Rerun expects for one field of an archetype: its descriptor and Arrow type."""
+
+    descriptor: rr.ComponentDescriptor
+    instance_type: pa.DataType  # the type of one instance (the column is a list of them)
+
+    @property
+    def is_colour(self) -> bool:
+        """Whether the field is a colour (packed into ``uint32`` here)."""
+        return self.descriptor.component_type == COLOUR_COMPONENT
+
+
+_TYPES: dict[tuple[Any, str], ComponentType] = {}
+
+
+def component_type(archetype: Any, name: str, sample: Any) -> ComponentType:
+    """Descriptor and Arrow type of field ``name`` of ``archetype`` (asked of Rerun once).
+
+    ``sample`` is one row's value of the field, converted by Rerun the first time only.
+    """
+    key = (archetype, name)
+    known = _TYPES.get(key)
+    if known is None:
+        count = len(sample)
+        (column,) = archetype.columns(**{name: sample}).partition([count])
+        known = _TYPES[key] = ComponentType(
+            column.component_descriptor(), column.as_arrow_array().type.value_type)
+    return known
+
+
+class _Batch:
+    """An Arrow array as Rerun's ``ComponentBatchLike``."""
+
+    __slots__ = ("array",)
+
+    def __init__(self, array: pa.Array) -> None:
+        self.array = array
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
+
+
+def _offsets(counts: Iterable[int]) -> np.ndarray:
+    lengths = np.fromiter(counts, dtype=np.int32)
+    offsets = np.zeros(lengths.size + 1, dtype=np.int32)
+    np.cumsum(lengths, out=offsets[1:])
+    return offsets
+
+
+def instances(values: list[Any], kind: pa.DataType, colour: bool = False) -> pa.Array:
+    """``values`` (every instance, in order) as an Arrow array of ``kind``.
+
+    Numbers come as one array with an instance per row (or as a list of numbers); a list
+    type (a line strip) as a list of point arrays; colours as ``(r, g, b, a)`` rows of
+    0-255 packed into ``uint32``.
+    """
+    if pa.types.is_string(kind):
+        return pa.array(values, kind)
+    if pa.types.is_list(kind):
+        points = (np.concatenate(values) if values
+                  else np.zeros((0, kind.value_type.list_size)))
+        inner = instances([points], kind.value_type)
+        return pa.ListArray.from_arrays(pa.array(_offsets(len(v) for v in values)), inner,
+                                        type=kind)
+    flat = np.concatenate([np.asarray(v).reshape(-1) for v in values]) if values else np.zeros(0)
+    if colour:
+        rgba = flat.astype(np.uint32).reshape(-1, 4)
+        packed = (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
+        return pa.array(packed, kind)
+    if pa.types.is_fixed_size_list(kind):
+        scalar = kind.value_type
+        return pa.FixedSizeListArray.from_arrays(
+            pa.array(flat.astype(scalar.to_pandas_dtype()), scalar), type=kind)
+    return pa.array(flat.astype(kind.to_pandas_dtype()), kind)
+
+
+def _rows(value: Any) -> list[Any]:
+    """One row's value as the list of its instances' values (arrays: one per row)."""
+    return [value] if isinstance(value, np.ndarray) else list(value)
 
 
 @dataclass(slots=True)
@@ -22,37 +111,13 @@ class _Column:
     times: list[float] = field(default_factory=list)
     counts: list[int] = field(default_factory=list)
     fields: dict[str, list[Any]] = field(default_factory=dict)
+    types: dict[str, ComponentType] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, slots=True)
 class _Style:
-    archetype: Any
     count: int  # instances per row
-    fields: dict[str, Any]  # ``count`` instances of each field (an array, or strings)
-
-
-def _joined(rows: list[Any]) -> Any:
-    """Concatenate the rows' instances: arrays along their first axis, else as one list."""
-    if isinstance(rows[0], np.ndarray):
-        return np.concatenate(rows)
-    return list(itertools.chain.from_iterable(rows))
-
-
-def _as_array(name: str, values: list[Any]) -> Any:
-    """Numbers as one numpy array (converted once, not on every flush); strings as given.
-
-    Colours become ``uint8`` rows (r, g, b, a), the layout Rerun reads as channels.
-    """
-    if values and isinstance(values[0], str):
-        return values
-    return np.asarray(values, dtype=np.uint8 if name == "colors" else None)
-
-
-def _repeated(value: Any, rows: int) -> Any:
-    """``value``'s instances once per row."""
-    if isinstance(value, np.ndarray):
-        return np.tile(value, (rows,) + (1,) * (value.ndim - 1))
-    return value * rows
+    fields: tuple[tuple[ComponentType, pa.Array], ...]  # ``count`` instances of each field
 
 
 class ColumnBuffer:
@@ -72,8 +137,11 @@ class ColumnBuffer:
         static data in calls of their own. ``count`` instances per row; each field's value
         is a list of ``count`` items.
         """
-        arrays = {name: _as_array(name, value) for name, value in fields.items()}
-        self._styles.setdefault(path, []).append(_Style(archetype, count, arrays))
+        arrays = []
+        for name, value in fields.items():
+            kind = component_type(archetype, name, value)
+            arrays.append((kind, instances(list(value), kind.instance_type, kind.is_colour)))
+        self._styles.setdefault(path, []).append(_Style(count, tuple(arrays)))
 
     def clear_styles(self) -> None:
         """Forget every style (a new episode sets its own)."""
@@ -99,18 +167,32 @@ class ColumnBuffer:
         for path, column in self._columns.items():
             if not column.times:
                 continue
-            data = {name: _joined(values) for name, values in column.fields.items()}
-            columns = list(column.archetype.columns(**data).partition(column.counts))
-            n_rows = len(column.times)
-            for style in self._styles.get(path, ()):
-                repeated = {name: _repeated(value, n_rows) for name, value in style.fields.items()}
-                columns += style.archetype.columns(**repeated).partition([style.count] * n_rows)
             self.stream.send_columns(
                 path, indexes=[rr.TimeColumn(self.timeline, duration=np.asarray(column.times))],
-                columns=columns,
+                columns=self._component_columns(path, column),
             )
             column.times.clear()
             column.counts.clear()
             for values in column.fields.values():
                 values.clear()
         self.rows = 0
+
+    def _component_columns(self, path: str, column: _Column) -> list[rr.ComponentColumn]:
+        offsets = _offsets(column.counts)
+        columns = []
+        for name, rows in column.fields.items():
+            kind = column.types.get(name)
+            if kind is None:
+                kind = column.types[name] = component_type(column.archetype, name, rows[0])
+            values = list(itertools.chain.from_iterable(_rows(row) for row in rows))
+            columns.append(rr.ComponentColumn(
+                kind.descriptor, _Batch(instances(values, kind.instance_type, kind.is_colour)),
+                offsets=offsets))
+        n_rows = len(column.times)
+        for style in self._styles.get(path, ()):
+            indices = pa.array(np.tile(np.arange(style.count), n_rows))
+            repeated = _offsets([style.count] * n_rows)
+            columns += [rr.ComponentColumn(kind.descriptor, _Batch(array.take(indices)),
+                                           offsets=repeated)
+                        for kind, array in style.fields]
+        return columns

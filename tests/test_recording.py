@@ -3,13 +3,17 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
+import rerun as rr
 
 from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import LIVE, Recorder, RecorderParams
+from negotiation.recording_columns import ColumnBuffer, component_type, instances
 from negotiation.recording_layout import BELIEF_VIEW, SERIES_VIEWS, SceneLayout
 from negotiation.recording_tables import MESSAGES, SERIES, Owners
 from negotiation.rollout import run_episode
@@ -189,3 +193,58 @@ def test_a_shield_override_is_a_warning_on_the_operational_level(tmp_path: Path)
     assert re.search(r"vehicle: SAFETY SHIELD OVERRIDE: (full braking|EMERGENCY BRAKE), "
                      r"pedestrian_0 ", contents)
     assert "vehicle: safety shield: command passed" in contents  # before the override
+
+
+def test_every_recording_of_a_process_holds_the_default_blueprint(tmp_path: Path) -> None:
+    # the blueprint is built once per process; each file still gets all of it
+    for name in ("first.rrd", "second.rrd"):
+        path = tmp_path / name
+        record(path, n_pedestrians=1)
+        contents = rrd_print(path, "-vvv")
+        assert "make_active: false, make_default: true" in contents, name
+        for level in ("cooperation level", "operational level", "speed [m/s]"):
+            assert level in contents, (name, level)
+
+
+@pytest.mark.parametrize("archetype, fields", [
+    (rr.Boxes2D, {"centers": np.array([[1.5, -2.0], [0.25, 3.0]]),
+                  "half_sizes": [[2.0, 0.9], [2.0, 0.9]],
+                  "colors": [(70, 140, 255, 255), (175, 120, 255, 128)],
+                  "labels": ["vehicle_0", "vehicle_1"], "radii": [0.08, 0.08]}),
+    (rr.Points2D, {"positions": np.array([[0.1, -4.2]]), "labels": ["pedestrian_0 (safe)"],
+                   "show_labels": [True], "draw_order": [40.0]}),
+    (rr.LineStrips2D, {"strips": [np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 1.0]]),
+                                  np.array([[3.0, -1.0], [3.0, 1.0]])],
+                       "colors": [(255, 80, 80, 140), (70, 140, 255, 140)],
+                       "radii": [0.08, 0.08]}),
+    (rr.Scalars, {"scalars": np.array([0.5, 1.25, -3.0])}),
+    (rr.SeriesLines, {"names": ["vehicle speed [m/s]", "pedestrian_0 speed [m/s]"],
+                      "colors": [(70, 140, 255, 255), (255, 80, 80, 255)]}),
+    (rr.TextLog, {"text": [" 1.2 s  vehicle: YIELD"], "level": ["WARN"]}),
+])
+def test_columns_are_the_arrays_rerun_would_build(archetype: Any, fields: dict[str, Any]) -> None:
+    for name, value in fields.items():
+        kind = component_type(archetype, name, value)
+        (expected,) = archetype.columns(**{name: value}).partition([len(value)])
+        built = instances(list(value) if not isinstance(value, np.ndarray) else [value],
+                          kind.instance_type, kind.is_colour)
+        assert kind.descriptor == expected.component_descriptor(), name
+        assert built.equals(expected.as_arrow_array().flatten()), name
+
+
+def test_rows_of_changing_size_become_one_column_each(tmp_path: Path) -> None:
+    stream = rr.RecordingStream("negotiation-test")
+    memory = stream.memory_recording()
+    buffer = ColumnBuffer(stream, "sim")
+    buffer.style("plans", rr.LineStrips2D, 1, draw_order=[20.0])
+    strips = [[], [np.zeros((3, 2))], [np.zeros((2, 2)), np.ones((4, 2))]]
+    for time, rows in enumerate(strips):
+        buffer.add("plans", rr.LineStrips2D, float(time), len(rows), strips=rows,
+                   radii=[0.08] * len(rows))
+    assert buffer.rows == 3
+    buffer.flush()
+    assert buffer.rows == 0
+    stream.flush()
+    path = tmp_path / "plans.rrd"
+    path.write_bytes(memory.drain_as_bytes())
+    assert entity_rows(path)["/plans"] == 3

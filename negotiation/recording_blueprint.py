@@ -1,0 +1,46 @@
+"""The default blueprint, built once per process and layout, sent to each new recording.
+
+Building a blueprint logs each of its views and containers from Python (about 40
+messages), and a blueprint's storage is emptied when it is sent, so building it for every
+recording costs a few milliseconds each time. Here it is built once: saved to a temporary
+``.rbl`` file and read back as chunks, which each recording's own blueprint stream then
+sends in a single call before the blueprint goes to the recording (the same chunks, the same
+activation as ``RecordingStream.send_blueprint``).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from functools import cache
+from pathlib import Path
+
+import rerun as rr
+import rerun_bindings as bindings
+from rerun.chunk import Chunk, RrdReader
+
+from negotiation.recording_layout import SceneLayout, default_blueprint
+
+
+@cache
+def blueprint_chunks(application_id: str, layout: SceneLayout) -> tuple[Chunk, ...]:
+    """The chunks of ``default_blueprint(layout)`` for ``application_id`` (built once)."""
+    with tempfile.TemporaryDirectory(prefix="negotiation-blueprint-") as folder:
+        path = Path(folder) / "default.rbl"
+        default_blueprint(layout).save(application_id, path)
+        reader = RrdReader(path)
+        (store,) = reader.blueprints()
+        return tuple(reader.stream(store=store).to_chunks())
+
+
+def send_default_blueprint(
+    stream: rr.RecordingStream, application_id: str, layout: SceneLayout
+) -> None:
+    """Send the default blueprint to ``stream`` as its default (not made active)."""
+    blueprint_stream = rr.RecordingStream._from_native(bindings.new_blueprint(
+        application_id=application_id, make_default=False, make_thread_default=False,
+        default_enabled=True,
+    ))
+    storage = blueprint_stream.memory_recording()
+    rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
+    bindings.send_blueprint(storage.storage, make_active=False, make_default=True,
+                            recording=stream.to_native())
