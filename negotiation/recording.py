@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -47,6 +48,7 @@ from negotiation.recording_layout import (
     ROAD_COLOUR,
     SAFE_COLOUR,
     TIMELINE,
+    Rgba,
     SceneLayout,
     default_blueprint,
     pedestrian_colour,
@@ -122,6 +124,21 @@ def _to_vehicles(message: Message, record: StepRecord, k: int) -> tuple[str, boo
         return f" → {', '.join(names)} {statuses[0]}", all(opens)
     each = "; ".join(f"{name} {status}" for name, status in zip(names, statuses, strict=True))
     return f" → {each}", False
+
+
+@cache
+def _zone_archetypes(
+    strips: tuple[tuple[float, float, Rgba], ...], labels: tuple[str, ...], layout: SceneLayout
+) -> tuple[rr.LineStrips2D, rr.Points2D]:
+    """The zones' strips (centre y [m], half height [m], colour) and labels, built once."""
+    x0, x1 = layout.frame_x_min - 50.0, layout.frame_x_max + 50.0
+    return (
+        rr.LineStrips2D([[[x0, y], [x1, y]] for y, _, _ in strips],
+                        radii=[h for _, h, _ in strips], colors=[c for _, _, c in strips],
+                        draw_order=0.0),
+        rr.Points2D([[layout.label_x, y] for y, _, _ in strips], radii=0.01, labels=labels,
+                    colors=[LABEL_COLOUR] * len(strips), show_labels=True, draw_order=50.0),
+    )
 
 
 class Recorder:
@@ -274,17 +291,13 @@ class Recorder:
         for side in (-1.0, 1.0):
             strips.append((side * (half + edge) / 2, (edge - half) / 2, NEAR_COLOUR, Zone.NEAR))
             strips.append((side * (edge + far) / 2, (far - edge) / 2, SAFE_COLOUR, Zone.SAFE))
-        x0, x1 = layout.frame_x_min - 50.0, layout.frame_x_max + 50.0
         gating = scenario.gating
         labels = []
         for _, _, _, zone in strips:
             open_ = [level.label for level in Level if gating.is_open(level, zone)]
             labels.append(f"{zone.name.lower()} zone: {', '.join(open_)} open")
-        self.stream.log("world/zones", rr.LineStrips2D(
-            [[[x0, y], [x1, y]] for y, _, _, _ in strips], radii=[h for _, h, _, _ in strips],
-            colors=[c for _, _, c, _ in strips], draw_order=0.0), rr.Points2D(
-            [[layout.label_x, y] for y, _, _, _ in strips], radii=0.01, labels=labels,
-            colors=[LABEL_COLOUR] * len(strips), show_labels=True, draw_order=50.0), static=True)
+        self.stream.log("world/zones", *_zone_archetypes(
+            tuple((y, h, c) for y, h, c, _ in strips), tuple(labels), layout), static=True)
 
     def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
         add = self._buffer.add

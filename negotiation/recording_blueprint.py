@@ -3,9 +3,9 @@
 Building a blueprint logs each of its views and containers from Python (about 40
 messages), and a blueprint's storage is emptied when it is sent, so building it for every
 recording costs a few milliseconds each time. Here it is built once: saved to a temporary
-``.rbl`` file and read back as chunks, which each recording's own blueprint stream then
-sends in a single call before the blueprint goes to the recording (the same chunks, the same
-activation as ``RecordingStream.send_blueprint``).
+``.rbl`` file and read back as chunks, which each recording's own blueprint stream sends
+in a single call before handing them on to the recording, with the same activation as
+``RecordingStream.send_blueprint`` (default, not active).
 """
 
 from __future__ import annotations
@@ -35,12 +35,17 @@ def blueprint_chunks(application_id: str, layout: SceneLayout) -> tuple[Chunk, .
 def send_default_blueprint(
     stream: rr.RecordingStream, application_id: str, layout: SceneLayout
 ) -> None:
-    """Send the default blueprint to ``stream`` as its default (not made active)."""
+    """Send the default blueprint to ``stream`` as its default (not made active).
+
+    Each recording gets a blueprint stream of its own: a stream announces its store
+    (``StoreInfo``) only into its first sink, and a viewer ignores a blueprint whose store
+    was not announced in the file.
+    """
     blueprint_stream = rr.RecordingStream._from_native(bindings.new_blueprint(
         application_id=application_id, make_default=False, make_thread_default=False,
         default_enabled=True,
     ))
-    storage = blueprint_stream.memory_recording()
+    memory = blueprint_stream.memory_recording()
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
-    bindings.send_blueprint(storage.storage, make_active=False, make_default=True,
+    bindings.send_blueprint(memory.storage, make_active=False, make_default=True,
                             recording=stream.to_native())

@@ -3,9 +3,11 @@
 Each row is one time on the timeline and a batch of instances (the instance count may
 change from row to row: plans come and go, pedestrians are several). At a flush every
 entity's rows go out in one ``send_columns`` call, each field as one Arrow array built
-straight from numpy: Rerun's own conversion is asked once per process and field, for the
-component's descriptor and Arrow type (``component_type``), and its per-call Python work
-is not repeated for every batch.
+straight from numpy and handed to Rerun's native ``send_arrow_chunk`` (what
+``send_columns`` ends in): Rerun's own conversion is asked once per process and field, for
+the component's descriptor and Arrow type (``component_type``), and its per-call Python
+work is not repeated for every batch. Styles (names, colours, sizes) are converted once
+per process and value.
 """
 
 from __future__ import annotations
@@ -13,11 +15,13 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import rerun as rr
+import rerun_bindings as bindings
 
 COLOUR_COMPONENT = "rerun.components.Color"
 """Colours travel as one ``uint32`` per instance, ``0xRRGGBBAA``."""
@@ -54,18 +58,6 @@ def component_type(archetype: Any, name: str, sample: Any) -> ComponentType:
     return known
 
 
-class _Batch:
-    """An Arrow array as Rerun's ``ComponentBatchLike``."""
-
-    __slots__ = ("array",)
-
-    def __init__(self, array: pa.Array) -> None:
-        self.array = array
-
-    def as_arrow_array(self) -> pa.Array:
-        return self.array
-
-
 def _offsets(counts: Iterable[int]) -> np.ndarray:
     lengths = np.fromiter(counts, dtype=np.int32)
     offsets = np.zeros(lengths.size + 1, dtype=np.int32)
@@ -88,7 +80,12 @@ def instances(values: list[Any], kind: pa.DataType, colour: bool = False) -> pa.
         inner = instances([points], kind.value_type)
         return pa.ListArray.from_arrays(pa.array(_offsets(len(v) for v in values)), inner,
                                         type=kind)
-    flat = np.concatenate([np.asarray(v).reshape(-1) for v in values]) if values else np.zeros(0)
+    if not values:
+        flat = np.zeros(0)
+    elif isinstance(values[0], np.ndarray):
+        flat = np.concatenate(values, axis=None)
+    else:
+        flat = np.asarray(values).reshape(-1)
     if colour:
         rgba = flat.astype(np.uint32).reshape(-1, 4)
         packed = (rgba[:, 0] << 24) | (rgba[:, 1] << 16) | (rgba[:, 2] << 8) | rgba[:, 3]
@@ -98,6 +95,20 @@ def instances(values: list[Any], kind: pa.DataType, colour: bool = False) -> pa.
         return pa.FixedSizeListArray.from_arrays(
             pa.array(flat.astype(scalar.to_pandas_dtype()), scalar), type=kind)
     return pa.array(flat.astype(kind.to_pandas_dtype()), kind)
+
+
+def _frozen(values: Iterable[Any]) -> tuple[Any, ...]:
+    """A style's values as a key: lists (sizes, colours) become tuples."""
+    return tuple(tuple(v) if isinstance(v, list | tuple | np.ndarray) else v for v in values)
+
+
+@cache
+def _style_field(
+    archetype: Any, name: str, values: tuple[Any, ...]
+) -> tuple[ComponentType, pa.Array]:
+    """A style field's type and instances, converted once per process and value."""
+    kind = component_type(archetype, name, list(values))
+    return kind, instances(list(values), kind.instance_type, kind.is_colour)
 
 
 def _rows(value: Any) -> list[Any]:
@@ -137,11 +148,9 @@ class ColumnBuffer:
         static data in calls of their own. ``count`` instances per row; each field's value
         is a list of ``count`` items.
         """
-        arrays = []
-        for name, value in fields.items():
-            kind = component_type(archetype, name, value)
-            arrays.append((kind, instances(list(value), kind.instance_type, kind.is_colour)))
-        self._styles.setdefault(path, []).append(_Style(count, tuple(arrays)))
+        arrays = tuple(_style_field(archetype, name, _frozen(value))
+                       for name, value in fields.items())
+        self._styles.setdefault(path, []).append(_Style(count, arrays))
 
     def clear_styles(self) -> None:
         """Forget every style (a new episode sets its own)."""
@@ -164,12 +173,14 @@ class ColumnBuffer:
 
     def flush(self) -> None:
         """Send every buffered row, one call per entity, and empty the buffer."""
+        recording = self.stream.to_native()
         for path, column in self._columns.items():
             if not column.times:
                 continue
-            self.stream.send_columns(
-                path, indexes=[rr.TimeColumn(self.timeline, duration=np.asarray(column.times))],
-                columns=self._component_columns(path, column),
+            nanos = (np.asarray(column.times) * 1e9).astype("timedelta64[ns]")
+            bindings.send_arrow_chunk(
+                path, timelines={self.timeline: pa.array(nanos, pa.duration("ns"))},
+                components=self._components(path, column), recording=recording,
             )
             column.times.clear()
             column.counts.clear()
@@ -177,22 +188,22 @@ class ColumnBuffer:
                 values.clear()
         self.rows = 0
 
-    def _component_columns(self, path: str, column: _Column) -> list[rr.ComponentColumn]:
-        offsets = _offsets(column.counts)
-        columns = []
+    def _components(self, path: str, column: _Column) -> dict[rr.ComponentDescriptor, pa.Array]:
+        """Every field's column: a list of the row's instances per row (styles repeated)."""
+        offsets = pa.array(_offsets(column.counts))
+        components = {}
         for name, rows in column.fields.items():
             kind = column.types.get(name)
             if kind is None:
                 kind = column.types[name] = component_type(column.archetype, name, rows[0])
             values = list(itertools.chain.from_iterable(_rows(row) for row in rows))
-            columns.append(rr.ComponentColumn(
-                kind.descriptor, _Batch(instances(values, kind.instance_type, kind.is_colour)),
-                offsets=offsets))
+            components[kind.descriptor] = pa.ListArray.from_arrays(
+                offsets, instances(values, kind.instance_type, kind.is_colour))
         n_rows = len(column.times)
         for style in self._styles.get(path, ()):
             indices = pa.array(np.tile(np.arange(style.count), n_rows))
-            repeated = _offsets([style.count] * n_rows)
-            columns += [rr.ComponentColumn(kind.descriptor, _Batch(array.take(indices)),
-                                           offsets=repeated)
-                        for kind, array in style.fields]
-        return columns
+            repeated = pa.array(_offsets([style.count] * n_rows))
+            for kind, array in style.fields:
+                components[kind.descriptor] = pa.ListArray.from_arrays(
+                    repeated, array.take(indices))
+        return components

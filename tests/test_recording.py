@@ -202,6 +202,8 @@ def test_every_recording_of_a_process_holds_the_default_blueprint(tmp_path: Path
         record(path, n_pedestrians=1)
         contents = rrd_print(path, "-vvv")
         assert "make_active: false, make_default: true" in contents, name
+        # the viewer takes a blueprint only if the file announces its store
+        assert re.search(r"StoreInfo \{\s*store_id: StoreId\(\s*Blueprint", contents), name
         for level in ("cooperation level", "operational level", "speed [m/s]"):
             assert level in contents, (name, level)
 
