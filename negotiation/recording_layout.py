@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import rerun.blueprint as rrb
+from rerun.blueprint.encodings import TimelineColumn
 
 from negotiation.levels.signals import Level
 from negotiation.validation import require_finite, require_ordered, require_positive
@@ -97,8 +98,12 @@ def default_blueprint(
         rrb.TimeSeriesView(origin=f"series/{quantity}", name=f"{quantity} [{unit}]")
         for quantity, unit in series
     ]
-    # the time is part of each line: the viewer cuts its time column to "+…"
-    columns = rrb.TextLogColumns(timeline_columns=[], text_log_columns=["body"])
+    # Only the body (sender in the text, level in the colour). Rerun 0.41 keeps its time
+    # column at a minimal width and cuts the time to "+…"; a blueprint can show or hide a
+    # column but not set its width, and hiding it also hides the time cursor's line, which
+    # the viewer draws from that column. So the column stays and each line starts with the time.
+    columns = rrb.TextLogColumns(timeline_columns=[TimelineColumn(TIMELINE, visible=True)],
+                                 text_log_columns=["body"])
     levels = [
         rrb.TextLogView(origin=f"levels/{level.label}", name=f"{level.label} level",
                         columns=columns)
