@@ -40,8 +40,8 @@ from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
-from negotiation.recording_blueprint import send_default_blueprint
 from negotiation.recording_columns import ColumnBuffer
+from negotiation.recording_file import open_in_background, wait_until_open
 from negotiation.recording_layout import (
     LABEL_COLOUR,
     NEAR_COLOUR,
@@ -174,8 +174,7 @@ class Recorder:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         stream = rr.RecordingStream(APPLICATION_ID, batcher_config=rr.ChunkBatcherConfig.NEVER())
-        stream.save(path)
-        send_default_blueprint(stream, APPLICATION_ID, params.layout)
+        open_in_background(stream, APPLICATION_ID, path, params.layout)
         return cls(stream, params)
 
     @classmethod
@@ -195,11 +194,13 @@ class Recorder:
 
     def flush(self) -> None:
         """Send every buffered row and flush the stream to its sink."""
+        wait_until_open(self.stream)
         self._buffer.flush()
         self.stream.flush()
 
     def close(self) -> None:
-        """Send everything to the sink and disconnect."""
+        """Send everything to the sink and disconnect: a file is complete on return."""
+        wait_until_open(self.stream)
         self._buffer.flush()
         self.stream.flush()
         self.stream.disconnect()

@@ -49,3 +49,4 @@ def send_default_blueprint(
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
     bindings.send_blueprint(memory.storage, make_active=False, make_default=True,
                             recording=stream.to_native())
+

@@ -250,3 +250,26 @@ def test_rows_of_changing_size_become_one_column_each(tmp_path: Path) -> None:
     path = tmp_path / "plans.rrd"
     path.write_bytes(memory.drain_as_bytes())
     assert entity_rows(path)["/plans"] == 3
+
+
+def test_a_file_that_cannot_be_opened_fails_at_close(tmp_path: Path) -> None:
+    # the file opens on a worker thread while the episode runs; its error comes at close
+    recorder = Recorder.to_file(tmp_path)  # a folder, not a file
+    env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
+    agents = {VEHICLE: CruiseVehicle(env.scenario),
+              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
+    run_episode(env, agents, seed=0)
+    with pytest.raises(RuntimeError, match="Is a directory"):
+        recorder.close()
+
+
+def test_a_recorder_on_a_file_stream_waits_for_the_file(tmp_path: Path) -> None:
+    # another recorder on the same stream (as the play app's) also finds the file complete
+    path = tmp_path / "run.rrd"
+    other = Recorder(Recorder.to_file(path).stream)
+    env = SharedSpaceEnv("crossing-deterministic", recorder=other)
+    agents = {VEHICLE: CruiseVehicle(env.scenario),
+              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
+    run_episode(env, agents, seed=0)
+    other.close()
+    assert entity_rows(path)["/series/speed"] == env.world.step
