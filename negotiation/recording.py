@@ -297,8 +297,8 @@ class Recorder:
         for _, _, _, zone in strips:
             open_ = [level.label for level in Level if gating.is_open(level, zone)]
             labels.append(f"{zone.name.lower()} zone: {', '.join(open_)} open")
-        self.stream.log("world/zones", *_zone_archetypes(
-            tuple((y, h, c) for y, h, c, _ in strips), tuple(labels), layout), static=True)
+        self._buffer.log_static("world/zones", *_zone_archetypes(
+            tuple((y, h, c) for y, h, c, _ in strips), tuple(labels), layout))
 
     def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
         add = self._buffer.add

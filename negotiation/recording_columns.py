@@ -139,6 +139,7 @@ class ColumnBuffer:
         self.timeline = timeline
         self._columns: dict[str, _Column] = {}
         self._styles: dict[str, list[_Style]] = {}
+        self._static: dict[str, dict[rr.ComponentDescriptor, pa.Array]] = {}
         self.rows = 0  # rows buffered since the last flush, over all entities
 
     def style(self, path: str, archetype: Any, count: int, **fields: Any) -> None:
@@ -151,6 +152,19 @@ class ColumnBuffer:
         arrays = tuple(_style_field(archetype, name, _frozen(value))
                        for name, value in fields.items())
         self._styles.setdefault(path, []).append(_Style(count, arrays))
+
+    def log_static(self, path: str, *archetypes: Any) -> None:
+        """Static data of ``path`` (no time: valid at every time), sent with the next flush.
+
+        One row of each archetype's components, in the same kind of call as the rows: a
+        ``log`` call of its own, queued ahead of the columns, can make the first of them wait.
+        """
+        components = self._static.setdefault(path, {})
+        for archetype in archetypes:
+            for batch in archetype.as_component_batches():
+                array = batch.as_arrow_array()
+                components[batch.component_descriptor()] = pa.ListArray.from_arrays(
+                    pa.array(np.array([0, len(array)], dtype=np.int32)), array)
 
     def clear_styles(self) -> None:
         """Forget every style (a new episode sets its own)."""
@@ -174,6 +188,10 @@ class ColumnBuffer:
     def flush(self) -> None:
         """Send every buffered row, one call per entity, and empty the buffer."""
         recording = self.stream.to_native()
+        for path, components in self._static.items():
+            bindings.send_arrow_chunk(path, timelines={}, components=components,
+                                      recording=recording)
+        self._static.clear()
         for path, column in self._columns.items():
             if not column.times:
                 continue
