@@ -219,9 +219,8 @@ class ColumnBuffer:
                 offsets, instances(values, kind.instance_type, kind.is_colour))
         n_rows = len(column.times)
         for style in self._styles.get(path, ()):
-            indices = pa.array(np.tile(np.arange(style.count), n_rows))
-            repeated = pa.array(_offsets([style.count] * n_rows))
+            repeated = pa.array(np.arange(n_rows + 1, dtype=np.int32) * style.count)
             for kind, array in style.fields:
                 components[kind.descriptor] = pa.ListArray.from_arrays(
-                    repeated, array.take(indices))
+                    repeated, pa.concat_arrays([array] * n_rows))
         return components
