@@ -199,10 +199,12 @@ class Recorder:
         self.stream.flush()
 
     def close(self) -> None:
-        """Send everything to the sink and disconnect: a file is complete on return."""
+        """Send everything to the sink and disconnect: a file is complete on return.
+
+        Disconnecting flushes the sink (for a file: writes it out with its footer and waits).
+        """
         wait_until_open(self.stream)
         self._buffer.flush()
-        self.stream.flush()
         self.stream.disconnect()
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
