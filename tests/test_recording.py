@@ -273,3 +273,26 @@ def test_a_recorder_on_a_file_stream_waits_for_the_file(tmp_path: Path) -> None:
     run_episode(env, agents, seed=0)
     other.close()
     assert entity_rows(path)["/series/speed"] == env.world.step
+
+
+def test_spawn_streams_every_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Recorder.spawn without a viewer: the stream's spawn is replaced by a memory sink
+    memories: list[rr.MemoryRecording] = []
+
+    def into_memory(stream: rr.RecordingStream, **_: Any) -> None:
+        memories.append(stream.memory_recording())
+
+    monkeypatch.setattr(rr.RecordingStream, "spawn", into_memory)
+    recorder = Recorder.spawn()
+    (memory,) = memories
+    env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
+    agents = {VEHICLE: CruiseVehicle(env.scenario),
+              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
+    observations, _ = env.reset(seed=0)
+    recorder.stream.flush()
+    assert len(memory.drain_as_bytes()) > 3000  # the static zones and the start, at once
+    for _ in range(3):
+        env.step({name: agents[name].act(observations[name]) for name in env.agents})
+        recorder.stream.flush()
+        assert len(memory.drain_as_bytes()) > 3000  # this step's columns
+    recorder.close()
