@@ -296,3 +296,17 @@ def test_spawn_streams_every_step(monkeypatch: pytest.MonkeyPatch) -> None:
         recorder.stream.flush()
         assert len(memory.drain_as_bytes()) > 3000  # this step's columns
     recorder.close()
+
+
+def test_bench_recording_times_both_controllers(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from negotiation.apps.cli import main
+
+    assert main(["bench", "recording", "--seeds", "1", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [row["controller"] for row in rows] == ["rule-based", "explicit-mpc"]
+    for row in rows:
+        assert row["recorded_ms"] > row["open_ms"] > 0.0
+        assert row["ratio"] == pytest.approx(row["recorded_ms"] / row["unrecorded_ms"])
+    assert rows[1]["target_ratio"] == 1.2

@@ -208,9 +208,9 @@ class RecordingCost:
     steps: int  # over all episodes of one kind
     unrecorded_ms: float  # mean wall time per episode
     recorded_ms: float  # mean, from opening the .rrd file to closing it
-    open_ms: float  # mean time to open the file (stream, file sink, default blueprint)
+    open_ms: float  # mean time of ``Recorder.to_file`` (the file then opens on a worker thread)
     ratio: float  # total recorded / total unrecorded time
-    ratio_without_open: float  # the same without opening the file
+    ratio_without_open: float  # the same without the time of ``Recorder.to_file``
     target_ratio: float | None
 
 
@@ -279,7 +279,7 @@ def _unrecorded(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> 
 def _recorded(
     env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int, path: Path
 ) -> tuple[float, float]:
-    """Wall time of one episode recorded to ``path``, and of opening the file in it [s]."""
+    """Wall time of one episode recorded to ``path``, and of ``Recorder.to_file`` in it [s]."""
     from negotiation.recording import Recorder
     from negotiation.rollout import run_episode
 

@@ -55,9 +55,9 @@ def _bench_recording(args: argparse.Namespace) -> int:
     for row in rows:
         print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms, recorded "
               f"{row.recorded_ms:7.2f} ms per episode ({row.steps // row.episodes} steps; "
-              f"opening the file {row.open_ms:.2f} ms of it)")
+              f"Recorder.to_file {row.open_ms:.2f} ms of it)")
         for what, ratio in (("recorded / unrecorded", row.ratio),
-                            ("without opening the file", row.ratio_without_open)):
+                            ("without Recorder.to_file", row.ratio_without_open)):
             verdict = ("" if row.target_ratio is None else
                        f" -> target <= {row.target_ratio}: "
                        f"{'met' if ratio <= row.target_ratio else 'MISSED'}")
