@@ -111,11 +111,6 @@ def _style_field(
     return kind, instances(list(values), kind.instance_type, kind.is_colour)
 
 
-def _rows(value: Any) -> list[Any]:
-    """One row's value as the list of its instances' values (arrays: one per row)."""
-    return [value] if isinstance(value, np.ndarray) else list(value)
-
-
 @dataclass(slots=True)
 class _Column:
     archetype: Any  # an archetype class with a ``columns`` constructor, e.g. ``rr.Scalars``
@@ -214,7 +209,10 @@ class ColumnBuffer:
             kind = column.types.get(name)
             if kind is None:
                 kind = column.types[name] = component_type(column.archetype, name, rows[0])
-            values = list(itertools.chain.from_iterable(_rows(row) for row in rows))
+            # arrays (an instance per row of each) join as they are; lists item by item
+            arrays = all(isinstance(row, np.ndarray) for row in rows)
+            values = rows if arrays else list(itertools.chain.from_iterable(
+                [row] if isinstance(row, np.ndarray) else row for row in rows))
             components[kind.descriptor] = pa.ListArray.from_arrays(
                 offsets, instances(values, kind.instance_type, kind.is_colour))
         n_rows = len(column.times)
