@@ -166,9 +166,11 @@ class Recorder:
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
         """Record into an ``.rrd`` file (its folder is created), with the default blueprint.
 
-        The blueprint is built once per process (``recording_blueprint``). The stream's
-        batcher never flushes on its own: the rows are sent as columns at ``flush`` and
-        ``close``, so a timer thread would only add work.
+        The file and its blueprint (built once per process, ``recording_blueprint``) open
+        on a worker thread while the episode runs (``recording_file``); ``flush`` and
+        ``close`` wait for it and raise what opening raised. The stream's batcher never
+        flushes on its own: the rows are sent as columns at ``flush`` and ``close``, so a
+        timer thread would only add work.
         """
         params = params or RecorderParams()
         path = Path(path)
