@@ -154,6 +154,7 @@ class Recorder:
         self._buffer = ColumnBuffer(stream, TIMELINE)
         self._last_text: dict[str, str] = {}
         self._steps = 0
+        self._pending: list[StepRecord] = []  # steps kept until the next flush
         self._belief_styled = False  # the belief's series names are set on its first row
         self._labels: dict[bytes, list[str]] = {}  # pedestrians' labels per zones
         self._names: dict[tuple[int, int], dict[Owners, list[str]]] = {}  # per (N, M)
@@ -197,6 +198,7 @@ class Recorder:
     def flush(self) -> None:
         """Send every buffered row and flush the stream to its sink."""
         wait_until_open(self.stream)
+        self._write_pending()
         self._buffer.flush()
         self.stream.flush()
 
@@ -206,11 +208,13 @@ class Recorder:
         Disconnecting flushes the sink (for a file: writes it out with its footer and waits).
         """
         wait_until_open(self.stream)
+        self._write_pending()
         self._buffer.flush()
         self.stream.disconnect()
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
         """Static geometry and styles (zones, bodies' sizes, series names), then the start."""
+        self._write_pending()
         self._buffer.flush()  # rows of an earlier episode go with that episode's styles
         self._buffer.clear_styles()
         self._log_zones(scenario)
@@ -272,10 +276,14 @@ class Recorder:
         self.log_step(record)
 
     def log_step(self, record: StepRecord) -> None:
-        """One step: bodies, plans, every level's messages that changed, the series."""
-        self._log_bodies(record.scenario, record.world, record)
-        self._log_messages(record)
-        self._log_series(record)
+        """One step: bodies, plans, every level's messages that changed, the series.
+
+        The record (immutable) is kept and turned into rows at the next flush, all kept
+        steps in one loop rather than between the controller's steps, where the same work
+        costs several times as much (cold caches, on both sides); with ``flush_steps=1``
+        (a live viewer) at once.
+        """
+        self._pending.append(record)
         self._end_step()
 
     # -- internals --------------------------------------------------------------------
@@ -283,7 +291,16 @@ class Recorder:
     def _end_step(self) -> None:
         self._steps += 1
         if self._steps % self.params.flush_steps == 0:
+            self._write_pending()
             self._buffer.flush()
+
+    def _write_pending(self) -> None:
+        """The kept steps' rows into the buffer, in order."""
+        for record in self._pending:
+            self._log_bodies(record.scenario, record.world, record)
+            self._log_messages(record)
+            self._log_series(record)
+        self._pending.clear()
 
     def _log_zones(self, scenario: Scenario) -> None:
         zones = scenario.zones

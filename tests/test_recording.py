@@ -310,3 +310,21 @@ def test_bench_recording_times_both_controllers(capsys: pytest.CaptureFixture[st
         assert row["recorded_ms"] > row["open_ms"] > 0.0
         assert row["ratio"] == pytest.approx(row["recorded_ms"] / row["unrecorded_ms"])
     assert rows[1]["target_ratio"] == 1.2
+
+
+def test_flush_writes_the_steps_kept_so_far() -> None:
+    recorder, memory = Recorder.in_memory()
+    env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
+    agents = {VEHICLE: CruiseVehicle(env.scenario),
+              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
+    observations, _ = env.reset(seed=0)
+    recorder.stream.flush()
+    memory.drain_as_bytes()  # the recording's header and properties
+    for _ in range(3):
+        observations, *_ = env.step({name: agents[name].act(observations[name])
+                                     for name in env.agents})
+    recorder.stream.flush()
+    assert len(memory.drain_as_bytes()) < 1000  # the steps are kept, not yet sent
+    recorder.flush()
+    assert len(memory.drain_as_bytes()) > 3000  # now their columns
+    recorder.close()
