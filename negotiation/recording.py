@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -40,12 +41,14 @@ from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
 from negotiation.recording_columns import ColumnBuffer
+from negotiation.recording_file import open_in_background, wait_until_open
 from negotiation.recording_layout import (
     LABEL_COLOUR,
     NEAR_COLOUR,
     ROAD_COLOUR,
     SAFE_COLOUR,
     TIMELINE,
+    Rgba,
     SceneLayout,
     default_blueprint,
     pedestrian_colour,
@@ -123,6 +126,21 @@ def _to_vehicles(message: Message, record: StepRecord, k: int) -> tuple[str, boo
     return f" → {each}", False
 
 
+@cache
+def _zone_archetypes(
+    strips: tuple[tuple[float, float, Rgba], ...], labels: tuple[str, ...], layout: SceneLayout
+) -> tuple[rr.LineStrips2D, rr.Points2D]:
+    """The zones' strips (centre y [m], half height [m], colour) and labels, built once."""
+    x0, x1 = layout.frame_x_min - 50.0, layout.frame_x_max + 50.0
+    return (
+        rr.LineStrips2D([[[x0, y], [x1, y]] for y, _, _ in strips],
+                        radii=[h for _, h, _ in strips], colors=[c for _, _, c in strips],
+                        draw_order=0.0),
+        rr.Points2D([[layout.label_x, y] for y, _, _ in strips], radii=0.01, labels=labels,
+                    colors=[LABEL_COLOUR] * len(strips), show_labels=True, draw_order=50.0),
+    )
+
+
 class Recorder:
     """Logs the scenario once per episode and every step to a Rerun recording stream.
 
@@ -136,6 +154,7 @@ class Recorder:
         self._buffer = ColumnBuffer(stream, TIMELINE)
         self._last_text: dict[str, str] = {}
         self._steps = 0
+        self._pending: list[StepRecord] = []  # steps kept until the next flush
         self._belief_styled = False  # the belief's series names are set on its first row
         self._labels: dict[bytes, list[str]] = {}  # pedestrians' labels per zones
         self._names: dict[tuple[int, int], dict[Owners, list[str]]] = {}  # per (N, M)
@@ -148,16 +167,17 @@ class Recorder:
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
         """Record into an ``.rrd`` file (its folder is created), with the default blueprint.
 
-        The blueprint goes through the file's own stream (``send_blueprint``): ``save``'s
-        ``default_blueprint`` encodes it into memory first and costs about four times as much.
+        The file and its blueprint (built once per process, ``recording_blueprint``) open
+        on a worker thread while the episode runs (``recording_file``); ``flush`` and
+        ``close`` wait for it and raise what opening raised. The stream's batcher never
+        flushes on its own: the rows are sent as columns at ``flush`` and ``close``, so a
+        timer thread would only add work.
         """
         params = params or RecorderParams()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        stream = rr.RecordingStream(APPLICATION_ID)
-        stream.save(path)
-        stream.send_blueprint(default_blueprint(params.layout), make_active=False,
-                              make_default=True)
+        stream = rr.RecordingStream(APPLICATION_ID, batcher_config=rr.ChunkBatcherConfig.NEVER())
+        open_in_background(stream, APPLICATION_ID, path, params.layout)
         return cls(stream, params)
 
     @classmethod
@@ -177,17 +197,24 @@ class Recorder:
 
     def flush(self) -> None:
         """Send every buffered row and flush the stream to its sink."""
+        wait_until_open(self.stream)
+        self._write_pending()
         self._buffer.flush()
         self.stream.flush()
 
     def close(self) -> None:
-        """Send everything to the sink and disconnect."""
+        """Send everything to the sink and disconnect: a file is complete on return.
+
+        Disconnecting flushes the sink (for a file: writes it out with its footer and waits).
+        """
+        wait_until_open(self.stream)
+        self._write_pending()
         self._buffer.flush()
-        self.stream.flush()
         self.stream.disconnect()
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
         """Static geometry and styles (zones, bodies' sizes, series names), then the start."""
+        self._write_pending()
         self._buffer.flush()  # rows of an earlier episode go with that episode's styles
         self._buffer.clear_styles()
         self._log_zones(scenario)
@@ -249,10 +276,14 @@ class Recorder:
         self.log_step(record)
 
     def log_step(self, record: StepRecord) -> None:
-        """One step: bodies, plans, every level's messages that changed, the series."""
-        self._log_bodies(record.scenario, record.world, record)
-        self._log_messages(record)
-        self._log_series(record)
+        """One step: bodies, plans, every level's messages that changed, the series.
+
+        The record (immutable) is kept and turned into rows at the next flush, all kept
+        steps in one loop rather than between the controller's steps, where the same work
+        costs several times as much (cold caches, on both sides); with ``flush_steps=1``
+        (a live viewer) at once.
+        """
+        self._pending.append(record)
         self._end_step()
 
     # -- internals --------------------------------------------------------------------
@@ -260,7 +291,16 @@ class Recorder:
     def _end_step(self) -> None:
         self._steps += 1
         if self._steps % self.params.flush_steps == 0:
+            self._write_pending()
             self._buffer.flush()
+
+    def _write_pending(self) -> None:
+        """The kept steps' rows into the buffer, in order."""
+        for record in self._pending:
+            self._log_bodies(record.scenario, record.world, record)
+            self._log_messages(record)
+            self._log_series(record)
+        self._pending.clear()
 
     def _log_zones(self, scenario: Scenario) -> None:
         zones = scenario.zones
@@ -273,17 +313,13 @@ class Recorder:
         for side in (-1.0, 1.0):
             strips.append((side * (half + edge) / 2, (edge - half) / 2, NEAR_COLOUR, Zone.NEAR))
             strips.append((side * (edge + far) / 2, (far - edge) / 2, SAFE_COLOUR, Zone.SAFE))
-        x0, x1 = layout.frame_x_min - 50.0, layout.frame_x_max + 50.0
         gating = scenario.gating
         labels = []
         for _, _, _, zone in strips:
             open_ = [level.label for level in Level if gating.is_open(level, zone)]
             labels.append(f"{zone.name.lower()} zone: {', '.join(open_)} open")
-        self.stream.log("world/zones", rr.LineStrips2D(
-            [[[x0, y], [x1, y]] for y, _, _, _ in strips], radii=[h for _, h, _, _ in strips],
-            colors=[c for _, _, c, _ in strips], draw_order=0.0), rr.Points2D(
-            [[layout.label_x, y] for y, _, _, _ in strips], radii=0.01, labels=labels,
-            colors=[LABEL_COLOUR] * len(strips), show_labels=True, draw_order=50.0), static=True)
+        self._buffer.log_static("world/zones", *_zone_archetypes(
+            tuple((y, h, c) for y, h, c, _ in strips), tuple(labels), layout))
 
     def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
         add = self._buffer.add
