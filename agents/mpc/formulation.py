@@ -80,16 +80,12 @@ class Formulation:
         n = spec.horizon_steps
         prm = spec.params
         self.parameters = ParameterLayout(n, n_pedestrians, kind == "implicit", self.mixed)
-        if prm.terminal_deceleration > 0.0 and not self.mixed:
-            raise ValueError(
-                f"MpcParams.terminal_deceleration={prm.terminal_deceleration!r} needs a mixed "
-                "problem (the terminal rows follow the contingency rows); use 0 (off) here"
-            )
-        # branches carrying the terminal stop condition: False nominal, True contingency
+        # branches carrying the terminal stop condition: False nominal, True contingency;
+        # without a contingency branch the one plan carries it, whatever terminal_branch says
         self.terminal_branches: tuple[bool, ...] = (
+            () if prm.terminal_deceleration <= 0.0 else
             {"nominal": (False,), "contingency": (True,), "both": (False, True)}[
-                prm.terminal_branch]
-            if prm.terminal_deceleration > 0.0 else ()
+                prm.terminal_branch] if self.mixed else (False,)
         )
         self.decision = DecisionLayout(
             n, n_pedestrians, self.mixed, min(prm.contingency_shared_steps, n),

@@ -14,9 +14,10 @@ per step), ranked by speed-weighted violation (standing close to a pedestrian is
 than passing close).
 
 Comfort bound: every solve first bounds the inputs below by ``a_comfort``; only if no
-clean plan exists under it is the bound relaxed to ``a_min`` and the staged solve
-repeated. The contingency branch's own inputs may brake fully while its belief weight is
-below ``contingency_emergency_belief``.
+clean plan exists under it is the bound relaxed and the staged solve repeated: first to
+each bound of ``comfort_relaxation`` in turn (the first guesses only: warm, opposite
+class, braking branch), then to ``a_min`` (the full stage). The contingency branch's own
+inputs may brake fully while its belief weight is below ``contingency_emergency_belief``.
 
 Nothing here calls a solver: :meth:`Multistart.solve` takes the backend's ``run`` and the
 problem's ``exposure`` as callables, so the strategy is testable with a stand-in.
@@ -305,11 +306,13 @@ class Multistart:
         if att.lam_x is not None and att.lam_g is not None:
             lx, lg = att.lam_x, att.lam_g
             lam_x = self.shift_inputs(lx[:nu])
-            # g = [v(1..N); N blocks of m distance rows; v_c]: drop step 1, repeat step N
-            e = n + n * m
+            # g = [v(1..N); N blocks of m distance rows; v_c; terminal rows]: drop step 1,
+            # repeat step N; the terminal rows (one per pedestrian and branch) are kept
+            e, nc = n + n * m, self.decision.n_contingency
             parts = [lg[1:n], lg[n - 1 : n], lg[n + m : e], lg[e - m : e]]
-            if self.decision.n_contingency:
-                parts += [lg[e + 1 :], lg[len(lg) - 1 :]]
+            if nc:
+                parts += [lg[e + 1 : e + nc], lg[e + nc - 1 : e + nc]]
+            parts.append(lg[e + nc :])
             lam_g = np.concatenate(parts)
         return Guess("warm", u, lam_x, lam_g)
 
@@ -342,7 +345,7 @@ class Multistart:
 
     def solve_staged(
         self, run: Run, exposure: Exposure, x0: float, v0: float, ctx: DecisionContext,
-        soft_fallback: bool = True,
+        soft_fallback: bool = True, heuristics: bool = True,
     ) -> tuple[Attempt | None, list[Attempt]]:
         """Run the guesses in stages; return the chosen attempt and all attempts.
 
@@ -354,6 +357,7 @@ class Multistart:
            plan and/or the least exposed successful attempts (or the first
            guess and ``yield``), chosen by speed-weighted violation (only with
            ``soft_fallback``).
+        Without ``heuristics`` only stage 1 runs (and its plan is returned only if clean).
         A violating primary plan is returned if nothing better succeeded.
         """
         guesses = self.guesses(x0, v0, ctx)
@@ -363,7 +367,7 @@ class Multistart:
         if braking is not None:
             attempts.append(run(mode, braking))
         chosen = self.select([a for a in attempts if not a.soft], exposure)
-        if chosen is not None or self.decision.n_pedestrians == 0:
+        if chosen is not None or self.decision.n_pedestrians == 0 or not heuristics:
             return chosen, attempts
         if not self.soft_streak:
             tried = {g.name for g in guesses}
@@ -391,11 +395,14 @@ class Multistart:
         self, run: Run, exposure: Exposure, set_floors: Callable[[FloatArray], None],
         x0: float, v0: float, ctx: DecisionContext,
     ) -> tuple[Attempt | None, list[Attempt]]:
-        """Staged attempts under the comfort bound, relaxed to ``a_min`` if none is clean.
+        """Staged attempts under the comfort bound, relaxed in steps if none is clean.
 
         ``set_floors`` hands the input bounds of the next attempts to the backend. The
-        soft fallback runs only in the last stage: the relaxed problem holds every plan
-        of the bounded one, so its fallback searches a superset.
+        bounds of ``comfort_relaxation`` between the comfort bound and ``a_min`` run the
+        first guesses only, and their plan is taken only if clean; the last stage
+        (``a_min``) is the full one. The soft fallback runs only in the last stage: the
+        relaxed problem holds every plan of the bounded one, so its fallback searches a
+        superset.
         """
         spec = self.spec
         comfort = spec.comfort_bound
@@ -404,6 +411,16 @@ class Multistart:
         set_floors(self.floors())
         chosen, attempts = self.solve_staged(
             run, exposure, x0, v0, ctx, soft_fallback=not relaxable)
+        for bound in spec.params.comfort_relaxation:
+            if (chosen is not None and not chosen.soft) or bound <= spec.a_min:
+                break
+            self.input_floor = bound
+            set_floors(self.floors())
+            stepped, more = self.solve_staged(
+                run, exposure, x0, v0, ctx, soft_fallback=False, heuristics=False)
+            attempts = attempts + more
+            if stepped is not None and not stepped.soft:
+                chosen = stepped
         if (chosen is None or chosen.soft) and relaxable:
             # no clean plan within the comfort bound: relax it to full braking
             self.input_floor = spec.a_min

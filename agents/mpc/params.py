@@ -7,6 +7,7 @@ naming the field, the value and the allowed range.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 from negotiation.validation import require_interval
@@ -139,6 +140,12 @@ class MpcParams:
     # (within d_min) exists under it. |a_max| enters J one to one, and a 3 m/s^2 stop from
     # 6 m/s takes 6 m: enough for every pedestrian seen in time (bounded below by a_min).
     a_comfort: float = -3.0
+    # [m/s^2]: intermediate lower input bounds, strictly decreasing and below a_comfort,
+    # tried in turn before a_min when no clean plan exists under a_comfort (each stage:
+    # the first guesses only, no heuristics, so at most 3 solves per step): a belief that
+    # crosses contingency_emergency_belief in one step otherwise sends the plan straight to
+    # full braking. Bounds at or below a_min are skipped. (): relax straight to a_min
+    comfort_relaxation: tuple[float, ...] = ()
     # [steps]: inputs the contingency branch shares with the nominal plan (mixed problems:
     # only these are committed before the branch must be able to keep d_min on its own;
     # capped at horizon_steps)
@@ -172,6 +179,9 @@ class MpcParams:
                 continue
             if f.name == "d_min" and value is None:
                 continue
+            if f.name == "comfort_relaxation":
+                self._check_comfort_relaxation(value)
+                continue
             if f.name == "terminal_branch":
                 if value not in TERMINAL_BRANCHES:
                     raise ValueError(
@@ -187,3 +197,14 @@ class MpcParams:
             require_interval(
                 f"MpcParams.{f.name}", value, lo, hi, low_open=not lo_inc, high_open=not hi_inc
             )
+
+    def _check_comfort_relaxation(self, value: object) -> None:
+        """The relaxation bounds: a tuple of reals, strictly decreasing, below a_comfort."""
+        allowed = "a tuple of finite reals in [-15, a_comfort), strictly decreasing"
+        if not isinstance(value, tuple) or any(
+                isinstance(b, bool) or not isinstance(b, (int, float)) for b in value):
+            raise ValueError(f"MpcParams.comfort_relaxation={value!r} must be {allowed}")
+        bounds = [float(self.a_comfort), *(float(b) for b in value)]
+        if any(not math.isfinite(b) or b < -15.0 for b in bounds[1:]) or any(
+                lo >= hi for hi, lo in zip(bounds, bounds[1:], strict=False)):
+            raise ValueError(f"MpcParams.comfort_relaxation={value!r} must be {allowed}")

@@ -197,6 +197,47 @@ def test_the_soft_fallback_runs_once_relaxed_if_no_plan_is_clean() -> None:
     assert chosen is not None and chosen.soft and len(attempts) == len(stand.calls)
 
 
+STEPPED = ProblemSpec(MpcParams(comfort_relaxation=(-4.0, -5.0, -7.0)), VehicleParams(),
+                      PedestrianParams(), dt=0.1)
+
+
+def stepped_strategy() -> Multistart:
+    out = Multistart(STEPPED, DecisionLayout(N, 1, False, 1), "linf", "step")
+    out.inputs = walker(0.0, -3.0)
+    return out
+
+
+def test_the_relaxation_stops_at_the_first_bound_with_a_clean_plan() -> None:
+    s = stepped_strategy()
+    stand = Stand(clean_below=-4.5)  # clean from -5 m/s^2 on
+    chosen, attempts = s.solve(stand.run, lambda w: 0.0, stand.set_floors, -12.5, 6.0, CLOSED)
+    assert stand.floors == [STEPPED.comfort_bound, -4.0, -5.0]
+    names = [name for _, name in stand.calls]
+    # the stepped stages run the first guess only (no heuristics, no fallback)
+    assert names == ["go", "rush", "yield", "go", "go"]
+    assert chosen is not None and not chosen.soft and s.input_floor == -5.0
+    assert len(attempts) == len(stand.calls)
+
+
+def test_without_a_clean_stepped_plan_the_full_stage_runs_at_a_min() -> None:
+    s = stepped_strategy()
+    stand = Stand(soft_modes=("linf", "step"))  # nothing is ever clean
+    chosen, _ = s.solve(stand.run, lambda w: 0.0, stand.set_floors, -12.5, 6.0, CLOSED)
+    # -7 m/s^2 lies below a_min (-6): skipped
+    assert stand.floors == [STEPPED.comfort_bound, -4.0, -5.0, STEPPED.a_min]
+    modes = [mode for mode, _ in stand.calls]
+    assert [name for _, name in stand.calls][5:8] == ["go", "rush", "yield"]
+    assert "step" not in modes[:8] and "step" in modes[8:]  # the fallback only at a_min
+    assert chosen is not None and chosen.soft
+
+
+@pytest.mark.parametrize("bounds", [(-2.0,), (-3.0,), (-4.0, -4.0), (-5.0, -4.0), (-16.0,),
+                                    (math.nan,), [-4.0], (True,), ("-4",)])
+def test_bad_relaxation_bounds_raise(bounds: object) -> None:
+    with pytest.raises(ValueError, match="comfort_relaxation"):
+        MpcParams(comfort_relaxation=bounds)
+
+
 def test_after_a_failed_solve_the_warm_start_is_shifted_not_forgotten() -> None:
     s = strategy()
     u = np.arange(N, dtype=float)

@@ -25,9 +25,38 @@ def slow_walker() -> PedestrianInputs:
                                    contingency_weight=0.9)
 
 
-def test_the_terminal_condition_needs_a_mixed_problem_and_a_known_branch() -> None:
-    with pytest.raises(ValueError, match=r"terminal_deceleration=2.5 needs a mixed problem"):
-        Formulation(SPEC, "explicit", 1, mixed=False)
+def test_without_a_contingency_branch_the_one_plan_carries_the_terminal_rows() -> None:
+    for branch in ("nominal", "contingency", "both"):
+        spec = dataclasses.replace(
+            SPEC, params=dataclasses.replace(TERMINAL, terminal_branch=branch))
+        plain = Formulation(dataclasses.replace(SPEC, params=MpcParams()), "explicit", 2,
+                            mixed=False)
+        form = Formulation(spec, "explicit", 2, mixed=False)
+        assert form.terminal_branches == (False,)
+        assert form.decision.n_constraints == plain.decision.n_constraints + 2
+
+
+@pytest.mark.parametrize("kind", ["explicit", "implicit"])
+def test_the_plan_without_a_contingency_branch_stops_short_of_an_occupied_circle(
+        kind: str) -> None:
+    # a walker standing on the path 1 m ahead of the d_min circle's reach: the plan ends
+    # able to stop short of its circle, and a shifted warm start keeps every multiplier
+    inputs = PedestrianInputs.single(0.0, 0.0, 0.0, v_ref=0.05)
+    if kind == "implicit":
+        inputs = dataclasses.replace(inputs, predicted=np.zeros((1, N + 1, 2)))
+    problem = MpcProblem(SPEC, kind, 1, mixed=False)
+    for x0 in (-22.0, -21.4):  # the second solve starts from the shifted warm plan
+        sol = problem.solve(x0, 6.0, inputs)
+        assert sol.success and not sol.soft, sol.status
+        x_n, v_n = sol.vehicle_states[-1]
+        stop_line = 0.0 - SPEC.d_min - TERMINAL.terminal_margin
+        assert v_n**2 <= 2 * TERMINAL.terminal_deceleration * (stop_line - x_n) + 1e-3
+    warm = problem.multistart.warm
+    assert warm is not None and warm.lam_g is not None
+    assert warm.lam_g.size == problem.formulation.decision.n_constraints
+
+
+def test_a_known_terminal_branch_and_deceleration() -> None:
     with pytest.raises(ValueError, match=r"MpcParams.terminal_branch='all' must be one of"):
         MpcParams(terminal_branch="all")
     with pytest.raises(ValueError, match=r"MpcParams.terminal_deceleration must lie in"):
