@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,7 +56,7 @@ from negotiation.agents.social_force import (
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
 from negotiation.road_frame import RoadFrame, road_of
 from negotiation.scenarios.base import Scenario
-from negotiation.shield import ShieldGeometry, ShieldReason, geometry, shield_command
+from negotiation.shield import ShieldReason, geometry, shield_command
 from negotiation.validation import require_in_range, require_positive
 from negotiation.zones import Zone
 
@@ -103,11 +103,6 @@ class MpcControllerParams:
     least_braking_override: bool = False
     # [m/s^2] resolution of the search for that acceleration (bisection)
     override_resolution: float = 0.01
-    # a command both checks accept is lowered (at most to the comfort bound) until they
-    # accept it with the vehicle braking at the comfort bound after it: the plan does not
-    # creep into a state from which only braking harder than the comfort bound stops short
-    # of a pedestrian in the path band. False: the checks with full braking only
-    comfort_lookahead: bool = False
     # P(non-reactive) also counts as waiting (``MpcVehicle.waiting_probability``) for a
     # pedestrian whose constant-velocity path stays off the road until the vehicle has
     # passed: one standing at the kerb fits both hypotheses equally, so the belief splits
@@ -116,7 +111,7 @@ class MpcControllerParams:
     non_reactive_waiting: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("least_braking_override", "non_reactive_waiting", "comfort_lookahead"):
+        for name in ("least_braking_override", "non_reactive_waiting"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(
                     f"MpcControllerParams.{name} must be a bool, got {getattr(self, name)!r}"
@@ -239,8 +234,6 @@ class MpcVehicle:
         self._pass_steps = np.zeros(scenario.n_pedestrians)
         self._observed = np.zeros((scenario.n_pedestrians, 4))  # (x, y, vx, vy) [m, m/s]
         self._shield_geometry = geometry(scenario, scenario.shield)
-        # the checks with the vehicle braking at most at the comfort bound (built on first use)
-        self._comfort_checks: tuple[Scenario, ShieldGeometry] | None = None
         self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
         self._sides = StartSides()  # heading of a walker from either side of the path
         self._belief = PedestrianBelief(
@@ -465,55 +458,26 @@ class MpcVehicle:
         shorter), so bisection finds the boundary within ``override_resolution`` and
         returns its accepted side (full braking if nothing above it is accepted).
         """
-        return self.highest(planned, lambda a: self.accepted(x, speed, a, pedestrians))
-
-    def highest(self, planned: float, holds: Callable[[float], bool]) -> float:
-        """Highest acceleration [m/s^2] in ``[a_min, planned]`` that ``holds`` (bisection).
-
-        ``holds`` falls with the acceleration; ``a_min`` if nothing above it holds.
-        """
         low, high = self.scenario.vehicle.min_acceleration, planned
         while high - low > self.controller.override_resolution:
             middle = 0.5 * (low + high)
-            if holds(middle):
+            if self.accepted(x, speed, middle, pedestrians):
                 low = middle
             else:
                 high = middle
         return low
 
-    def comfortable(
+    def accepted(
         self, x: float, speed: float, acceleration: float, pedestrians: NDArray[np.float64]
     ) -> bool:
-        """``accepted`` with the vehicle braking at most at the comfort bound after this step.
-
-        Holding the comfort bound from a state that passes keeps passing while the
-        pedestrians stand, so the vehicle never needs harder braking for a pedestrian it
-        sees now.
-        """
-        return self.accepted(x, speed, acceleration, pedestrians, comfort=True)
-
-    def accepted(
-        self, x: float, speed: float, acceleration: float, pedestrians: NDArray[np.float64],
-        comfort: bool = False,
-    ) -> bool:
-        """The on-path check and the scenario's shield (if enabled) pass ``acceleration``.
-
-        ``comfort``: with the vehicle's braking limited to the comfort bound.
-        """
-        scenario, shield_geometry = self.scenario, self._shield_geometry
-        if comfort:
-            if self._comfort_checks is None:
-                vehicle = dataclasses.replace(
-                    scenario.vehicle, min_acceleration=self.spec.comfort_bound)
-                limited = dataclasses.replace(scenario, vehicle=vehicle)
-                self._comfort_checks = (limited, geometry(limited, scenario.shield))
-            scenario, shield_geometry = self._comfort_checks
+        """The on-path check and the scenario's shield (if enabled) pass ``acceleration``."""
+        scenario = self.scenario
         if check_command(x, speed, acceleration, pedestrians, scenario, self.safety).overridden:
             return False
-        if comfort or not scenario.shield.enabled:
+        if not scenario.shield.enabled:
             return True
         verdict = shield_command(x, speed, acceleration, False, pedestrians, scenario,
-                                 scenario.shield, shield_geometry)
+                                 scenario.shield, self._shield_geometry)
         return verdict.reason == ShieldReason.NONE
 
     def act(self, observation: Mapping[str, Any]) -> Action:
@@ -540,11 +504,6 @@ class MpcVehicle:
             # at least the comfort bound: margin for a pedestrian who speeds up
             command = min(self.least_braking(x, speed, planned, observation["pedestrians"]),
                           self.spec.comfort_bound)
-        peds = observation["pedestrians"]
-        if (self.controller.comfort_lookahead and not verdict.emergency and command == planned
-                and not self.comfortable(x, speed, planned, peds)):
-            ahead = self.highest(planned, lambda a: self.comfortable(x, speed, a, peds))
-            command = min(planned, max(ahead, self.spec.comfort_bound))
         if command != planned:
             rows = constant_acceleration_plan(x, speed, command, scenario)
         pedestrians = observation["pedestrians"]

@@ -70,39 +70,11 @@ def test_the_override_brakes_at_least_at_the_comfort_bound(
     assert scenario.vehicle.min_acceleration < acts[True] <= vehicle.spec.comfort_bound
 
 
-def test_the_comfort_lookahead_lowers_a_command_only_full_braking_would_save() -> None:
-    scenario = dataclasses.replace(get_scenario("crossing"), shield=ShieldParams(enabled=False))
-    pedestrians = np.array([[0.0, 0.5, 0.0, 0.0]])  # standing in the path band
-    x, speed, planned = -5.0, 4.0, 0.5
-    observation = {
-        "vehicle": np.array([x, speed, 0.0]), "pedestrians": pedestrians,
-        "intention": np.array([0.0]), "zones": np.array([int(Zone.ROAD)]),
-    }
-    states = np.column_stack([x + 0.4 * np.arange(31), np.full(31, speed)])
-    plan = SimpleNamespace(accelerations=np.full(30, planned), vehicle_states=states)
-    acts = {}
-    for lookahead in (False, True):
-        vehicle = MpcVehicle(scenario, "explicit",
-                             controller=MpcControllerParams(comfort_lookahead=lookahead))
-        vehicle.plan = lambda _: plan
-        # full braking after the plan's step stops short, the comfort bound would not
-        assert vehicle.accepted(x, speed, planned, pedestrians)
-        assert not vehicle.comfortable(x, speed, planned, pedestrians)
-        acts[lookahead] = float(vehicle.act(observation)["acceleration"][0])
-        assert vehicle.overrides == 0
-    assert acts[False] == planned
-    comfort = vehicle.spec.comfort_bound
-    assert comfort <= acts[True] < planned
-    assert vehicle.comfortable(x, speed, acts[True], pedestrians) or acts[True] == comfort
-
-
 def test_the_new_options_are_checked() -> None:
     with pytest.raises(ValueError, match=r"least_braking_override must be a bool, got 1"):
         MpcControllerParams(least_braking_override=1)
     with pytest.raises(ValueError, match=r"non_reactive_waiting must be a bool, got 'yes'"):
         MpcControllerParams(non_reactive_waiting="yes")
-    with pytest.raises(ValueError, match=r"comfort_lookahead must be a bool, got 0"):
-        MpcControllerParams(comfort_lookahead=0)
     with pytest.raises(ValueError, match=r"override_resolution must be a finite number > 0"):
         MpcControllerParams(override_resolution=0.0)
 
