@@ -211,6 +211,12 @@ CROWD_MPC = MpcConfig(relevance=RelevanceParams(max_pedestrians=6))
 grows with every pedestrian block, and real time (dt = 0.1 s) needs few of them."""
 
 
+PAPER_MIXED_EXPLICIT = dataclasses.replace(PAPER_SFM_EXPLICIT, comfort_relaxation=(-3.5,))
+"""paper-mixed's explicit MPC: paper-sfm's weights; with no clean plan under the comfort
+bound it tries 3.5 m/s^2 before full braking (chosen on training seeds, base 1000: see the
+README)."""
+
+
 def paper_sfm(name: str = "paper-sfm") -> Setup:
     """Table I: SFM pedestrians, the controllers tuned on this set-up."""
     return Setup(get_scenario(name), pedestrian_model="social-force", configs={
@@ -223,7 +229,7 @@ def paper_sfm(name: str = "paper-sfm") -> Setup:
 def paper_mixed(name: str = "paper-mixed") -> Setup:
     """Table II: per episode an SFM pedestrian or a constant-speed walker (``mixed``)."""
     return Setup(get_scenario(name), pedestrian_model="mixed", configs={
-        "explicit-mpc": _mixed(PAPER_SFM_EXPLICIT, PAPER_MIXED_EXPLICIT_CONTROLLER),
+        "explicit-mpc": _mixed(PAPER_MIXED_EXPLICIT, PAPER_MIXED_EXPLICIT_CONTROLLER),
         "implicit-mpc": _mixed(PAPER_SFM_IMPLICIT),
         "rule-based": PAPER_MIXED_RULES,
     })

@@ -1,4 +1,5 @@
 import dataclasses
+from typing import Any
 
 import pytest
 
@@ -23,7 +24,7 @@ from negotiation.scenarios.setup import (
 )
 
 # The string-keyed overrides the scenarios carried before the set-ups existed.
-OLD_OVERRIDES = {
+OLD_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
     "paper-sfm": {
         "explicit-mpc": {"w_acc": 0.3378684968835466, "w_speed": 0.08283466420360791,
                          "w_dist": 131.81439290831884},
@@ -35,7 +36,8 @@ OLD_OVERRIDES = {
     "paper-mixed": {
         "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
                          "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
-                         "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
+                         "a_comfort": -2.5, "contingency_emergency_belief": 0.5,
+                         "comfort_relaxation": (-3.5,)},
         "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
                          "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438,
                          "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
