@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,6 +36,7 @@ from negotiation.agents.belief import (
 )
 from negotiation.agents.crossing_sides import StartSides
 from negotiation.agents.mpc.backend import BackendFactory
+from negotiation.agents.mpc.controller_params import MpcControllerParams
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.problem import MpcProblem
 from negotiation.agents.mpc.reference import IpoptBackend
@@ -57,102 +57,11 @@ from negotiation.agents.vehicle_signals import constant_acceleration_plan, signa
 from negotiation.road_frame import RoadFrame, road_of
 from negotiation.scenarios.base import Scenario
 from negotiation.shield import ShieldReason, geometry, shield_command
-from negotiation.validation import require_in_range, require_positive
 from negotiation.zones import Zone
 
 KINDS = ("explicit", "implicit")
 SOLVERS: dict[str, BackendFactory] = {"fast": SqpBackend, "reference": IpoptBackend}
 """Solver name -> the backend of the MPC problem."""
-
-
-@dataclass(frozen=True, slots=True)
-class MpcControllerParams:
-    """How the controller turns observations into MPC inputs and plans into signals."""
-
-    intention_lowering: bool = True  # paper eq. (7)-(8) in the near zone
-    min_lowered_intention: float = 0.05  # [-] floor on I_ped in eq. (7)-(8): w3 stays > 0
-    # [m] the floor on the lowered d_min of eq. (8) is half the vehicle's width plus the body
-    # radius plus this margin (``MpcVehicle.lowered_distance_floor``), so a lowered plan never
-    # grazes a pedestrian who walks on
-    lowered_floor_margin: float = 0.2
-    # [m/s] lowering applies only to a pedestrian who could still stand before the road edge
-    # decelerating at ``pedestrian_stop_deceleration``, arriving no faster than this (the
-    # paper lowers for any motion): a walker heading for the road is never lowered, whatever
-    # intention it signals; motion beats the signal
-    lowering_max_speed: float = 0.3
-    pedestrian_stop_deceleration: float = 1.0  # [m/s^2] a pedestrian's plausible stop
-    # [-] lowering also needs the belief's P(waiting) to reach this; a pedestrian lowered
-    # on the last step stays lowered while it is at least ``waiting_release`` (hysteresis:
-    # a plan that passes a waiting pedestrian does not lose its d_min halfway)
-    waiting_belief: float = 0.5
-    waiting_release: float = 0.3
-    # [-] mixed: a pedestrian keeps its contingency branch constraint while P(non-reactive)
-    # is at least this (the belief's floor is 0.02: below 0.1 the hypothesis is implausible)
-    plausible_belief: float = 0.1
-    interaction_range: float = 30.0  # [m] eHMI READY while a pedestrian is this close along x
-    yield_speed_drop: float = 1.0  # [m/s] a plan that slows this much below v_now is a YIELD
-    crossing_intention: float = 0.5  # [-] implicit MPC: intention above this means "will cross"
-    # [m] a soft (slacked) solution may undercut d_min by this much and still be used
-    max_soft_violation: float = 0.05
-    # when the on-path check or the scenario's safety shield (``negotiation.shield``, which
-    # the env applies next) rejects the planned command and neither needs an emergency stop,
-    # execute the highest acceleration both accept (after it, full braking still stops
-    # short: their own invariant), but at most the comfort bound (margin for a pedestrian
-    # who speeds up), instead of full braking: |a_max| enters J one to one. False: the
-    # on-path check brakes fully and the shield acts in the env
-    least_braking_override: bool = False
-    # [m/s^2] resolution of the search for that acceleration (bisection)
-    override_resolution: float = 0.01
-    # P(non-reactive) also counts as waiting (``MpcVehicle.waiting_probability``) for a
-    # pedestrian whose constant-velocity path stays off the road until the vehicle has
-    # passed: one standing at the kerb fits both hypotheses equally, so the belief splits
-    # between them and neither reaches ``waiting_belief`` (a kerb deadlock). False: only
-    # P(waiting) counts
-    non_reactive_waiting: bool = False
-
-    def __post_init__(self) -> None:
-        for name in ("least_braking_override", "non_reactive_waiting"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(
-                    f"MpcControllerParams.{name} must be a bool, got {getattr(self, name)!r}"
-                )
-        require_positive(
-            "MpcControllerParams.override_resolution", self.override_resolution, "m/s^2"
-        )
-        require_in_range(
-            "MpcControllerParams.min_lowered_intention", self.min_lowered_intention, 0.0, 1.0,
-            "-",
-        )
-        require_positive(
-            "MpcControllerParams.lowered_floor_margin", self.lowered_floor_margin, "m"
-        )
-        if not self.lowering_max_speed > 0.0:
-            raise ValueError(
-                "MpcControllerParams.lowering_max_speed must be > 0 m/s (inf: any speed), got "
-                f"{self.lowering_max_speed!r}"
-            )
-        require_in_range("MpcControllerParams.waiting_belief", self.waiting_belief, 0.0, 1.0, "-")
-        require_in_range(
-            "MpcControllerParams.waiting_release", self.waiting_release, 0.0,
-            self.waiting_belief, "-",
-        )
-        require_positive(
-            "MpcControllerParams.pedestrian_stop_deceleration", self.pedestrian_stop_deceleration,
-            "m/s^2",
-        )
-        require_in_range(
-            "MpcControllerParams.plausible_belief", self.plausible_belief, 0.0, 1.0, "-"
-        )
-        require_positive("MpcControllerParams.interaction_range", self.interaction_range, "m")
-        require_positive("MpcControllerParams.yield_speed_drop", self.yield_speed_drop, "m/s")
-        require_in_range(
-            "MpcControllerParams.crossing_intention", self.crossing_intention, 0.0, 1.0, "-"
-        )
-        require_in_range(
-            "MpcControllerParams.max_soft_violation", self.max_soft_violation, 0.0, 1.0, "m"
-        )
-
-
 
 
 class MpcVehicle:
