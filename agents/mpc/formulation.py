@@ -13,9 +13,10 @@ pedestrian states are explicit functions of them in one CasADi SX graph:
 * ``mixed``: a contingency branch against each pedestrian's constant-velocity prediction
   shares the first ``contingency_shared_steps`` inputs; the cost is the belief-weighted sum
   ``(1 - P) J_nominal + P J_contingency``;
-* terminal condition (mixed, ``MpcParams.terminal_deceleration > 0``): at step N a branch
-  can stop short of the d_min circle of every pedestrian still within d_min of its path,
-  unless it has passed it (``Formulation.terminal_rows``).
+* terminal condition (``MpcParams.terminal_deceleration > 0``): at step N a branch (the
+  one plan without a contingency branch) can stop short of the d_min circle of every
+  pedestrian still within d_min of its path, unless it has passed it
+  (``Formulation.terminal_rows``).
 """
 
 from __future__ import annotations

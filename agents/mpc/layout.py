@@ -94,8 +94,8 @@ class DecisionLayout:
     ``u_c`` (mixed only) are the contingency branch's own inputs: it shares the first
     ``shared`` inputs with the nominal plan. ``g = [v(1..N); N blocks of distance rows;
     v_c(shared+1..N); terminal rows]``, a block holding per pedestrian one row per
-    prediction; ``terminal`` rows (mixed only) hold the terminal stop condition, one per
-    pedestrian per branch that carries it.
+    prediction; ``terminal`` rows hold the terminal stop condition, one per pedestrian per
+    branch that carries it (without a contingency branch: the one plan).
     """
 
     horizon_steps: int

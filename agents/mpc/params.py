@@ -158,7 +158,7 @@ class MpcParams:
     # binding late); at or above it they obey the comfort bound (a likely one gets a
     # comfortable stop). 0: always the comfort bound
     contingency_emergency_belief: float = 0.0
-    # --- terminal condition (mixed problems) ------------------------------
+    # --- terminal condition -------------------------------------------------
     # [m/s^2]: at the horizon's end a branch must be able to stop, braking at this, short of
     # the d_min circle (``terminal_margin`` before it) of every pedestrian still within d_min
     # of its path, unless it has passed the pedestrian: the horizon (3 s) is shorter than a
@@ -166,7 +166,8 @@ class MpcParams:
     # circle. 0: off (the paper has no terminal condition)
     terminal_deceleration: float = 0.0
     terminal_margin: float = 0.5  # [m]: the terminal stop line lies this far before the circle
-    # which branches carry it: "nominal", "contingency" or "both"
+    # which branches carry it: "nominal", "contingency" or "both" (mixed problems; without a
+    # contingency branch the one plan carries it)
     terminal_branch: str = "contingency"
 
     def __post_init__(self) -> None:
