@@ -13,9 +13,10 @@ pedestrian states are explicit functions of them in one CasADi SX graph:
 * ``mixed``: a contingency branch against each pedestrian's constant-velocity prediction
   shares the first ``contingency_shared_steps`` inputs; the cost is the belief-weighted sum
   ``(1 - P) J_nominal + P J_contingency``;
-* terminal condition (mixed, ``MpcParams.terminal_deceleration > 0``): at step N a branch
-  can stop short of the d_min circle of every pedestrian still within d_min of its path,
-  unless it has passed it (``Formulation.terminal_rows``).
+* terminal condition (``MpcParams.terminal_deceleration > 0``): at step N a branch (the
+  one plan without a contingency branch) can stop short of the d_min circle of every
+  pedestrian still within d_min of its path, unless it has passed it
+  (``Formulation.terminal_rows``).
 """
 
 from __future__ import annotations
@@ -80,16 +81,12 @@ class Formulation:
         n = spec.horizon_steps
         prm = spec.params
         self.parameters = ParameterLayout(n, n_pedestrians, kind == "implicit", self.mixed)
-        if prm.terminal_deceleration > 0.0 and not self.mixed:
-            raise ValueError(
-                f"MpcParams.terminal_deceleration={prm.terminal_deceleration!r} needs a mixed "
-                "problem (the terminal rows follow the contingency rows); use 0 (off) here"
-            )
-        # branches carrying the terminal stop condition: False nominal, True contingency
+        # branches carrying the terminal stop condition: False nominal, True contingency;
+        # without a contingency branch the one plan carries it, whatever terminal_branch says
         self.terminal_branches: tuple[bool, ...] = (
+            () if prm.terminal_deceleration <= 0.0 else
             {"nominal": (False,), "contingency": (True,), "both": (False, True)}[
-                prm.terminal_branch]
-            if prm.terminal_deceleration > 0.0 else ()
+                prm.terminal_branch] if self.mixed else (False,)
         )
         self.decision = DecisionLayout(
             n, n_pedestrians, self.mixed, min(prm.contingency_shared_steps, n),
