@@ -176,6 +176,11 @@ PAPER_SFM_RULES = RuleParams(
     target_speed=5.706222403459903, high_intention=0.9947481037335199,
     medium_intention=0.18138335035897551, stop_gain=2.3128059433797348,
 )
+# paper-mixed's implicit MPC: paper-sfm's weights but w_dist 160 (paper-sfm: 62.9). With a
+# weaker distance cost it comes so close to a constant-speed walker still in its path band
+# that its own on-path check brakes fully (|a_max| 6 m/s^2); chosen on training seeds, mean J
+# has a plateau for w_dist in [130, 300] and falls off below 100 (README, Table II)
+PAPER_MIXED_IMPLICIT = dataclasses.replace(PAPER_SFM_IMPLICIT, w_dist=160.0)
 PAPER_MIXED_RULES = RuleParams(
     target_speed=9.114044618430679, high_intention=0.9052164216791279,
     medium_intention=0.025071179278694886, stop_gain=3.243823443301982,
@@ -186,8 +191,9 @@ def _mixed(params: MpcParams) -> MpcConfig:
     """paper-mixed's MPC: a contingency branch against a constant-speed prediction.
 
     Both MPCs keep it for each pedestrian the belief still holds plausibly non-reactive
-    (paper Sec. IV-B), with paper-sfm's weights, a 2.5 m/s^2 comfort bound and an
-    emergency-stop contingency for unlikely non-reactive pedestrians.
+    (paper Sec. IV-B), with ``params`` (paper-sfm's weights; the implicit MPC's w_dist
+    raised), a 2.5 m/s^2 comfort bound and an emergency-stop contingency for unlikely
+    non-reactive pedestrians.
     """
     return MpcConfig(
         params=dataclasses.replace(params, a_comfort=-2.5, contingency_emergency_belief=0.5),
@@ -213,7 +219,7 @@ def paper_mixed(name: str = "paper-mixed") -> Setup:
     """Table II: per episode an SFM pedestrian or a constant-speed walker (``mixed``)."""
     return Setup(get_scenario(name), pedestrian_model="mixed", configs={
         "explicit-mpc": _mixed(PAPER_SFM_EXPLICIT),
-        "implicit-mpc": _mixed(PAPER_SFM_IMPLICIT),
+        "implicit-mpc": _mixed(PAPER_MIXED_IMPLICIT),
         "rule-based": PAPER_MIXED_RULES,
     })
 

@@ -30,8 +30,9 @@ OLD_OVERRIDES = {
         "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
                          "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
                          "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
+        # w_dist 62.86 -> 160 on purpose (scenarios/setup.py, PAPER_MIXED_IMPLICIT)
         "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
-                         "w_speed": 0.05825597698606011, "w_dist": 62.8634439476438,
+                         "w_speed": 0.05825597698606011, "w_dist": 160.0,
                          "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
         "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
                        "medium_intention": 0.025071179278694886, "stop_gain": 3.243823443301982},
