@@ -12,15 +12,17 @@ from negotiation.agents.registry import checked_factory, vehicle_factory
 from negotiation.agents.rule_based import RuleBasedVehicle, RuleParams
 from negotiation.agents.simple import CruiseParams
 from negotiation.env import SharedSpaceEnv
-from negotiation.rollout import build_agents
+from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios import SCENARIOS, get_scenario
 from negotiation.scenarios.setup import (
     PAPER_MIXED_EXPLICIT_CONTROLLER,
+    PAPER_SFM_IMPLICIT,
     SETUPS,
     Setup,
     as_code,
     get_setup,
 )
+from negotiation.seeding import episode_seed
 
 # The string-keyed overrides the scenarios carried before the set-ups existed.
 OLD_OVERRIDES = {
@@ -220,3 +222,23 @@ def test_build_agents_hands_every_seat_its_parameters_from_the_setup() -> None:
     assert [(seat.name, seat.config) for seat in Remembering.seats] == [
         ("pedestrian_0", {"boldness": 1.0}), ("pedestrian_1", {"boldness": 1.0})]
     assert all(seat.scenario is env.scenario for seat in Remembering.seats)
+
+
+def test_paper_mixeds_implicit_mpc_yields_to_a_constant_speed_walker_within_its_comfort_bound(
+) -> None:
+    # Table II episodes (base seed 0, runs 38, 29, 30) with a constant-speed walker: with
+    # paper-sfm's w_dist the implicit MPC closed in on the walker still in its path band and
+    # its own on-path check braked fully; with paper-mixed's it stays within the comfort bound
+    setup = get_setup("paper-mixed")
+    config = setup.config_as("implicit-mpc", MpcConfig)
+    assert config.params.w_dist > PAPER_SFM_IMPLICIT.w_dist
+    env = SharedSpaceEnv(setup.scenario)
+    shipped = build_agents(env, "implicit-mpc", setup=setup)
+    for run in (38, 29, 30):
+        metrics = run_episode(env, shipped, episode_seed(0, run))
+        assert not metrics.collided and metrics.passed
+        assert metrics.max_abs_acceleration <= -config.params.a_comfort + 1e-9
+    weaker = setup.with_values("implicit-mpc", {"w_dist": PAPER_SFM_IMPLICIT.w_dist})
+    old = build_agents(env, "implicit-mpc", setup=weaker)
+    assert run_episode(env, old, episode_seed(0, 38)).max_abs_acceleration == pytest.approx(
+        -setup.scenario.vehicle.min_acceleration)
