@@ -187,9 +187,8 @@ class MpcVehicle:
         if not c.intention_lowering:
             return np.ones(n), np.full(n, self.spec.d_min)
         factor = np.maximum(intention, c.min_lowered_intention)
-        lateral = self.road.lateral(pedestrians[:, 1])  # [m] from the road's centreline
-        towards_road = -np.sign(lateral) * pedestrians[:, 3]  # [m/s]
-        gap = np.maximum(np.abs(lateral) - self.scenario.zones.road_half_width, 0.0)
+        gap, towards_road = self.road_approach(pedestrians)
+        gap = np.maximum(gap, 0.0)
         can_stop = np.sqrt(c.lowering_max_speed**2 + 2.0 * c.pedestrian_stop_deceleration * gap)
         waiting = (zones == Zone.NEAR) & (towards_road <= can_stop)
         if belief is not None:
@@ -204,6 +203,18 @@ class MpcVehicle:
         floor = min(self.lowered_distance_floor, self.spec.d_min)
         return scale, np.maximum(self.spec.d_min * scale, floor)
 
+    def road_approach(
+        self, pedestrians: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(N,)`` gap to the road's edge [m] (negative on the road) and speed towards it [m/s].
+
+        ``pedestrians`` are ``(N, 4)`` rows ``(x, y, vx, vy)`` in the vehicle's path frame;
+        both are measured from the road's centreline.
+        """
+        lateral = self.road.lateral(pedestrians[:, 1])  # [m] from the road's centreline
+        gap = np.abs(lateral) - self.scenario.zones.road_half_width
+        return gap, -np.sign(lateral) * pedestrians[:, 3]
+
     def waiting_probability(self, belief: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(N,)`` belief that each pedestrian stays off the road for now.
 
@@ -214,10 +225,7 @@ class MpcVehicle:
         """
         p_wait = belief[:, WAITING].copy()
         if self.controller.non_reactive_waiting:
-            walkers = self._observed
-            lateral = self.road.lateral(walkers[:, 1])  # [m] from the road's centreline
-            towards_road = -np.sign(lateral) * walkers[:, 3]  # [m/s]
-            gap = np.abs(lateral) - self.scenario.zones.road_half_width  # [m] to the road
+            gap, towards_road = self.road_approach(self._observed)
             reach = np.where(towards_road > 0.0, gap / np.maximum(towards_road, 1e-9), np.inf)
             stays_off = (gap > 0.0) & (reach > self._pass_steps * self.spec.dt)
             p_wait += np.where(stays_off, belief[:, NON_REACTIVE], 0.0)
