@@ -15,7 +15,9 @@ velocity prediction per hypothesis instead of a full Kalman filter each):
 Each step: mix the belief towards the cue prior (the Markov switch of an IMM
 filter, rate ``switch_rate``), multiply by each hypothesis' Gaussian likelihood
 of the observed velocity (process noise of the hypothesis plus the observation
-noise of both the previous and the current observation), cap the per-step
+noise of both the previous and the current observation; with ``velocity_filter``
+each hypothesis instead predicts from its own Kalman estimate of the velocity,
+whose variance replaces the previous observation's noise), cap the per-step
 log-likelihood gap (one outlier cannot decide) and keep every hypothesis above
 ``floor`` (none dies, so a pedestrian who changes behaviour is picked up again).
 Signalled intention and decision enter only the cue prior: motion evidence of a
@@ -60,8 +62,18 @@ class BeliefParams:
     # [-] ... plus this much moved from waiting to interactive by intention 1 (and back by 0),
     # and again by a CROSS (WAIT) decision: cues, never evidence
     cue_weight: float = 0.2
+    # each hypothesis predicts from its own Kalman-filtered velocity (the observed one
+    # corrected by the hypothesis' prediction, gain from process_std and observation_std)
+    # instead of the last observation: a slow deceleration (0.05 m/s per step, below the
+    # noise of one velocity difference) adds up in the constant-velocity filter's lag
+    # instead of drowning in each step's noise. False: predict from the last observation
+    velocity_filter: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.velocity_filter, bool):
+            raise ValueError(
+                f"BeliefParams.velocity_filter must be a bool, got {self.velocity_filter!r}"
+            )
         require_in_range("BeliefParams.floor", self.floor, 0.0, 0.3, "-")
         require_in_range("BeliefParams.switch_rate", self.switch_rate, 0.0, 1.0, "-")
         for name in ("observation_std", "process_std", "stop_time", "max_log_ratio"):
@@ -99,6 +111,10 @@ class PedestrianBelief:
         self.n = n_pedestrians
         self._p = np.zeros((n_pedestrians, _H))
         self._velocity: NDArray[np.float64] | None = None
+        # (N, H, 2) [m/s] each hypothesis' velocity estimate and its variance [m^2/s^2]
+        # per component (the same for every hypothesis: it does not depend on the data)
+        self._estimate = np.zeros((n_pedestrians, _H, 2))
+        self._variance = 0.0
         self._waiting = np.zeros((n_pedestrians, 2))
         self._interactive: NDArray[np.float64] | None = None
 
@@ -160,10 +176,12 @@ class PedestrianBelief:
         prior = self.prior(intention, decision)
         if self._velocity is None:
             self._p = prior
+            self._estimate[:] = v[:, None, :]
+            self._variance = self.params.observation_std**2
         else:
             self._p = self._posterior(v, prior)
         self._velocity = v.copy()
-        self._waiting = self._stopping(y[:, 1], v)
+        self._waiting = self._stopping(y[:, 1], self._estimate[:, WAITING])
         if interactive_next is None:
             self._interactive = None
         else:
@@ -178,12 +196,22 @@ class PedestrianBelief:
     def _posterior(self, v: NDArray[np.float64], prior: NDArray[np.float64]) -> NDArray[np.float64]:
         b = self.params
         assert self._velocity is not None
-        previous = self._velocity
         predictions = np.empty((self.n, _H, 2))
-        predictions[:, NON_REACTIVE] = previous
+        predictions[:, NON_REACTIVE] = self._estimate[:, NON_REACTIVE]
         predictions[:, WAITING] = self._waiting
-        predictions[:, INTERACTIVE] = previous if self._interactive is None else self._interactive
-        var = b.process_std**2 + 2.0 * b.observation_std**2  # previous and current are noisy
+        predictions[:, INTERACTIVE] = (
+            self._estimate[:, INTERACTIVE] if self._interactive is None else self._interactive
+        )
+        obs_var = b.observation_std**2
+        if b.velocity_filter:
+            predicted_var = self._variance + b.process_std**2
+            var = predicted_var + obs_var  # innovation variance
+            gain = predicted_var / var
+            self._estimate = predictions + gain * (v[:, None, :] - predictions)
+            self._variance = (1.0 - gain) * predicted_var
+        else:
+            var = b.process_std**2 + 2.0 * obs_var  # previous and current are noisy
+            self._estimate[:] = v[:, None, :]
         residual = np.sum((v[:, None, :] - predictions) ** 2, axis=2)  # (N, H) [m^2/s^2]
         log_lik = -0.5 * residual / var
         log_lik -= log_lik.max(axis=1, keepdims=True)

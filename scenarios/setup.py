@@ -22,6 +22,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TypeVar
 
+from negotiation.agents.belief import BeliefParams
 from negotiation.agents.mpc.config import MpcConfig
 from negotiation.agents.mpc.controller import MpcControllerParams
 from negotiation.agents.mpc.params import MpcParams
@@ -188,19 +189,22 @@ PAPER_MIXED_RULES = RuleParams(
 )
 
 
-def _mixed(params: MpcParams, controller: MpcControllerParams | None = None) -> MpcConfig:
+def _mixed(
+    params: MpcParams, controller: MpcControllerParams | None = None,
+    belief: BeliefParams | None = None,
+) -> MpcConfig:
     """paper-mixed's MPC: a contingency branch against a constant-speed prediction.
 
     Both MPCs keep it for each pedestrian the belief still holds plausibly non-reactive
     (paper Sec. IV-B), with ``params`` (paper-sfm's weights; the implicit MPC's w_dist
     raised), a 2.5 m/s^2 comfort bound and an emergency-stop contingency for unlikely
     non-reactive pedestrians; ``controller``: the controller's choices (default
-    ``MpcControllerParams()``).
+    ``MpcControllerParams()``); ``belief``: the behaviour belief's (default ``BeliefParams()``).
     """
     return MpcConfig(
         params=dataclasses.replace(params, a_comfort=-2.5, contingency_emergency_belief=0.5),
         controller=controller or MpcControllerParams(),
-        mixed=True,
+        mixed=True, belief=belief or BeliefParams(),
     )
 
 
@@ -210,6 +214,17 @@ PAPER_MIXED_EXPLICIT_CONTROLLER = MpcControllerParams(
 """paper-mixed's explicit MPC: a walker standing at the kerb counts as waiting under both
 hypotheses it fits (no kerb deadlock), and a rejected command brakes no harder than the
 on-path check and the shield need (chosen on training seeds, base 1000: see the README)."""
+
+
+PAPER_MIXED_EXPLICIT_BELIEF = BeliefParams(
+    velocity_filter=True, prior_interactive=0.38, prior_non_reactive=0.12, prior_waiting=0.5
+)
+"""paper-mixed's explicit MPC: each hypothesis predicts from its own filtered velocity (a
+walker slowing for the kerb is told from a constant-speed one under sensor noise), and the
+first observation, which carries no motion yet, lowers for a low-intention pedestrian
+(P(waiting) 0.6 with intention 0, the value received before the first signal) while keeping
+the contingency branch (P(non-reactive) 0.12, above plausible_belief 0.1); chosen on
+training seeds, base 1000: see the README."""
 
 
 CROWD_MPC = MpcConfig(relevance=RelevanceParams(max_pedestrians=6))
@@ -235,7 +250,9 @@ def paper_sfm(name: str = "paper-sfm") -> Setup:
 def paper_mixed(name: str = "paper-mixed") -> Setup:
     """Table II: per episode an SFM pedestrian or a constant-speed walker (``mixed``)."""
     return Setup(get_scenario(name), pedestrian_model="mixed", configs={
-        "explicit-mpc": _mixed(PAPER_MIXED_EXPLICIT, PAPER_MIXED_EXPLICIT_CONTROLLER),
+        "explicit-mpc": _mixed(
+            PAPER_MIXED_EXPLICIT, PAPER_MIXED_EXPLICIT_CONTROLLER, PAPER_MIXED_EXPLICIT_BELIEF
+        ),
         "implicit-mpc": _mixed(PAPER_MIXED_IMPLICIT),
         "rule-based": PAPER_MIXED_RULES,
     })

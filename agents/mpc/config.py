@@ -6,6 +6,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from negotiation.agents.belief import BeliefParams
 from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
 from negotiation.agents.mpc.relevance import RelevanceParams
@@ -29,9 +30,13 @@ class MpcConfig:
     # also keep the distance against a constant-speed prediction (the paper's Table II)
     mixed: bool = False
     relevance: RelevanceParams | None = None  # pedestrians the problem holds; None: default
+    # the behaviour belief's noise model and priors (its observation_std is raised to the
+    # scenario's sensor noise when the controller is built)
+    belief: BeliefParams = field(default_factory=BeliefParams)
 
     def __post_init__(self) -> None:
-        for name, kind in (("params", MpcParams), ("controller", MpcControllerParams)):
+        for name, kind in (("params", MpcParams), ("controller", MpcControllerParams),
+                           ("belief", BeliefParams)):
             value = getattr(self, name)
             if not isinstance(value, kind):
                 raise ValueError(f"MpcConfig.{name} must be a {kind.__name__}, got "
@@ -82,5 +87,5 @@ def build_mpc(
     params = config.params if tuned else MpcParams()
     return MpcVehicle(
         scenario, kind, mixed=config.mixed, params=params, controller=config.controller,
-        solver=solver, relevance=config.relevance, road=road,
+        solver=solver, belief=config.belief, relevance=config.relevance, road=road,
     )
