@@ -139,6 +139,7 @@ class MpcVehicle:
         noise = scenario.observation_noise.velocity_std
         belief = belief or BeliefParams()
         belief = dataclasses.replace(belief, observation_std=max(belief.observation_std, noise))
+        self.belief_params = belief  # what the belief runs with (the sensor's noise included)
         self._interactive_path: NDArray[np.float64] | None = None
         self._pass_steps = np.zeros(scenario.n_pedestrians)
         self._observed = np.zeros((scenario.n_pedestrians, 4))  # (x, y, vx, vy) [m, m/s]

@@ -35,11 +35,24 @@ def stopper(steps: int, speed: float = 1.4, y0: float = -3.5) -> list[tuple[floa
     return out
 
 
+def slower(steps: int, speed: float = 1.4, decel: float = 0.4, y0: float = -4.5,
+           ) -> list[tuple[float, float]]:
+    """(y, vy) of a pedestrian slowing gently (``decel`` [m/s^2]) towards the road."""
+    out, y, v = [], y0, speed
+    for _ in range(steps):
+        out.append((y, v))
+        v_next = max(v - decel * DT, 0.0)
+        y += 0.5 * (v + v_next) * DT
+        v = v_next
+    return out
+
+
 def run(track: list[tuple[float, float]], noise: float = 0.0, seed: int = 0,
-        intention: float = 0.5, interactive: float | None = None) -> np.ndarray:
+        intention: float = 0.5, interactive: float | None = None,
+        filtered: bool = False) -> np.ndarray:
     """Feed a track to a one-pedestrian belief; return the final (3,) probabilities."""
     rng = np.random.default_rng(seed)
-    params = BeliefParams(observation_std=max(0.02, noise))
+    params = BeliefParams(observation_std=max(0.02, noise), velocity_filter=filtered)
     belief = PedestrianBelief(1, DT, params, stop_line=STOP_LINE)
     out = belief.probabilities
     for y, vy in track:
@@ -61,6 +74,26 @@ def test_a_constant_walker_is_believed_non_reactive(noise: float) -> None:
 def test_a_pedestrian_stopping_at_the_kerb_is_believed_waiting(noise: float) -> None:
     probs = [run(stopper(15), noise, seed, intention=0.9, interactive=1.4) for seed in range(10)]
     assert all(p[WAITING] > 0.6 for p in probs), probs
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.05])
+def test_the_filtered_belief_tells_walkers_from_stoppers(noise: float) -> None:
+    walkers = [run(walker(15), noise, seed, 0.1, 0.5, filtered=True) for seed in range(10)]
+    assert all(p[NON_REACTIVE] > 0.8 for p in walkers), walkers
+    stoppers = [run(stopper(15), noise, seed, 0.9, 1.4, filtered=True) for seed in range(10)]
+    assert all(p[WAITING] > 0.6 for p in stoppers), stoppers
+
+
+def test_the_filter_sees_a_gentle_deceleration_through_the_noise() -> None:
+    # 0.04 m/s per step, below the 0.07 m/s noise of one velocity difference: each step
+    # alone is no evidence, the constant-velocity filter's growing lag is
+    def non_reactive(filtered: bool) -> np.ndarray:
+        return np.array([run(slower(12), 0.05, seed, interactive=1.4, filtered=filtered)
+                         for seed in range(20)])
+    filtered, plain = non_reactive(True), non_reactive(False)
+    assert filtered[:, NON_REACTIVE].max() < 0.2, filtered
+    assert filtered[:, WAITING].min() > 0.75, filtered
+    assert filtered[:, NON_REACTIVE].mean() < 0.5 * plain[:, NON_REACTIVE].mean()
 
 
 def test_a_pedestrian_following_the_interactive_model_is_believed_interactive() -> None:
@@ -117,6 +150,7 @@ def test_probabilities_are_read_only() -> None:
         ({"process_std": 0.0}, "BeliefParams.process_std must be a finite number > 0"),
         ({"prior_interactive": 0.9}, "BeliefParams priors must sum to 1"),
         ({"cue_weight": 0.35}, "BeliefParams.cue_weight must lie in"),
+        ({"velocity_filter": 1}, "BeliefParams.velocity_filter must be a bool"),
     ],
 )
 def test_bad_params_are_rejected(kwargs: dict[str, float], match: str) -> None:

@@ -4,6 +4,7 @@ from typing import Any
 import pytest
 
 from negotiation.actions import VEHICLE
+from negotiation.agents.belief import BeliefParams
 from negotiation.agents.mpc.config import MpcConfig, build_mpc
 from negotiation.agents.mpc.controller import MpcControllerParams, MpcVehicle
 from negotiation.agents.mpc.params import MpcParams
@@ -16,6 +17,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios import SCENARIOS, get_scenario
 from negotiation.scenarios.setup import (
+    PAPER_MIXED_EXPLICIT_BELIEF,
     PAPER_MIXED_EXPLICIT_CONTROLLER,
     PAPER_SFM_IMPLICIT,
     SETUPS,
@@ -80,6 +82,12 @@ def test_the_mpcs_get_the_parameters_the_old_overrides_gave(name: str, kind: str
     explicit_mixed = kind == "explicit" and name.startswith("paper-mixed")
     assert vehicle.controller == (
         PAPER_MIXED_EXPLICIT_CONTROLLER if explicit_mixed else MpcControllerParams())
+    # ... and its own belief (filtered velocities, a prior that lowers at the first step)
+    belief = PAPER_MIXED_EXPLICIT_BELIEF if explicit_mixed else BeliefParams()
+    noise = max(belief.observation_std, setup.scenario.observation_noise.velocity_std)
+    assert vehicle.belief_params == dataclasses.replace(belief, observation_std=noise)
+    assert PAPER_MIXED_EXPLICIT_BELIEF == BeliefParams(
+        velocity_filter=True, prior_interactive=0.38, prior_non_reactive=0.12, prior_waiting=0.5)
     expected = RelevanceParams() if slots is None else RelevanceParams(int(slots))
     assert vehicle.relevance.slots == min(expected.max_pedestrians, setup.scenario.n_pedestrians)
     untuned = build_mpc(setup.scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig),
@@ -100,6 +108,9 @@ def test_the_mpc_step_and_limits_come_from_the_scenario() -> None:
     scenario = dataclasses.replace(get_scenario("crossing"), dt=0.05)
     vehicle = build_mpc(scenario, "explicit", MpcConfig(params=MpcParams(w_acc=2.0)))
     assert (vehicle.spec.dt, vehicle.params.w_acc) == (0.05, 2.0)
+    # the configuration's belief reaches the controller
+    belief = BeliefParams(velocity_filter=True, floor=0.05)
+    assert build_mpc(scenario, "explicit", MpcConfig(belief=belief)).belief_params == belief
     assert vehicle.spec.a_min == scenario.vehicle.min_acceleration
 
 
@@ -115,6 +126,8 @@ def test_a_setup_checks_the_parameter_types_of_built_in_controllers() -> None:
         Setup("crossing")
     with pytest.raises(ValueError, match="MpcConfig.params must be a MpcParams, got dict"):
         MpcConfig(params={"w_acc": 1.0})
+    with pytest.raises(ValueError, match="MpcConfig.belief must be a BeliefParams, got dict"):
+        MpcConfig(belief={"floor": 0.1})
     # a plug-in's parameters are its own business
     assert Setup(crossing, configs={"mypkg:Car": {"gain": 2}}).config_for("mypkg:Car") == {
         "gain": 2}
