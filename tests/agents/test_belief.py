@@ -23,18 +23,6 @@ def walker(steps: int, speed: float = 1.4, y0: float = -3.5) -> list[tuple[float
     return [(y0 + speed * DT * i, speed) for i in range(steps)]
 
 
-def stopper(steps: int, speed: float = 1.4, y0: float = -3.5) -> list[tuple[float, float]]:
-    """(y, vy) of a pedestrian braking uniformly to stand at the stop line."""
-    decel = speed**2 / (2.0 * (abs(y0) - STOP_LINE))
-    out, y, v = [], y0, speed
-    for _ in range(steps):
-        out.append((y, v))
-        v_next = max(v - decel * DT, 0.0)
-        y += 0.5 * (v + v_next) * DT
-        v = v_next
-    return out
-
-
 def slower(steps: int, speed: float = 1.4, decel: float = 0.4, y0: float = -4.5,
            ) -> list[tuple[float, float]]:
     """(y, vy) of a pedestrian slowing gently (``decel`` [m/s^2]) towards the road."""
@@ -45,6 +33,11 @@ def slower(steps: int, speed: float = 1.4, decel: float = 0.4, y0: float = -4.5,
         y += 0.5 * (v + v_next) * DT
         v = v_next
     return out
+
+
+def stopper(steps: int, speed: float = 1.4, y0: float = -3.5) -> list[tuple[float, float]]:
+    """(y, vy) of a pedestrian braking uniformly to stand at the stop line."""
+    return slower(steps, speed, speed**2 / (2.0 * (abs(y0) - STOP_LINE)), y0)
 
 
 def run(track: list[tuple[float, float]], noise: float = 0.0, seed: int = 0,
