@@ -40,7 +40,7 @@ from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
-from negotiation.recording_columns import ColumnBuffer
+from negotiation.recording_columns import ColumnBuffer, StaticComponents, static_components
 from negotiation.recording_file import open_in_background, wait_until_open
 from negotiation.recording_layout import (
     LABEL_COLOUR,
@@ -54,7 +54,7 @@ from negotiation.recording_layout import (
     pedestrian_colour,
     vehicle_colour,
 )
-from negotiation.recording_tables import SERIES, Message, Owners, messages
+from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners, messages
 from negotiation.zones import Zone
 
 if TYPE_CHECKING:
@@ -127,18 +127,23 @@ def _to_vehicles(message: Message, record: StepRecord, k: int) -> tuple[str, boo
 
 
 @cache
-def _zone_archetypes(
+def _zone_components(
     strips: tuple[tuple[float, float, Rgba], ...], labels: tuple[str, ...], layout: SceneLayout
-) -> tuple[rr.LineStrips2D, rr.Points2D]:
-    """The zones' strips (centre y [m], half height [m], colour) and labels, built once."""
+) -> StaticComponents:
+    """The zones' strips (centre y [m], half height [m], colour) and labels, converted once."""
     x0, x1 = layout.frame_x_min - 50.0, layout.frame_x_max + 50.0
-    return (
+    return static_components(
         rr.LineStrips2D([[[x0, y], [x1, y]] for y, _, _ in strips],
                         radii=[h for _, h, _ in strips], colors=[c for _, _, c in strips],
                         draw_order=0.0),
         rr.Points2D([[layout.label_x, y] for y, _, _ in strips], radii=0.01, labels=labels,
                     colors=[LABEL_COLOUR] * len(strips), show_labels=True, draw_order=50.0),
     )
+
+
+def _level_paths(level_messages: tuple[Message, ...]) -> tuple[str, ...]:
+    """Each message's entity path, ``levels/<level>``."""
+    return tuple(f"levels/{message.level.label}" for message in level_messages)
 
 
 class Recorder:
@@ -152,7 +157,8 @@ class Recorder:
         self.stream = stream
         self.params = params or RecorderParams()
         self._buffer = ColumnBuffer(stream, TIMELINE)
-        self._last_text: dict[str, str] = {}
+        # per (message, sender): the content and status of its last line
+        self._last_line: dict[tuple[int, int], tuple[str, str]] = {}
         self._steps = 0
         self._pending: list[StepRecord] = []  # steps kept until the next flush
         self._belief_styled = False  # the belief's series names are set on its first row
@@ -161,7 +167,8 @@ class Recorder:
         self._delivery_key = b""
         self._statuses: dict[tuple[int, int], tuple[str, bool]] = {}
         self._signals: SignalTable = SIGNALS
-        self._messages = messages(SIGNALS)
+        self._messages = MESSAGES
+        self._paths = _level_paths(MESSAGES)
 
     @classmethod
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
@@ -239,7 +246,7 @@ class Recorder:
             style(f"series/{series.quantity}", rr.SeriesLines, len(names),
                   names=[f"{name} {series.quantity} [{series.unit}]" for name in names],
                   colors=colours)
-        self._last_text.clear()
+        self._last_line.clear()
         self._belief_styled = False
         self._log_bodies(scenario, world, None)
         self._end_step()
@@ -296,11 +303,14 @@ class Recorder:
 
     def _write_pending(self) -> None:
         """The kept steps' rows into the buffer, in order."""
-        for record in self._pending:
+        records = self._pending
+        if not records:
+            return
+        for record in records:
             self._log_bodies(record.scenario, record.world, record)
             self._log_messages(record)
-            self._log_series(record)
-        self._pending.clear()
+        self._log_series(records)
+        self._pending = []
 
     def _log_zones(self, scenario: Scenario) -> None:
         zones = scenario.zones
@@ -318,7 +328,7 @@ class Recorder:
         for _, _, _, zone in strips:
             open_ = [level.label for level in Level if gating.is_open(level, zone)]
             labels.append(f"{zone.name.lower()} zone: {', '.join(open_)} open")
-        self._buffer.log_static("world/zones", *_zone_archetypes(
+        self._buffer.log_static("world/zones", _zone_components(
             tuple((y, h, c) for y, h, c, _ in strips), tuple(labels), layout))
 
     def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
@@ -374,8 +384,10 @@ class Recorder:
         if record.signals is not self._signals:  # another table: other messages
             self._signals = record.signals
             self._messages = messages(record.signals)
+            self._paths = _level_paths(self._messages)
             self._statuses.clear()
-            self._last_text.clear()
+            self._last_line.clear()
+        paths = self._paths
         for index, message in enumerate(self._messages):
             by_vehicle = message.senders is Owners.VEHICLES
             for k, sender in enumerate(names[message.senders]):
@@ -387,14 +399,14 @@ class Recorder:
                 if known is None:
                     known = self._statuses[(index, k)] = self._delivery(message, view, k)
                 status, delivered = known
-                text = f"{sender}: {content}{status}"
-                key = f"{index}/{sender}"  # a sender may send several messages per level
-                if self._last_text.get(key) == text:
+                key = (index, k)  # a sender may send several messages per level
+                line = (content, status)
+                if self._last_line.get(key) == line:
                     continue
-                self._last_text[key] = text
+                self._last_line[key] = line
                 alarm = message.alarm is not None and message.alarm(view, k)
-                self._buffer.add(f"levels/{message.level.label}", rr.TextLog, time, 1,
-                                 text=[f"{time:5.1f} s  {text}"],
+                self._buffer.add(paths[index], rr.TextLog, time, 1,
+                                 text=[f"{time:5.1f} s  {sender}: {content}{status}"],
                                  level=["INFO" if delivered and not alarm else "WARN"])
 
     @staticmethod
@@ -415,10 +427,11 @@ class Recorder:
         each = "; ".join(f"{name} {status}" for name, status in zip(names, statuses, strict=True))
         return f" → {each}", False
 
-    def _log_series(self, record: StepRecord) -> None:
-        time = record.world.time
-        add = self._buffer.add
+    def _log_series(self, records: Sequence[StepRecord]) -> None:
+        """Every series' rows of ``records``, one call per series."""
+        times = [record.world.time for record in records]
         for series in SERIES:
-            values = np.asarray(series.values(record), dtype=np.float64)
-            add(f"series/{series.quantity}", rr.Scalars, time, values.shape[0], scalars=values)
+            rows = [np.asarray(series.values(record), dtype=np.float64) for record in records]
+            self._buffer.add_rows(f"series/{series.quantity}", rr.Scalars, times,
+                                  [row.shape[0] for row in rows], scalars=rows)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numpy as np
@@ -111,6 +111,34 @@ def _style_field(
     return kind, instances(list(values), kind.instance_type, kind.is_colour)
 
 
+StaticComponents = dict[rr.ComponentDescriptor, pa.Array]
+"""One row of static data: each component's instances as a one-row Arrow list."""
+
+
+def static_components(*archetypes: Any) -> StaticComponents:
+    """The components of ``archetypes`` as one static row (Rerun converts them).
+
+    Build them once for data that does not change (``ColumnBuffer.log_static`` sends them).
+    """
+    components: StaticComponents = {}
+    for archetype in archetypes:
+        for batch in archetype.as_component_batches():
+            array = batch.as_arrow_array()
+            components[batch.component_descriptor()] = pa.ListArray.from_arrays(
+                pa.array(np.array([0, len(array)], dtype=np.int32)), array)
+    return components
+
+
+@lru_cache(maxsize=1024)
+def _repeated_style(
+    archetype: Any, name: str, values: tuple[Any, ...], n_rows: int
+) -> tuple[rr.ComponentDescriptor, pa.Array]:
+    """A style field repeated on ``n_rows`` rows, as its column (built once per value and size)."""
+    kind, array = _style_field(archetype, name, values)
+    offsets = pa.array(np.arange(n_rows + 1, dtype=np.int32) * len(values))
+    return kind.descriptor, pa.ListArray.from_arrays(offsets, pa.concat_arrays([array] * n_rows))
+
+
 @dataclass(slots=True)
 class _Column:
     archetype: Any  # an archetype class with a ``columns`` constructor, e.g. ``rr.Scalars``
@@ -122,8 +150,8 @@ class _Column:
 
 @dataclass(frozen=True, slots=True)
 class _Style:
-    count: int  # instances per row
-    fields: tuple[tuple[ComponentType, pa.Array], ...]  # ``count`` instances of each field
+    archetype: Any
+    fields: tuple[tuple[str, tuple[Any, ...]], ...]  # (name, instances) of each field
 
 
 class ColumnBuffer:
@@ -144,22 +172,20 @@ class ColumnBuffer:
         static data in calls of their own. ``count`` instances per row; each field's value
         is a list of ``count`` items.
         """
-        arrays = tuple(_style_field(archetype, name, _frozen(value))
-                       for name, value in fields.items())
-        self._styles.setdefault(path, []).append(_Style(count, arrays))
+        frozen = tuple((name, _frozen(value)) for name, value in fields.items())
+        for name, values in frozen:
+            if len(values) != count:
+                raise ValueError(
+                    f"style {name!r} of {path!r} needs {count} instances, got {len(values)}")
+        self._styles.setdefault(path, []).append(_Style(archetype, frozen))
 
-    def log_static(self, path: str, *archetypes: Any) -> None:
+    def log_static(self, path: str, components: StaticComponents) -> None:
         """Static data of ``path`` (no time: valid at every time), sent with the next flush.
 
-        One row of each archetype's components, in the same kind of call as the rows: a
+        ``components`` (``static_components``) go in the same kind of call as the rows: a
         ``log`` call of its own, queued ahead of the columns, can make the first of them wait.
         """
-        components = self._static.setdefault(path, {})
-        for archetype in archetypes:
-            for batch in archetype.as_component_batches():
-                array = batch.as_arrow_array()
-                components[batch.component_descriptor()] = pa.ListArray.from_arrays(
-                    pa.array(np.array([0, len(array)], dtype=np.int32)), array)
+        self._static.setdefault(path, {}).update(components)
 
     def clear_styles(self) -> None:
         """Forget every style (a new episode sets its own)."""
@@ -171,14 +197,32 @@ class ColumnBuffer:
         Every row of an entity must give the same fields; each field's value holds ``count``
         instances (an array with ``count`` rows, or a list of ``count`` items).
         """
-        column = self._columns.get(path)
-        if column is None:
-            column = self._columns[path] = _Column(archetype, fields={name: [] for name in fields})
+        column = self._columns.get(path) or self._new_column(path, archetype, fields)
         column.times.append(time)
         column.counts.append(count)
         for name, value in fields.items():
             column.fields[name].append(value)
         self.rows += 1
+
+    def add_rows(
+        self, path: str, archetype: Any, times: list[float], counts: list[int],
+        **fields: list[Any],
+    ) -> None:
+        """Buffer several rows of ``path`` at once (as :meth:`add` row by row).
+
+        Row ``i`` at ``times[i]`` [s] holds ``counts[i]`` instances of each field,
+        ``fields[name][i]``.
+        """
+        column = self._columns.get(path) or self._new_column(path, archetype, fields)
+        column.times.extend(times)
+        column.counts.extend(counts)
+        for name, values in fields.items():
+            column.fields[name].extend(values)
+        self.rows += len(times)
+
+    def _new_column(self, path: str, archetype: Any, names: Iterable[str]) -> _Column:
+        column = self._columns[path] = _Column(archetype, fields={name: [] for name in names})
+        return column
 
     def flush(self) -> None:
         """Send every buffered row, one call per entity, and empty the buffer."""
@@ -217,8 +261,8 @@ class ColumnBuffer:
                 offsets, instances(values, kind.instance_type, kind.is_colour))
         n_rows = len(column.times)
         for style in self._styles.get(path, ()):
-            repeated = pa.array(np.arange(n_rows + 1, dtype=np.int32) * style.count)
-            for kind, array in style.fields:
-                components[kind.descriptor] = pa.ListArray.from_arrays(
-                    repeated, pa.concat_arrays([array] * n_rows))
+            for name, instances_of_row in style.fields:
+                descriptor, repeated = _repeated_style(
+                    style.archetype, name, instances_of_row, n_rows)
+                components[descriptor] = repeated
         return components
