@@ -328,3 +328,77 @@ def test_flush_writes_the_steps_kept_so_far() -> None:
     recorder.flush()
     assert len(memory.drain_as_bytes()) > 3000  # now their columns
     recorder.close()
+
+
+def sent_chunks(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, dict[Any, Any]]]:
+    """What a ``ColumnBuffer`` hands to Rerun: (entity path, components) per chunk."""
+    import negotiation.recording_columns as columns
+
+    sent: list[tuple[str, dict[Any, Any]]] = []
+
+    def capture(path: str, timelines: dict[str, Any], components: dict[Any, Any],
+                recording: Any) -> None:
+        sent.append((path, {"time": timelines["sim"], **components} if timelines
+                     else components))
+
+    monkeypatch.setattr(columns.bindings, "send_arrow_chunk", capture)
+    return sent
+
+
+def test_rows_added_at_once_are_the_rows_added_one_by_one(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    sent = sent_chunks(monkeypatch)
+    rows = [np.array([0.5, 1.0]), np.array([1.5]), np.array([2.0, 2.5, 3.0])]
+    times = [0.0, 0.1, 0.2]
+    chunks = []
+    for at_once in (False, True):
+        buffer = ColumnBuffer(rr.RecordingStream("negotiation-test"), "sim")
+        buffer.style("series/speed", rr.SeriesLines, 1, names=["vehicle speed [m/s]"])
+        if at_once:
+            buffer.add_rows("series/speed", rr.Scalars, times, [len(r) for r in rows],
+                            scalars=rows)
+        else:
+            for time, row in zip(times, rows, strict=True):
+                buffer.add("series/speed", rr.Scalars, time, len(row), scalars=row)
+        assert buffer.rows == 3
+        buffer.flush()
+        ((path, components),) = sent
+        sent.clear()
+        chunks.append(components)
+    one_by_one, at_once_ = chunks
+    assert path == "series/speed"
+    assert one_by_one.keys() == at_once_.keys()
+    for key, array in one_by_one.items():
+        assert array.equals(at_once_[key]), key
+
+
+def test_a_style_repeats_on_every_row_and_needs_one_value_per_instance(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    sent = sent_chunks(monkeypatch)
+    buffer = ColumnBuffer(rr.RecordingStream("negotiation-test"), "sim")
+    with pytest.raises(ValueError, match="needs 2 instances, got 1"):
+        buffer.style("world/pedestrians", rr.Points2D, 2, radii=[0.3])
+    buffer.style("world/pedestrians", rr.Points2D, 2, radii=[0.3, 0.25])
+    for time in (0.0, 0.1, 0.2):
+        buffer.add("world/pedestrians", rr.Points2D, time, 2, positions=np.zeros((2, 2)))
+    buffer.flush()
+    ((_, components),) = sent
+    (radii,) = [array for key, array in components.items()
+                if getattr(key, "component", "").endswith("radii")]
+    assert radii.to_pylist() == [[pytest.approx(0.3), pytest.approx(0.25)]] * 3
+
+
+def test_static_components_are_one_row_sent_without_time(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from negotiation.recording_columns import static_components
+
+    sent = sent_chunks(monkeypatch)
+    components = static_components(rr.Points2D([[0.0, 1.0], [2.0, 3.0]], labels=["a", "b"]))
+    assert all(len(array) == 1 for array in components.values())  # one row each
+    buffer = ColumnBuffer(rr.RecordingStream("negotiation-test"), "sim")
+    buffer.log_static("world/zones", components)
+    buffer.flush()
+    assert sent == [("world/zones", components)]
