@@ -3,9 +3,9 @@
 Building a blueprint logs each of its views and containers from Python (about 40
 messages), and a blueprint's storage is emptied when it is sent, so building it for every
 recording costs a few milliseconds each time. Here it is built once: saved to a temporary
-``.rbl`` file and read back as chunks, which each recording's own blueprint stream sends
-in a single call before handing them on to the recording, with the same activation as
-``RecordingStream.send_blueprint`` (default, not active).
+``.rbl`` file and read back as chunks, which each file's own blueprint stream sends in a
+single call; the file's sink then starts with them, as ``RecordingStream.save(path,
+default_blueprint=...)`` does (the application's default, not made active).
 """
 
 from __future__ import annotations
@@ -32,12 +32,14 @@ def blueprint_chunks(application_id: str, layout: SceneLayout) -> tuple[Chunk, .
         return tuple(reader.stream(store=store).to_chunks())
 
 
-def send_default_blueprint(
-    stream: rr.RecordingStream, application_id: str, layout: SceneLayout
+def save_with_default_blueprint(
+    stream: rr.RecordingStream, application_id: str, path: Path, layout: SceneLayout
 ) -> None:
-    """Send the default blueprint to ``stream`` as its default (not made active).
+    """Give ``stream`` a file sink at ``path`` that opens with the default blueprint.
 
-    Each recording gets a blueprint stream of its own: a stream announces its store
+    What ``RecordingStream.save(path, default_blueprint=...)`` does (the blueprint is the
+    application's default, not made active), with the blueprint's chunks built once per
+    process. Each file gets a blueprint stream of its own: a stream announces its store
     (``StoreInfo``) only into its first sink, and a viewer ignores a blueprint whose store
     was not announced in the file.
     """
@@ -47,6 +49,4 @@ def send_default_blueprint(
     ))
     memory = blueprint_stream.memory_recording()
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
-    bindings.send_blueprint(memory.storage, make_active=False, make_default=True,
-                            recording=stream.to_native())
-
+    bindings.save(str(path), default_blueprint=memory.storage, recording=stream.to_native())

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import rerun as rr
 
-from negotiation.recording_blueprint import send_default_blueprint
+from negotiation.recording_blueprint import save_with_default_blueprint
 from negotiation.recording_layout import SceneLayout
 
 _OPENING: weakref.WeakKeyDictionary[rr.RecordingStream, Future[None]] = (
@@ -32,13 +32,6 @@ def _opener(pid: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"rerun-file-opener-{pid}")
 
 
-def _open(
-    stream: rr.RecordingStream, application_id: str, path: Path, layout: SceneLayout
-) -> None:
-    stream.save(path)
-    send_default_blueprint(stream, application_id, layout)
-
-
 def open_in_background(
     stream: rr.RecordingStream, application_id: str, path: Path, layout: SceneLayout
 ) -> None:
@@ -49,7 +42,8 @@ def open_in_background(
     (called before flushing) waits for it and raises what opening raised.
     """
     opener = _opener(os.getpid())
-    _OPENING[stream] = opener.submit(_open, stream, application_id, path, layout)
+    _OPENING[stream] = opener.submit(
+        save_with_default_blueprint, stream, application_id, path, layout)
 
 
 def wait_until_open(stream: rr.RecordingStream) -> None:
