@@ -7,7 +7,8 @@ straight from numpy and handed to Rerun's native ``send_arrow_chunk`` (what
 ``send_columns`` ends in): Rerun's own conversion is asked once per process and field, for
 the component's descriptor and Arrow type (``component_type``), and its per-call Python
 work is not repeated for every batch. Styles (names, colours, sizes) are converted once
-per process and value.
+per process and value, and so is a style's column for a given number of rows; static data
+is converted by its caller once (``static_components``).
 """
 
 from __future__ import annotations
