@@ -315,15 +315,15 @@ def _belief_space(scenario: Scenario) -> spaces.Box:
 
 
 def _belief(value: Any, scenario: Scenario) -> str:
-    """``belief pedestrian_0: interactive 0.7 / non-reactive 0.2 / waiting 0.1``, per entry.
+    """``belief pedestrian_0: waiting``: per entry, its most probable hypothesis.
 
-    Silent entries (all 0) say nothing.
+    The leader changes seldom, so a recording's cooperation line changes only when the
+    vehicle's reading of a pedestrian does; the probabilities are plotted per pedestrian
+    (``series/belief``). Silent entries (all 0) say nothing.
     """
     return ", ".join([
-        f"belief pedestrian_{k}: " + " / ".join(
-            f"{hypothesis} {probability:.1f}"
-            for hypothesis, probability in zip(BELIEF_HYPOTHESES, row, strict=True))
-        for k, row in enumerate(np.asarray(value).tolist()) if any(row)
+        f"belief pedestrian_{k}: {BELIEF_HYPOTHESES[int(np.argmax(row))]}"
+        for k, row in enumerate(np.asarray(value)) if row.any()
     ])
 
 

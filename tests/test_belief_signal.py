@@ -153,13 +153,11 @@ def test_the_belief_is_written_to_the_cooperation_level_of_the_recording(tmp_pat
     cooperation = next(message for message in MESSAGES if message.level is Level.COOPERATION
                        and message.senders is Owners.VEHICLES)
     assert [cooperation.content(record, 0) for record in tally.records] == [
-        "eHMI OFF, belief pedestrian_0: interactive 0.7 / non-reactive 0.2 / waiting 0.1, "
-        "belief pedestrian_1: interactive 0.1 / non-reactive 0.3 / waiting 0.6",
+        "eHMI OFF, belief pedestrian_0: interactive, belief pedestrian_1: waiting",
         "eHMI OFF",  # not sent: the line tells only the eHMI
     ]
     contents = rrd_print(path, "-vvv")  # it cuts long lines short
-    assert ("vehicle: eHMI OFF, belief pedestrian_0: interactive 0.7 / non-reactive 0.2 / "
-            "waiting 0.1") in contents
+    assert "vehicle: eHMI OFF, belief pedestrian_0: interactive" in contents
     assert "vehicle: eHMI OFF → pedestrian_0 delivered; pedestrian_1 DROPPED (safe zone)" in (
         contents)
 

@@ -101,7 +101,7 @@ def test_the_belief_reads_per_pedestrian_and_silent_entries_say_nothing() -> Non
     belief = next(row for row in SIGNALS.rows if row.name == "belief")
     assert belief.reads is not None
     assert belief.reads(np.array([[0.0, 0.0, 0.0], [0.04, 0.35, 0.61]]), scenario) == (
-        "belief pedestrian_1: interactive 0.0 / non-reactive 0.3 / waiting 0.6")
+        "belief pedestrian_1: waiting")
     assert belief.reads(np.zeros((2, 3)), scenario) == ""
     assert belief.space_of(scenario).shape == (2, 3)
     assert belief.received_space_of(scenario) == spaces.Box(0.0, 1.0, (3,), np.float64)
