@@ -13,9 +13,13 @@
 - Held-out: the best parameters are evaluated on ``holdout_runs`` runs of base seed ``seed``,
   the base seed ``negotiation evaluate --seed`` uses, so the reported figures never come from
   tuning episodes (``episode_seed`` of different base seeds are independent draws).
+- Trial set-up: ``trial_setup``; a step of the set-up's comfort-bound relaxation
+  (``MpcParams.comfort_relaxation``) at or above a trial's comfort bound relaxes nothing
+  and is dropped for that trial, so the whole ``a_comfort`` range stays searchable.
 - Identity: a study records its controller, set-up name, training seeds and run counts, the
-  search space and a digest of the set-up's contents (scenario, pedestrian model, every
-  agent's parameters but the searched ones); a run with any of them changed is refused.
+  search space and digests of the set-up's contents (scenario, pedestrian model, every
+  agent's parameters but the searched ones) with the searched values at the space's low and
+  at its high end; a run with any of them changed is refused.
 - Storage: an embedded SQLite file ``results/tuning/<controller>-<scenario>.db`` by default,
   or any Optuna storage URL (``postgresql://user:password@host/db``) so that processes on
   several machines share one study. Every finished trial is committed at once, so an
@@ -37,10 +41,10 @@ import os
 import re
 import shlex
 import socket
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +52,7 @@ import optuna
 from optuna.study import MaxTrialsCallback
 from optuna.trial import FrozenTrial, TrialState
 
+from negotiation.agents.mpc.config import MpcConfig
 from negotiation.agents.registry import TUNING_SPACES
 from negotiation.experiments.evaluation import (
     EvaluationConfig,
@@ -182,6 +187,22 @@ def search_space(controller: str) -> dict[str, tuple[float, float, bool]]:
     return dict(space)
 
 
+def trial_setup(setup: Setup, controller: str, values: Mapping[str, float]) -> Setup:
+    """``setup`` with a trial's ``values`` replacing fields of ``controller``'s parameters.
+
+    An ``MpcConfig`` keeps its comfort-bound relaxation steps that lie below the trial's
+    ``a_comfort``; the others relax nothing and are dropped (``MpcParams`` accepts only steps
+    below the comfort bound).
+    """
+    config = setup.config_for(controller)
+    if isinstance(config, MpcConfig) and "a_comfort" in values:
+        bound = values["a_comfort"]
+        steps = tuple(step for step in config.params.comfort_relaxation if step < bound)
+        params = replace(config.params, a_comfort=bound, comfort_relaxation=steps)
+        setup = setup.with_config(controller, replace(config, params=params))
+    return setup.with_values(controller, values)
+
+
 def open_storage(url: str) -> optuna.storages.RDBStorage:
     """The Optuna storage at ``url``, or a ``ValueError`` naming the URL (password hidden).
 
@@ -240,12 +261,15 @@ def open_study(
     if study.direction != optuna.study.StudyDirection.MAXIMIZE:
         raise ValueError(f"study {name!r} in {hide_password(url)!r} minimises; J is maximised")
     space = search_space(controller)
-    # the searched values are the trials' own: the digest covers everything else
-    searched = setup.with_values(controller, {key: low for key, (low, _, _) in space.items()})
+    # the searched values are the trials' own: the digests cover everything else, at both ends
+    # of the space (a relaxation step dropped at one end is kept at the other)
+    lowest = trial_setup(setup, controller, {key: low for key, (low, _, _) in space.items()})
+    highest = trial_setup(setup, controller, {key: high for key, (_, high, _) in space.items()})
     identity: dict[str, Any] = {
         "controller": controller,
         "scenario": setup.name,
-        "setup_digest": searched.digest(),
+        "setup_digest": lowest.digest(),
+        "setup_digest_high": highest.digest(),
         "train_seed": config.train_seed,
         "train_runs": config.train_runs,
         "stress_runs": config.stress_runs,
@@ -314,7 +338,7 @@ def tune(
             trial.set_user_attr("worker_pid", os.getpid())
             trial.set_user_attr("worker_host", socket.gethostname())
             result = evaluate(
-                setup.with_values(controller, params),
+                trial_setup(setup, controller, params),
                 [controller],
                 EvaluationConfig(runs=config.train_runs, seed=config.train_seed,
                                  jobs=config.workers, trajectory_runs=0, progress=False),
@@ -326,7 +350,7 @@ def tune(
             trial.set_user_attr("j_ci", [summary.j_ci_low, summary.j_ci_high])
             if config.stress_runs:
                 avoidable, total = stress(
-                    setup.with_values(controller, params), [controller],
+                    trial_setup(setup, controller, params), [controller],
                     StressConfig(runs=config.stress_runs, seed=config.train_seed,
                                  jobs=config.workers, progress=False),
                     executor=pool,
@@ -358,7 +382,7 @@ def tune(
                 "avoidable stress collisions"
             ) from None
         holdout = evaluate(
-            setup.with_values(controller, best.params),
+            trial_setup(setup, controller, best.params),
             [controller],
             EvaluationConfig(runs=config.holdout_runs, seed=config.seed, jobs=config.workers,
                              progress=config.progress),

@@ -13,6 +13,7 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
+from negotiation.agents.mpc.config import MpcConfig
 from negotiation.agents.simple import CruiseParams
 from negotiation.apps.cli import main
 from negotiation.experiments.evaluation import episode_seed
@@ -24,6 +25,8 @@ from negotiation.experiments.tuning import (
     finished_trials,
     hide_password,
     open_storage,
+    open_study,
+    trial_setup,
     tune,
 )
 from negotiation.scenarios.setup import Setup, get_setup
@@ -140,6 +143,38 @@ def test_a_study_of_another_setup_content_is_refused(crossing: Setup, tmp_path: 
         assert other.name == crossing.name and other.digest() != crossing.digest()
         with pytest.raises(ValueError, match="was made with setup_digest='[0-9a-f]{16}', not"):
             tune(other, "cruise", small(trials=1, storage=storage))
+
+
+def test_a_trial_starts_from_the_setups_mpc_config() -> None:
+    mixed = get_setup("paper-mixed")
+    shipped = mixed.config_as("explicit-mpc", MpcConfig)
+    assert shipped.params.comfort_relaxation == (-3.5,)
+    weights = {"w_acc": 1.0, "w_speed": 0.1, "w_dist": 50.0}
+    for bound, steps in ((-2.0, (-3.5,)), (-3.5, ()), (-4.0, ())):
+        trial = trial_setup(mixed, "explicit-mpc", weights | {"a_comfort": bound})
+        config = trial.config_as("explicit-mpc", MpcConfig)
+        # only the searched fields change, and a relaxation step that relaxes nothing
+        assert (config.params.a_comfort, config.params.comfort_relaxation) == (bound, steps)
+        assert config == dataclasses.replace(shipped, params=dataclasses.replace(
+            shipped.params, a_comfort=bound, comfort_relaxation=steps, **weights))
+        assert trial.config_for("implicit-mpc") == mixed.config_for("implicit-mpc")
+    # without a comfort bound among the values the set-up's steps stay
+    kept = trial_setup(mixed, "explicit-mpc", weights).config_as("explicit-mpc", MpcConfig)
+    assert kept.params.comfort_relaxation == (-3.5,) and kept.params.w_dist == 50.0
+
+
+def test_a_study_of_another_comfort_relaxation_is_refused(tmp_path: Path) -> None:
+    # the space's low a_comfort (-4.5) drops every step, its high one (-1.5) keeps them: the
+    # study records the set-up at both ends
+    mixed = get_setup("paper-mixed")
+    config = small(storage=f"sqlite:///{tmp_path / 'study.db'}")
+    study, _ = open_study("explicit-mpc", mixed, config)
+    assert {"setup_digest", "setup_digest_high"} <= set(study.user_attrs)
+    shipped = mixed.config_as("explicit-mpc", MpcConfig)
+    params = dataclasses.replace(shipped.params, comfort_relaxation=(-4.0,))
+    other = mixed.with_config("explicit-mpc", dataclasses.replace(shipped, params=params))
+    with pytest.raises(ValueError, match="was made with setup_digest_high='[0-9a-f]{16}', not"):
+        open_study("explicit-mpc", other, config)
 
 
 def test_cli_tune_prints_the_overrides_and_the_command(
