@@ -110,7 +110,7 @@ class PedestrianBelief:
         self.dt = dt
         self.n = n_pedestrians
         self._p = np.zeros((n_pedestrians, _H))
-        self._velocity: NDArray[np.float64] | None = None
+        self._observed = False  # an observation since the last reset
         # (N, H, 2) [m/s] each hypothesis' velocity estimate and its variance [m^2/s^2]
         # per component (the same for every hypothesis: it does not depend on the data)
         self._estimate = np.zeros((n_pedestrians, _H, 2))
@@ -120,13 +120,13 @@ class PedestrianBelief:
 
     def reset(self) -> None:
         """Forget everything (start of an episode)."""
-        self._velocity = None
+        self._observed = False
         self._interactive = None
 
     @property
     def probabilities(self) -> NDArray[np.float64]:
         """Read-only ``(N, 3)`` belief; rows sum to 1 (uniform prior before the first update)."""
-        out = self._p.copy() if self._velocity is not None else np.full((self.n, _H), 1.0 / _H)
+        out = self._p.copy() if self._observed else np.full((self.n, _H), 1.0 / _H)
         out.setflags(write=False)
         return out
 
@@ -174,13 +174,13 @@ class PedestrianBelief:
         if y.shape != (self.n, 2) or not np.all(np.isfinite(y)):
             raise ValueError(f"positions must be finite with shape ({self.n}, 2), got {y!r}")
         prior = self.prior(intention, decision)
-        if self._velocity is None:
+        if not self._observed:
             self._p = prior
             self._estimate[:] = v[:, None, :]
             self._variance = self.params.observation_std**2
         else:
             self._p = self._posterior(v, prior)
-        self._velocity = v.copy()
+        self._observed = True
         self._waiting = self._stopping(y[:, 1], self._estimate[:, WAITING])
         if interactive_next is None:
             self._interactive = None
@@ -195,7 +195,7 @@ class PedestrianBelief:
 
     def _posterior(self, v: NDArray[np.float64], prior: NDArray[np.float64]) -> NDArray[np.float64]:
         b = self.params
-        assert self._velocity is not None
+        assert self._observed
         predictions = np.empty((self.n, _H, 2))
         predictions[:, NON_REACTIVE] = self._estimate[:, NON_REACTIVE]
         predictions[:, WAITING] = self._waiting
