@@ -41,7 +41,7 @@ from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
 from negotiation.recording_columns import ColumnBuffer, StaticComponents, static_components
-from negotiation.recording_file import finish_in_background, open_in_background, wait_until_open
+from negotiation.recording_file import open_in_background, wait_until_open
 from negotiation.recording_layout import (
     LABEL_COLOUR,
     NEAR_COLOUR,
@@ -153,12 +153,8 @@ class Recorder:
     signal table of the steps it is given.
     """
 
-    def __init__(
-        self, stream: rr.RecordingStream, params: RecorderParams | None = None,
-        path: Path | None = None,
-    ) -> None:
+    def __init__(self, stream: rr.RecordingStream, params: RecorderParams | None = None) -> None:
         self.stream = stream
-        self.path = path  # the file the stream records into, if ``to_file`` opened one
         self.params = params or RecorderParams()
         self._buffer = ColumnBuffer(stream, TIMELINE)
         # per (message, sender): the content and status of its last line
@@ -180,8 +176,7 @@ class Recorder:
 
         The file and its blueprint (built once per process, ``recording_blueprint``) open
         on a worker thread while the episode runs (``recording_file``); ``flush`` and
-        ``close`` wait for it and raise what opening raised (``close(wait=False)``: see
-        there). The stream's batcher never
+        ``close`` wait for it and raise what opening raised. The stream's batcher never
         flushes on its own: the rows are sent as columns at ``flush`` and ``close``, so a
         timer thread would only add work.
         """
@@ -190,7 +185,7 @@ class Recorder:
         path.parent.mkdir(parents=True, exist_ok=True)
         stream = rr.RecordingStream(APPLICATION_ID, batcher_config=rr.ChunkBatcherConfig.NEVER())
         open_in_background(stream, APPLICATION_ID, path, params.layout)
-        return cls(stream, params, path)
+        return cls(stream, params)
 
     @classmethod
     def spawn(cls, params: RecorderParams = LIVE) -> Recorder:
@@ -214,21 +209,15 @@ class Recorder:
         self._buffer.flush()
         self.stream.flush()
 
-    def close(self, wait: bool = True) -> None:
+    def close(self) -> None:
         """Send everything to the sink and disconnect: a file is complete on return.
 
-        Disconnecting flushes the sink (for a file: writes it out with its footer). With
-        ``wait=False`` the disconnect runs on the file worker (``recording_file``) and the
-        call returns once the rows are sent: the file is complete after
-        ``recording_file.wait_for_files()``, which raises what writing it raised; the
-        next episode runs meanwhile.
+        Disconnecting flushes the sink (for a file: writes it out with its footer and waits).
         """
+        wait_until_open(self.stream)
         self._write_pending()
         self._buffer.flush()
-        finishing = finish_in_background(
-            self.stream, None if wait else str(self.path or "a recording"))
-        if wait:
-            finishing.result()
+        self.stream.disconnect()
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
         """Static geometry and styles (zones, bodies' sizes, series names), then the start."""

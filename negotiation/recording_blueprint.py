@@ -32,11 +32,16 @@ def blueprint_chunks(application_id: str, layout: SceneLayout) -> tuple[Chunk, .
         return tuple(reader.stream(store=store).to_chunks())
 
 
-def default_blueprint_storage(application_id: str, layout: SceneLayout) -> rr.MemoryRecording:
-    """A blueprint stream of its own holding the default blueprint's chunks (Python's part).
+def save_with_default_blueprint(
+    stream: rr.RecordingStream, application_id: str, path: Path, layout: SceneLayout
+) -> None:
+    """Give ``stream`` a file sink at ``path`` that opens with the default blueprint.
 
-    Each file gets one: a stream announces its store (``StoreInfo``) only into its first
-    sink, and a viewer ignores a blueprint whose store was not announced in the file.
+    What ``RecordingStream.save(path, default_blueprint=...)`` does (the blueprint is the
+    application's default, not made active), with the blueprint's chunks built once per
+    process. Each file gets a blueprint stream of its own: a stream announces its store
+    (``StoreInfo``) only into its first sink, and a viewer ignores a blueprint whose store
+    was not announced in the file.
     """
     blueprint_stream = rr.RecordingStream._from_native(bindings.new_blueprint(
         application_id=application_id, make_default=False, make_thread_default=False,
@@ -44,16 +49,4 @@ def default_blueprint_storage(application_id: str, layout: SceneLayout) -> rr.Me
     ))
     memory = blueprint_stream.memory_recording()
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
-    return memory
-
-
-def save_with_blueprint(
-    stream: rr.RecordingStream, path: Path, blueprint: rr.MemoryRecording
-) -> None:
-    """Give ``stream`` a file sink at ``path`` that opens with ``blueprint`` (native work).
-
-    What ``RecordingStream.save(path, default_blueprint=...)`` does (the blueprint is the
-    application's default, not made active), with the blueprint's chunks built once per
-    process (``default_blueprint_storage``). Rerun's native call releases the GIL.
-    """
-    bindings.save(str(path), default_blueprint=blueprint.storage, recording=stream.to_native())
+    bindings.save(str(path), default_blueprint=memory.storage, recording=stream.to_native())

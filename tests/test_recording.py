@@ -14,7 +14,6 @@ from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import LIVE, Recorder, RecorderParams
 from negotiation.recording_columns import ColumnBuffer, component_type, instances
-from negotiation.recording_file import RecordingFileError, wait_for_files
 from negotiation.recording_layout import BELIEF_VIEW, SERIES_VIEWS, SceneLayout
 from negotiation.recording_tables import MESSAGES, SERIES, Owners
 from negotiation.rollout import run_episode
@@ -264,40 +263,6 @@ def test_a_file_that_cannot_be_opened_fails_at_close(tmp_path: Path) -> None:
         recorder.close()
 
 
-def test_files_finish_on_the_worker_while_the_next_episode_runs(tmp_path: Path) -> None:
-    env = SharedSpaceEnv("crossing-deterministic")
-    agents = {VEHICLE: CruiseVehicle(env.scenario),
-              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
-    paths = [tmp_path / f"run{seed}.rrd" for seed in range(3)]
-    steps = []
-    for seed, path in enumerate(paths):
-        recorder = Recorder.to_file(path)
-        env.recorder = recorder
-        run_episode(env, agents, seed=seed)
-        recorder.close(wait=False)
-        steps.append(env.world.step)
-    assert wait_for_files() == [str(path) for path in paths]
-    assert wait_for_files() == []  # each file is waited for once
-    for path, n in zip(paths, steps, strict=True):
-        assert entity_rows(path)["/series/speed"] == n
-
-
-def test_a_file_that_cannot_be_written_fails_when_waited_for(tmp_path: Path) -> None:
-    good, bad = tmp_path / "good.rrd", tmp_path / "folder"
-    bad.mkdir()
-    env = SharedSpaceEnv("crossing-deterministic")
-    agents = {VEHICLE: CruiseVehicle(env.scenario),
-              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
-    for path in (bad, good):
-        recorder = Recorder.to_file(path)
-        env.recorder = recorder
-        run_episode(env, agents, seed=0)
-        recorder.close(wait=False)  # returns: the error comes when the files are waited for
-    with pytest.raises(RecordingFileError, match=f"recording {bad} was not written: .*directory"):
-        wait_for_files()
-    assert entity_rows(good)["/series/speed"] == env.world.step  # the other file is complete
-
-
 def test_a_recorder_on_a_file_stream_waits_for_the_file(tmp_path: Path) -> None:
     # another recorder on the same stream (as the play app's) also finds the file complete
     path = tmp_path / "run.rrd"
@@ -342,13 +307,8 @@ def test_bench_recording_times_both_controllers(capsys: pytest.CaptureFixture[st
     rows = json.loads(capsys.readouterr().out)
     assert [row["controller"] for row in rows] == ["rule-based", "explicit-mpc"]
     for row in rows:
-        assert row["rounds"] == 3
         assert row["recorded_ms"] > row["open_ms"] > 0.0
-        assert row["one_by_one_ms"] > row["open_ms"]
         assert row["ratio"] == pytest.approx(row["recorded_ms"] / row["unrecorded_ms"])
-        assert row["one_by_one_ratio"] == pytest.approx(
-            row["one_by_one_ms"] / row["unrecorded_ms"])
-        assert row["cpu_ratio"] > 0.0
     assert rows[1]["target_ratio"] == 1.2
 
 

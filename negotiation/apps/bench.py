@@ -200,20 +200,17 @@ def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> l
 
 @dataclass(frozen=True, slots=True)
 class RecordingCost:
-    """Episodes of one controller, timed without a recording and with one file each."""
+    """Paired episodes of one controller, timed with and without a Rerun recording."""
 
     controller: str
     scenario: str
-    episodes: int  # seeds per block; every block plays the same seeds
-    rounds: int  # blocks of each kind, their order rotated from round to round
-    steps: int  # over the episodes of one block
+    episodes: int
+    steps: int  # over all episodes of one kind
     unrecorded_ms: float  # mean wall time per episode
-    recorded_ms: float  # mean per episode, files finishing while the next episode runs
-    one_by_one_ms: float  # mean per episode, each file complete before the next episode
-    open_ms: float  # mean time of ``Recorder.to_file`` (the file then opens on a worker)
-    ratio: float  # recorded / unrecorded, the blocks' total wall times
-    one_by_one_ratio: float
-    cpu_ratio: float  # recorded / unrecorded, process CPU time over all threads
+    recorded_ms: float  # mean, from opening the .rrd file to closing it
+    open_ms: float  # mean time of ``Recorder.to_file`` (the file then opens on a worker thread)
+    ratio: float  # total recorded / total unrecorded time
+    ratio_without_open: float  # the same without the time of ``Recorder.to_file``
     target_ratio: float | None
 
 
@@ -222,25 +219,19 @@ def bench_recording(
     controllers: tuple[str, ...] = ("rule-based", "explicit-mpc"),
     scenario: str = "paper-sfm",
     targets: dict[str, float] | None = None,
-    rounds: int = 3,
 ) -> list[RecordingCost]:
-    """Time blocks of ``episodes`` seeds: unrecorded, recorded, recorded one by one.
+    """Time each seed's episode once unrecorded and once recorded to an ``.rrd`` file.
 
-    A recorded block writes one ``.rrd`` file per episode and closes it with
-    ``close(wait=False)``: the file finishes on the recording worker while the next episode
-    runs, and the block's time ends when every file is complete (``wait_for_files``), as
-    ``negotiation evaluate --record`` does. One by one, ``close()`` waits for each file. The
-    three kinds of block take turns, ``rounds`` times, their order rotated; one warm-up
-    episode of each kind is not timed (compilation, caches). Files go to a temporary folder
-    that is removed afterwards.
+    The recorded time runs from ``Recorder.to_file`` to ``close`` (the file complete on
+    disk). The two runs of a seed alternate which goes first; one warm-up pair per
+    controller is not timed (compilation, caches). Files go to a temporary folder that is
+    removed afterwards.
     """
     import tempfile
 
     from negotiation.rollout import build_agents
     from negotiation.scenarios.setup import get_setup
 
-    if episodes < 1 or rounds < 1:
-        raise ValueError(f"episodes and rounds must be at least 1, got {episodes} and {rounds}")
     targets = {"explicit-mpc": 1.2} if targets is None else targets
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-recording-") as folder:
@@ -248,69 +239,57 @@ def bench_recording(
             setup = get_setup(scenario)
             env = SharedSpaceEnv(setup.scenario)
             agents = build_agents(env, controller, setup=setup)
-            block = _RecordingBlock(env, agents, Path(folder) / controller)
-            block.play("warm-up", [10_000])
-            seeds = list(range(episodes))
-            for r in range(rounds):
-                kinds = ("unrecorded", "recorded", "one by one")
-                for kind in kinds[r % 3:] + kinds[:r % 3]:
-                    block.play(kind, seeds)
-            steps = block.steps // rounds
-            wall, cpu = block.wall, block.cpu
-            n = rounds * episodes
+
+            folder_path = Path(folder)
+            _unrecorded(env, agents, 10_000)
+            _recorded(env, agents, 10_000, folder_path / f"{controller}-warm-up.rrd")
+            plain = np.empty(episodes)
+            logged = np.empty(episodes)
+            opening = np.empty(episodes)
+            steps = 0
+            for i in range(episodes):
+                path = folder_path / f"{controller}-{i}.rrd"
+                if i % 2 == 0:
+                    plain[i] = _unrecorded(env, agents, i)
+                    logged[i], opening[i] = _recorded(env, agents, i, path)
+                else:
+                    logged[i], opening[i] = _recorded(env, agents, i, path)
+                    plain[i] = _unrecorded(env, agents, i)
+                steps += env.world.step
             rows.append(RecordingCost(
-                controller=controller, scenario=scenario, episodes=episodes, rounds=rounds,
-                steps=steps, unrecorded_ms=wall["unrecorded"] / n * 1e3,
-                recorded_ms=wall["recorded"] / n * 1e3,
-                one_by_one_ms=wall["one by one"] / n * 1e3,
-                open_ms=block.opening / (2 * n) * 1e3,
-                ratio=wall["recorded"] / wall["unrecorded"],
-                one_by_one_ratio=wall["one by one"] / wall["unrecorded"],
-                cpu_ratio=cpu["recorded"] / cpu["unrecorded"],
+                controller=controller, scenario=scenario, episodes=episodes, steps=steps,
+                unrecorded_ms=float(plain.mean() * 1e3), recorded_ms=float(logged.mean() * 1e3),
+                open_ms=float(opening.mean() * 1e3), ratio=float(logged.sum() / plain.sum()),
+                ratio_without_open=float((logged - opening).sum() / plain.sum()),
                 target_ratio=targets.get(controller),
             ))
     return rows
 
 
-class _RecordingBlock:
-    """Plays blocks of episodes of one controller and adds up their times per kind."""
+def _unrecorded(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> float:
+    """Wall time of one episode without a recorder [s]."""
+    from negotiation.rollout import run_episode
 
-    def __init__(self, env: SharedSpaceEnv, agents: Mapping[str, Agent], folder: Path) -> None:
-        self.env = env
-        self.agents = agents
-        self.folder = folder
-        self.wall: dict[str, float] = {}  # [s] per kind of block
-        self.cpu: dict[str, float] = {}  # [s] process CPU time per kind of block
-        self.opening = 0.0  # [s] in ``Recorder.to_file``, over the timed recorded blocks
-        self.steps = 0  # in the unrecorded blocks
-        self._files = 0
+    env.recorder = None
+    start = time.perf_counter()
+    run_episode(env, agents, seed)
+    return time.perf_counter() - start
 
-    def play(self, kind: str, seeds: list[int]) -> None:
-        """One block: ``kind`` is "unrecorded", "recorded", "one by one" or "warm-up"."""
-        from negotiation.recording import Recorder
-        from negotiation.recording_file import wait_for_files
-        from negotiation.rollout import run_episode
 
-        clock = time.perf_counter
-        opening = 0.0
-        cpu_start, start = time.process_time(), clock()
-        for seed in seeds:
-            if kind == "unrecorded":
-                self.env.recorder = None
-                run_episode(self.env, self.agents, seed)
-                self.steps += self.env.world.step
-                continue
-            self._files += 1
-            before = clock()
-            recorder = Recorder.to_file(self.folder / f"{self._files}.rrd")
-            opening += clock() - before
-            self.env.recorder = recorder
-            run_episode(self.env, self.agents, seed)
-            recorder.close(wait=kind != "recorded")
-        wait_for_files()
-        self.env.recorder = None
-        if kind == "warm-up":
-            return
-        self.wall[kind] = self.wall.get(kind, 0.0) + clock() - start
-        self.cpu[kind] = self.cpu.get(kind, 0.0) + time.process_time() - cpu_start
-        self.opening += opening
+def _recorded(
+    env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int, path: Path
+) -> tuple[float, float]:
+    """Wall time of one episode recorded to ``path``, and of ``Recorder.to_file`` in it [s]."""
+    from negotiation.recording import Recorder
+    from negotiation.rollout import run_episode
+
+    clock = time.perf_counter
+    start = clock()
+    recorder = Recorder.to_file(path)
+    opened = clock()
+    env.recorder = recorder
+    run_episode(env, agents, seed)
+    recorder.close()
+    elapsed = clock() - start
+    env.recorder = None
+    return elapsed, opened - start

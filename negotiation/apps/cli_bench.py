@@ -50,19 +50,18 @@ def _bench_recording(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps([asdict(row) for row in rows], indent=2))
         return 0
-    first = rows[0]
-    print(f"{first.scenario} episodes without and with a Rerun recording (an .rrd file each): "
-          f"blocks of {first.episodes} seeds, {first.rounds} rounds")
+    print(f"{rows[0].scenario} episodes with and without a Rerun recording (.rrd file), "
+          f"{args.seeds} paired seeds each")
     for row in rows:
-        print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms per episode "
-              f"({row.steps // row.episodes} steps), recorded {row.recorded_ms:7.2f} ms, one by "
-              f"one {row.one_by_one_ms:7.2f} ms (Recorder.to_file {row.open_ms:.2f} ms)")
-        verdict = ("" if row.target_ratio is None else
-                   f" -> target <= {row.target_ratio}: "
-                   f"{'met' if row.ratio <= row.target_ratio else 'MISSED'}")
-        print(f"      recorded / unrecorded           {row.ratio:.3f}{verdict}")
-        print(f"      one by one (close waits)        {row.one_by_one_ratio:.3f}")
-        print(f"      recorded CPU, all threads       {row.cpu_ratio:.3f}")
+        print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms, recorded "
+              f"{row.recorded_ms:7.2f} ms per episode ({row.steps // row.episodes} steps; "
+              f"Recorder.to_file {row.open_ms:.2f} ms of it)")
+        for what, ratio in (("recorded / unrecorded", row.ratio),
+                            ("without Recorder.to_file", row.ratio_without_open)):
+            verdict = ("" if row.target_ratio is None else
+                       f" -> target <= {row.target_ratio}: "
+                       f"{'met' if ratio <= row.target_ratio else 'MISSED'}")
+            print(f"      {what:<25} {ratio:.3f}{verdict}")
     return 0
 
 

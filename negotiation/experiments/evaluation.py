@@ -346,13 +346,8 @@ def representative_run(result: EvaluationResult, controller: str) -> RunResult:
 
 
 def record_representative_runs(result: EvaluationResult, out_dir: str | Path) -> dict[str, Path]:
-    """Replay each controller's representative run into ``<out_dir>/<controller>.rrd``.
-
-    Each file finishes on the recording worker while the next run plays; all are complete
-    on return.
-    """
+    """Replay each controller's representative run into ``<out_dir>/<controller>.rrd``."""
     from negotiation.recording import Recorder
-    from negotiation.recording_file import wait_for_files
 
     paths = {}
     for controller in result.controllers:
@@ -361,7 +356,6 @@ def record_representative_runs(result: EvaluationResult, out_dir: str | Path) ->
         recorder = Recorder.to_file(path)
         env = SharedSpaceEnv(result.scenario, recorder=recorder)
         run_episode(env, build_agents(env, controller, setup=result.setup), seed=run.seed)
-        recorder.close(wait=False)
+        recorder.close()
         paths[controller] = path
-    wait_for_files()
     return paths
