@@ -121,6 +121,9 @@ class Formulation:
             (ca.sqrt(p[lay.nominal_weight]), ca.sqrt(p[lay.contingency_weight]))
             if self.mixed else (1, 0)
         )
+        # the branch keeps its distance cost only from the pedestrians it is kept for (a
+        # contingency d_min > 0: plausibly non-reactive); from the others it has none
+        kept = [ca.if_else(p[lay.slot(k, "d_min_contingency")] > 0.0, 1.0, 0.0) for k in peds]
         for i in range(n):
             if explicit:
                 for k in peds:
@@ -158,7 +161,7 @@ class Formulation:
                     ix, iy = lay.cv_predicted(k, i)
                     row.append(DistanceRow(k, (xc - p[ix]) ** 2 + p[iy] ** 2, True))
             for k, e, contingency in row:
-                weight = wc if contingency else wn
+                weight = wc * kept[k] if contingency else wn
                 # eq. (5c) with eq. (7): w3 * I_ped * (1/(dx^2+dy^2))^2
                 r_dist.append(weight * ca.sqrt(prm.w_dist * p[lay.slot(k, "w3_scale")])
                               / (e + prm.dist_sq_floor))
