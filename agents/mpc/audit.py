@@ -1,0 +1,124 @@
+"""The fast solver in closed loop: every step's warm-started plan against Ipopt's from cold.
+
+The corpus (``corpus``) solves logged hard states from cold. In closed loop the fast
+solver starts from the previous step's plan and multipliers, and a warm start can end at
+a plan far costlier than the problem's optimum, a stall the cold corpus does not see.
+:func:`audit` plays episodes with a set-up's shipped MPC and, on every step on which the
+fast solver returned a clean plan, solves the same inputs with the Ipopt reference from
+cold; a step counts as worse if the fast plan's cost (eq. 4-5, no slack term) exceeds a
+clean Ipopt plan's by more than ``cost_tolerance`` (relative) plus ``cost_floor``.
+
+``python -m negotiation.agents.mpc.audit SCENARIO KIND BASE RUNS`` prints the result.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class WorseStep:
+    """A step on which the fast plan cost more than Ipopt's."""
+
+    run: int  # [-] run index within the base seed
+    time: float  # [s] simulation time of the step
+    fast_cost: float  # [-] the fast plan's cost
+    ipopt_cost: float  # [-] Ipopt's plan's cost from cold
+
+
+@dataclass(frozen=True, slots=True)
+class AuditResult:
+    """The fast solver's closed-loop plans against Ipopt's."""
+
+    steps: int  # [-] steps compared (a clean fast plan and a clean Ipopt plan)
+    worse: tuple[WorseStep, ...]
+
+
+def audit(
+    scenario_name: str, kind: str, base_seed: int, runs: Sequence[int],
+    cost_tolerance: float = 0.05, cost_floor: float = 0.05,
+) -> AuditResult:
+    """Play ``runs`` of ``base_seed`` with the set-up's ``kind`` MPC and compare every step.
+
+    Args:
+        scenario_name: a set-up (``negotiation.scenarios.setup.get_setup``).
+        kind: ``"explicit"`` or ``"implicit"``.
+        base_seed: base seed; run i plays ``episode_seed(base_seed, i)``.
+        runs: run indices to play.
+        cost_tolerance: relative cost excess [-] above Ipopt's that counts as worse.
+        cost_floor: absolute cost excess [-] below which a step never counts as worse.
+    """
+    from negotiation.actions import VEHICLE
+    from negotiation.agents.mpc.config import MpcConfig, build_mpc
+    from negotiation.agents.mpc.reference import reference_problem
+    from negotiation.agents.protocol import Seat
+    from negotiation.agents.registry import pedestrian_factory
+    from negotiation.env import SharedSpaceEnv
+    from negotiation.scenarios.setup import get_setup
+    from negotiation.seeding import episode_seed, start_episode
+
+    if not (cost_tolerance >= 0.0 and cost_floor >= 0.0):
+        raise ValueError(f"cost_tolerance and cost_floor must be >= 0, got {cost_tolerance!r} "
+                         f"and {cost_floor!r}")
+    setup = get_setup(scenario_name)
+    scenario = setup.scenario
+    vehicle = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
+    references = {}
+    env = SharedSpaceEnv(scenario)
+    policy = pedestrian_factory(setup.pedestrian_model)
+    steps = 0
+    worse: list[WorseStep] = []
+    for run in runs:
+        walkers = {n: policy(Seat(n, scenario, setup.config_for(setup.pedestrian_model)))
+                   for n in env.pedestrian_agents}
+        observations = start_episode(env, {VEHICLE: vehicle, **walkers},
+                                     episode_seed(base_seed, run))
+        while env.agents:
+            time = env.world.time
+            obs = observations[VEHICLE]
+            x, speed, _ = obs["vehicle"].tolist()
+            actions = {VEHICLE: vehicle.act(obs)}
+            solution, inputs = vehicle.last_solution, vehicle.last_inputs
+            if (solution is not None and inputs is not None and solution.success
+                    and not solution.soft):
+                count = len(np.asarray(inputs.x))
+                if count not in references:
+                    references[count] = reference_problem(
+                        vehicle.spec, kind, count, mixed=vehicle.problem.mixed)
+                reference = references[count]
+                reference.reset()
+                lo, hi = vehicle.spec.v_init_range
+                ref = reference.solve(x, min(max(speed, lo), hi), inputs)
+                if ref.success and not ref.soft:
+                    steps += 1
+                    excess = solution.plan_cost - ref.plan_cost
+                    if excess > cost_tolerance * abs(ref.plan_cost) + cost_floor:
+                        worse.append(WorseStep(run, round(time, 6), solution.plan_cost,
+                                               ref.plan_cost))
+            for name, walker in walkers.items():
+                if name in env.agents:
+                    actions[name] = walker.act(observations[name])
+            observations, *_ = env.step(actions)
+    return AuditResult(steps, tuple(worse))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m negotiation.agents.mpc.audit SCENARIO KIND BASE RUNS``: print the result."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 4:
+        print("usage: python -m negotiation.agents.mpc.audit SCENARIO KIND BASE RUNS",
+              file=sys.stderr)
+        return 2
+    scenario_name, kind, base, runs = args[0], args[1], int(args[2]), int(args[3])
+    result = audit(scenario_name, kind, base, range(runs))
+    print(json.dumps(asdict(result)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
