@@ -12,7 +12,8 @@ pedestrian states are explicit functions of them in one CasADi SX graph:
 * ``implicit``: pedestrian positions over the horizon are parameters (eq. 9-10);
 * ``mixed``: a contingency branch against each pedestrian's constant-velocity prediction
   shares the first ``contingency_shared_steps`` inputs; the cost is the belief-weighted sum
-  ``(1 - P) J_nominal + P J_contingency``;
+  ``(1 - P) J_nominal + P J_contingency``, the branch's distance cost counting only the
+  pedestrians it is kept for (contingency d_min > 0);
 * terminal condition (``MpcParams.terminal_deceleration > 0``): at step N a branch (the
   one plan without a contingency branch) can stop short of the d_min circle of every
   pedestrian still within d_min of its path, unless it has passed it
