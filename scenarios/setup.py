@@ -217,14 +217,15 @@ on-path check and the shield need (chosen on training seeds, base 1000: see the 
 
 
 PAPER_MIXED_EXPLICIT_BELIEF = BeliefParams(
-    velocity_filter=True, prior_interactive=0.38, prior_non_reactive=0.12, prior_waiting=0.5
+    velocity_filter=True, prior_interactive=0.41, prior_non_reactive=0.09, prior_waiting=0.5
 )
 """paper-mixed's explicit MPC: each hypothesis predicts from its own filtered velocity (a
 walker slowing for the kerb is told from a constant-speed one under sensor noise), and the
 first observation, which carries no motion yet, lowers for a low-intention pedestrian
-(P(waiting) 0.6 with intention 0, the value received before the first signal) while keeping
-the contingency branch (P(non-reactive) 0.12, above plausible_belief 0.1); chosen on
-training seeds, base 1000: see the README."""
+(P(waiting) 0.6 with intention 0, the value received before the first signal) and keeps no
+contingency branch (P(non-reactive) 0.09, below plausible_belief 0.1: the branch waits for
+motion that fits it; the shield covers the step); chosen on training seeds, base 1000: see
+the README."""
 
 
 CROWD_MPC = MpcConfig(relevance=RelevanceParams(max_pedestrians=6))
