@@ -87,7 +87,7 @@ def test_the_mpcs_get_the_parameters_the_old_overrides_gave(name: str, kind: str
     noise = max(belief.observation_std, setup.scenario.observation_noise.velocity_std)
     assert vehicle.belief_params == dataclasses.replace(belief, observation_std=noise)
     assert PAPER_MIXED_EXPLICIT_BELIEF == BeliefParams(
-        velocity_filter=True, prior_interactive=0.38, prior_non_reactive=0.12, prior_waiting=0.5)
+        velocity_filter=True, prior_interactive=0.41, prior_non_reactive=0.09, prior_waiting=0.5)
     expected = RelevanceParams() if slots is None else RelevanceParams(int(slots))
     assert vehicle.relevance.slots == min(expected.max_pedestrians, setup.scenario.n_pedestrians)
     untuned = build_mpc(setup.scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig),
