@@ -53,57 +53,39 @@ def audit(
         cost_tolerance: relative cost excess [-] above Ipopt's that counts as worse.
         cost_floor: absolute cost excess [-] below which a step never counts as worse.
     """
-    from negotiation.actions import VEHICLE
+    from negotiation.agents.mpc.closed_loop import vehicle_steps
     from negotiation.agents.mpc.config import MpcConfig, build_mpc
     from negotiation.agents.mpc.reference import reference_problem
-    from negotiation.agents.protocol import Seat
-    from negotiation.agents.registry import pedestrian_factory
-    from negotiation.env import SharedSpaceEnv
     from negotiation.scenarios.setup import get_setup
-    from negotiation.seeding import episode_seed, start_episode
+    from negotiation.seeding import episode_seed
 
     if not (cost_tolerance >= 0.0 and cost_floor >= 0.0):
         raise ValueError(f"cost_tolerance and cost_floor must be >= 0, got {cost_tolerance!r} "
                          f"and {cost_floor!r}")
     setup = get_setup(scenario_name)
-    scenario = setup.scenario
-    vehicle = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
+    vehicle = build_mpc(setup.scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
     references = {}
-    env = SharedSpaceEnv(scenario)
-    policy = pedestrian_factory(setup.pedestrian_model)
+    run_of = {episode_seed(base_seed, run): run for run in runs}
     steps = 0
     worse: list[WorseStep] = []
-    for run in runs:
-        walkers = {n: policy(Seat(n, scenario, setup.config_for(setup.pedestrian_model)))
-                   for n in env.pedestrian_agents}
-        observations = start_episode(env, {VEHICLE: vehicle, **walkers},
-                                     episode_seed(base_seed, run))
-        while env.agents:
-            time = env.world.time
-            obs = observations[VEHICLE]
-            x, speed, _ = obs["vehicle"].tolist()
-            actions = {VEHICLE: vehicle.act(obs)}
-            solution, inputs = vehicle.last_solution, vehicle.last_inputs
-            if (solution is not None and inputs is not None and solution.success
-                    and not solution.soft):
-                count = len(np.asarray(inputs.x))
-                if count not in references:
-                    references[count] = reference_problem(
-                        vehicle.spec, kind, count, mixed=vehicle.problem.mixed)
-                reference = references[count]
-                reference.reset()
-                lo, hi = vehicle.spec.v_init_range
-                ref = reference.solve(x, min(max(speed, lo), hi), inputs)
-                if ref.success and not ref.soft:
-                    steps += 1
-                    excess = solution.plan_cost - ref.plan_cost
-                    if excess > cost_tolerance * abs(ref.plan_cost) + cost_floor:
-                        worse.append(WorseStep(run, round(time, 6), solution.plan_cost,
-                                               ref.plan_cost))
-            for name, walker in walkers.items():
-                if name in env.agents:
-                    actions[name] = walker.act(observations[name])
-            observations, *_ = env.step(actions)
+    for step in vehicle_steps(setup, vehicle, run_of):
+        solution, inputs = vehicle.last_solution, vehicle.last_inputs
+        if solution is None or inputs is None or not solution.success or solution.soft:
+            continue
+        count = len(np.asarray(inputs.x))
+        if count not in references:
+            references[count] = reference_problem(
+                vehicle.spec, kind, count, mixed=vehicle.problem.mixed)
+        reference = references[count]
+        reference.reset()
+        lo, hi = vehicle.spec.v_init_range
+        ref = reference.solve(step.x, min(max(step.speed, lo), hi), inputs)
+        if not ref.success or ref.soft:
+            continue
+        steps += 1
+        if solution.plan_cost - ref.plan_cost > cost_tolerance * abs(ref.plan_cost) + cost_floor:
+            worse.append(WorseStep(run_of[step.seed], round(step.time, 6), solution.plan_cost,
+                                   ref.plan_cost))
     return AuditResult(steps, tuple(worse))
 
 

@@ -92,13 +92,10 @@ def _inputs_from_json(data: Mapping[str, Any]) -> PedestrianInputs:
 def collect(scenario_names: Sequence[str], kinds: Sequence[str],
             config: CorpusConfig | None = None) -> list[dict[str, Any]]:
     """Log hard states of closed loops and solve each with the Ipopt reference from cold."""
-    from negotiation.actions import VEHICLE
+    from negotiation.agents.mpc.closed_loop import vehicle_steps
     from negotiation.agents.mpc.config import MpcConfig, build_mpc
-    from negotiation.agents.protocol import Seat
-    from negotiation.agents.registry import pedestrian_factory
-    from negotiation.env import SharedSpaceEnv
     from negotiation.scenarios.setup import get_setup
-    from negotiation.seeding import episode_seed, start_episode
+    from negotiation.seeding import episode_seed
 
     cfg = config or CorpusConfig()
     states: list[dict[str, Any]] = []
@@ -112,44 +109,33 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                        if getattr(tuned, k) != getattr(MpcParams(), k)}
             reference = reference_problem(
                 vehicle.spec, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
-            env = SharedSpaceEnv(scenario)
-            model = setup.pedestrian_model
-            policy = pedestrian_factory(model)
-            for run in range(cfg.runs):
-                seed = episode_seed(cfg.seed, run)
-                walkers = {n: policy(Seat(n, scenario, setup.config_for(model)))
-                           for n in env.pedestrian_agents}
-                observations = start_episode(env, {VEHICLE: vehicle, **walkers}, seed)
-                hard_steps = 0
-                while env.agents:
-                    obs = observations[VEHICLE]
-                    x, speed, _ = obs["vehicle"].tolist()
-                    near = float(np.abs(obs["pedestrians"][:, 1]).min())
-                    action = vehicle.act(obs)
-                    solution, inputs = vehicle.last_solution, vehicle.last_inputs
-                    hard = (
-                        solution is not None and inputs is not None and solution.decision_open
-                        and (speed < cfg.slow_speed or near < cfg.kerb_distance)
-                    )
-                    if hard:
-                        hard_steps += 1
-                        if hard_steps % cfg.every == 0:
-                            reference.reset()
-                            lo, hi = vehicle.spec.v_init_range
-                            v0 = min(max(speed, lo), hi)
-                            ref = reference.solve(x, v0, inputs)
-                            states.append({
-                                "scenario": scenario_name, "kind": kind,
-                                "mixed": vehicle.problem.mixed, "weights": weights,
-                                "x": x, "v": v0, "inputs": _inputs_to_json(inputs),
-                                "ipopt_cost": ref.plan_cost, "ipopt_clean": bool(
-                                    ref.success and not ref.soft),
-                            })
-                    actions = {VEHICLE: action}
-                    for name, walker in walkers.items():
-                        if name in env.agents:
-                            actions[name] = walker.act(observations[name])
-                    observations, *_ = env.step(actions)
+            hard_steps = 0
+            seed = None
+            seeds = [episode_seed(cfg.seed, run) for run in range(cfg.runs)]
+            for step in vehicle_steps(setup, vehicle, seeds):
+                if step.seed != seed:  # a new episode
+                    seed, hard_steps = step.seed, 0
+                near = float(np.abs(step.observation["pedestrians"][:, 1]).min())
+                solution, inputs = vehicle.last_solution, vehicle.last_inputs
+                hard = (
+                    solution is not None and inputs is not None and solution.decision_open
+                    and (step.speed < cfg.slow_speed or near < cfg.kerb_distance)
+                )
+                if not hard:
+                    continue
+                hard_steps += 1
+                if hard_steps % cfg.every == 0:
+                    reference.reset()
+                    lo, hi = vehicle.spec.v_init_range
+                    v0 = min(max(step.speed, lo), hi)
+                    ref = reference.solve(step.x, v0, inputs)
+                    states.append({
+                        "scenario": scenario_name, "kind": kind,
+                        "mixed": vehicle.problem.mixed, "weights": weights,
+                        "x": step.x, "v": v0, "inputs": _inputs_to_json(inputs),
+                        "ipopt_cost": ref.plan_cost, "ipopt_clean": bool(
+                            ref.success and not ref.soft),
+                    })
     return states
 
 
