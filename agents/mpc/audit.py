@@ -78,8 +78,7 @@ def audit(
                 vehicle.spec, kind, count, mixed=vehicle.problem.mixed)
         reference = references[count]
         reference.reset()
-        lo, hi = vehicle.spec.v_init_range
-        ref = reference.solve(step.x, min(max(step.speed, lo), hi), inputs)
+        ref = reference.solve(step.x, vehicle.spec.start_speed(step.speed), inputs)
         if not ref.success or ref.soft:
             continue
         steps += 1

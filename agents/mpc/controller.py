@@ -330,7 +330,6 @@ class MpcVehicle:
     def plan(self, observation: Mapping[str, Any]) -> MpcSolution | None:
         """Solve, or fall back to the shifted previous plan; ``None``: no valid plan."""
         x, speed, _ = observation["vehicle"].tolist()
-        lo, hi = self.spec.v_init_range
         try:
             self.last_inputs = self.inputs(observation)
             selection = self.relevance.last
@@ -338,7 +337,7 @@ class MpcVehicle:
                 solution = None  # no plan is provably safe for the left-out pedestrians
             else:
                 problem = self.problems[len(np.asarray(self.last_inputs.x))]
-                solution = problem.solve(x, min(max(speed, lo), hi), self.last_inputs)
+                solution = problem.solve(x, self.spec.start_speed(speed), self.last_inputs)
         except ValueError:
             solution = None  # inputs the problem cannot take: treated as a failed solve
         self.last_solution = solution

@@ -126,8 +126,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
                 hard_steps += 1
                 if hard_steps % cfg.every == 0:
                     reference.reset()
-                    lo, hi = vehicle.spec.v_init_range
-                    v0 = min(max(step.speed, lo), hi)
+                    v0 = vehicle.spec.start_speed(step.speed)
                     ref = reference.solve(step.x, v0, inputs)
                     states.append({
                         "scenario": scenario_name, "kind": kind,

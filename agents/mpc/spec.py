@@ -103,6 +103,11 @@ class ProblemSpec:
         """Initial speeds [m/s] for which the speed bounds at i = 1 are feasible."""
         return (self.v_min - self.dt * self.a_max, self.v_max - self.dt * self.a_min)
 
+    def start_speed(self, speed: float) -> float:
+        """``speed`` [m/s] clipped into ``v_init_range``: the speed a plan starts from."""
+        lo, hi = self.v_init_range
+        return min(max(speed, lo), hi)
+
     @property
     def max_reach_m(self) -> float:
         """Farthest a vehicle can travel in the horizon, v_max * N * dt [m]."""

@@ -7,7 +7,7 @@ import pytest
 from negotiation.agents.mpc.audit import audit
 
 # paper-mixed, base seed 1: SFM pedestrians whose contingency branch goes idle after the
-# first step (the warm start used to stall there at up to 10x Ipopt's cost: runs 3, 8,
+# first step (the warm start used to stall there at up to 30x Ipopt's cost: runs 3, 8,
 # 12 and 34), and a constant-speed walker (run 0)
 RUNS = (0, 3, 8, 12, 34)
 
