@@ -189,6 +189,12 @@ PAPER_MIXED_RULES = RuleParams(
 )
 
 
+PAPER_MIXED_CONTROLLER = MpcControllerParams(clear_acceleration=True)
+"""paper-mixed's MPCs: once the pedestrians are clear of the path band, a yielding vehicle
+leaves at up to the episode's peak |acceleration| (chosen on training seeds, base 1000:
+see the README)."""
+
+
 def _mixed(
     params: MpcParams, controller: MpcControllerParams | None = None,
     belief: BeliefParams | None = None,
@@ -199,17 +205,17 @@ def _mixed(
     (paper Sec. IV-B), with ``params`` (paper-sfm's weights; the implicit MPC's w_dist
     raised), a 2.5 m/s^2 comfort bound and an emergency-stop contingency for unlikely
     non-reactive pedestrians; ``controller``: the controller's choices (default
-    ``MpcControllerParams()``); ``belief``: the behaviour belief's (default ``BeliefParams()``).
+    ``PAPER_MIXED_CONTROLLER``); ``belief``: the behaviour belief's (default ``BeliefParams()``).
     """
     return MpcConfig(
         params=dataclasses.replace(params, a_comfort=-2.5, contingency_emergency_belief=0.5),
-        controller=controller or MpcControllerParams(),
+        controller=controller or PAPER_MIXED_CONTROLLER,
         mixed=True, belief=belief or BeliefParams(),
     )
 
 
-PAPER_MIXED_EXPLICIT_CONTROLLER = MpcControllerParams(
-    non_reactive_waiting=True, least_braking_override=True
+PAPER_MIXED_EXPLICIT_CONTROLLER = dataclasses.replace(
+    PAPER_MIXED_CONTROLLER, non_reactive_waiting=True, least_braking_override=True
 )
 """paper-mixed's explicit MPC: a walker standing at the kerb counts as waiting under both
 hypotheses it fits (no kerb deadlock), and a rejected command brakes no harder than the

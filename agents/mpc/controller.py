@@ -145,6 +145,7 @@ class MpcVehicle:
         self._observed = np.zeros((scenario.n_pedestrians, 4))  # (x, y, vx, vy) [m, m/s]
         self._shield_geometry = geometry(scenario, scenario.shield)
         self._lowered = np.zeros(scenario.n_pedestrians, dtype=bool)  # lowered on the last step
+        self._peak_acceleration = 0.0  # [m/s^2] largest |acceleration| seen this episode
         self._sides = StartSides()  # heading of a walker from either side of the path
         self._belief = PedestrianBelief(
             scenario.n_pedestrians, scenario.dt, belief, stop_line=self.prediction.wait_distance
@@ -169,6 +170,7 @@ class MpcVehicle:
         self._belief.reset()
         self._sides.reset()
         self._lowered[:] = False
+        self._peak_acceleration = 0.0
 
     # -- inputs -----------------------------------------------------------------------
 
@@ -397,9 +399,38 @@ class MpcVehicle:
                                  scenario.shield, self._shield_geometry)
         return verdict.reason == ShieldReason.NONE
 
+    def clear_ahead(self, x: float, pedestrians: NDArray[np.float64]) -> bool:
+        """Every pedestrian ahead of the rear is clear of the path band, not walking back.
+
+        ``pedestrians`` are ``(N, 4)`` rows ``(x, y, vx, vy)`` in the vehicle's path frame;
+        clear is ``|y| > W/2 + r + clear_margin`` with ``sign(y) vy >= -clear_return_speed``.
+        """
+        scenario, c = self.scenario, self.controller
+        ahead = pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length
+        y, vy = pedestrians[:, 1], pedestrians[:, 3]
+        band = scenario.vehicle.half_width + scenario.pedestrian.radius + c.clear_margin
+        clear = (np.abs(y) > band) & (np.sign(y) * vy >= -c.clear_return_speed)
+        return bool(np.all(clear | ~ahead))
+
+    def cleared_command(
+        self, x: float, speed: float, command: float, pedestrians: NDArray[np.float64]
+    ) -> float:
+        """``command`` raised to the episode's peak |acceleration| once the way is clear.
+
+        Only a positive command is raised, to at most ``VehicleParams.max_acceleration``,
+        and only if ``clear_ahead`` holds and the on-path check and the shield accept it
+        (``MpcControllerParams.clear_acceleration``).
+        """
+        free = min(self._peak_acceleration, self.scenario.vehicle.max_acceleration)
+        if (command <= 0.0 or free <= command or not self.clear_ahead(x, pedestrians)
+                or not self.accepted(x, speed, free, pedestrians)):
+            return command
+        return free
+
     def act(self, observation: Mapping[str, Any]) -> Action:
         """One MPC step on all four levels."""
-        x, speed, _ = observation["vehicle"].tolist()
+        x, speed, executed = observation["vehicle"].tolist()
+        self._peak_acceleration = max(self._peak_acceleration, abs(executed))
         scenario = self.scenario
         solution = self.plan(observation)
         if solution is None:  # no valid plan: brake at the operational level
@@ -421,6 +452,9 @@ class MpcVehicle:
             # at least the comfort bound: margin for a pedestrian who speeds up
             command = min(self.least_braking(x, speed, planned, observation["pedestrians"]),
                           self.spec.comfort_bound)
+        if self.controller.clear_acceleration:
+            command = self.cleared_command(x, speed, command, observation["pedestrians"])
+        self._peak_acceleration = max(self._peak_acceleration, abs(command))
         if command != planned:
             rows = constant_acceleration_plan(x, speed, command, scenario)
         pedestrians = observation["pedestrians"]

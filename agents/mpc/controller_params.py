@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from negotiation.validation import require_in_range, require_positive
+from negotiation.validation import require_in_range, require_non_negative, require_positive
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,15 +55,30 @@ class MpcControllerParams:
     # between them and neither reaches ``waiting_belief`` (a kerb deadlock). False: only
     # P(waiting) counts
     non_reactive_waiting: bool = False
+    # once every pedestrian ahead is clear of the path band (|d| > W/2 + r + clear_margin)
+    # and not walking back towards it (faster than clear_return_speed), raise a positive
+    # command to the largest |acceleration| the vehicle has had this episode (at most its
+    # a_max), if the on-path check and the shield accept it: |a_max| enters J once, so
+    # after a yield the vehicle leaves briskly instead of lingering behind a walker who has
+    # crossed. Never turns braking into acceleration. False: the MPC's command
+    clear_acceleration: bool = False
+    # [m] beyond the path band: a walker standing at the kerb (about 2 m from the path) or
+    # one just across is not yet clear; he may dash or turn back (stress suite)
+    clear_margin: float = 1.0
+    clear_return_speed: float = 0.05  # [m/s] walking back towards the path at most this
 
     def __post_init__(self) -> None:
-        for name in ("least_braking_override", "non_reactive_waiting"):
+        for name in ("least_braking_override", "non_reactive_waiting", "clear_acceleration"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(
                     f"MpcControllerParams.{name} must be a bool, got {getattr(self, name)!r}"
                 )
         require_positive(
             "MpcControllerParams.override_resolution", self.override_resolution, "m/s^2"
+        )
+        require_non_negative("MpcControllerParams.clear_margin", self.clear_margin, "m")
+        require_non_negative(
+            "MpcControllerParams.clear_return_speed", self.clear_return_speed, "m/s"
         )
         require_in_range(
             "MpcControllerParams.min_lowered_intention", self.min_lowered_intention, 0.0, 1.0,

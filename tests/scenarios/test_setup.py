@@ -17,6 +17,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents, run_episode
 from negotiation.scenarios import SCENARIOS, get_scenario
 from negotiation.scenarios.setup import (
+    PAPER_MIXED_CONTROLLER,
     PAPER_MIXED_EXPLICIT_BELIEF,
     PAPER_MIXED_EXPLICIT_CONTROLLER,
     PAPER_SFM_IMPLICIT,
@@ -78,10 +79,16 @@ def test_the_mpcs_get_the_parameters_the_old_overrides_gave(name: str, kind: str
     assert isinstance(vehicle, MpcVehicle)
     assert vehicle.params == dataclasses.replace(MpcParams(), **old)
     assert vehicle.problem.mixed == mixed
-    # paper-mixed's explicit MPC has its own controller choices (kerb waiting, least braking)
+    # paper-mixed's MPCs leave briskly once the way is clear (on purpose: clear_acceleration);
+    # its explicit MPC has more controller choices of its own (kerb waiting, least braking)
     explicit_mixed = kind == "explicit" and name.startswith("paper-mixed")
-    assert vehicle.controller == (
-        PAPER_MIXED_EXPLICIT_CONTROLLER if explicit_mixed else MpcControllerParams())
+    expected = (PAPER_MIXED_EXPLICIT_CONTROLLER if explicit_mixed
+                else PAPER_MIXED_CONTROLLER if name.startswith("paper-mixed")
+                else MpcControllerParams())
+    assert vehicle.controller == expected
+    assert PAPER_MIXED_CONTROLLER == MpcControllerParams(clear_acceleration=True)
+    assert PAPER_MIXED_EXPLICIT_CONTROLLER == MpcControllerParams(
+        clear_acceleration=True, non_reactive_waiting=True, least_braking_override=True)
     # ... and its own belief (filtered velocities, a prior that lowers at the first step)
     belief = PAPER_MIXED_EXPLICIT_BELIEF if explicit_mixed else BeliefParams()
     noise = max(belief.observation_std, setup.scenario.observation_noise.velocity_std)
@@ -170,7 +177,8 @@ def test_parameters_print_as_code_that_builds_them() -> None:
     code = as_code(config)
     assert code.startswith("MpcConfig(params=MpcParams(w_acc=0.45134018206952436, ")
     assert code.endswith(", mixed=True)")
-    namespace = {"MpcConfig": MpcConfig, "MpcParams": MpcParams}
+    namespace = {"MpcConfig": MpcConfig, "MpcParams": MpcParams,
+                 "MpcControllerParams": MpcControllerParams}
     assert eval(code, namespace) == config
     assert as_code(RuleParams()) == "RuleParams()"
 
