@@ -13,8 +13,8 @@ clean Ipopt plan's by more than ``cost_tolerance`` (relative) plus ``cost_floor`
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
@@ -88,15 +88,34 @@ def audit(
     return AuditResult(steps, tuple(worse))
 
 
+def _scenario_name(name: str) -> str:
+    """``name`` if it names a set-up; else the error naming the known ones."""
+    from negotiation.scenarios.setup import get_setup
+
+    try:
+        get_setup(name)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return name
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m negotiation.agents.mpc.audit SCENARIO KIND BASE RUNS``: print the result."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) != 4:
-        print("usage: python -m negotiation.agents.mpc.audit SCENARIO KIND BASE RUNS",
-              file=sys.stderr)
-        return 2
-    scenario_name, kind, base, runs = args[0], args[1], int(args[2]), int(args[3])
-    result = audit(scenario_name, kind, base, range(runs))
+    parser = argparse.ArgumentParser(
+        prog="python -m negotiation.agents.mpc.audit",
+        description="Play RUNS episodes of base seed BASE with the shipped MPC of KIND on "
+        "SCENARIO and solve every step's inputs with Ipopt from cold; print the steps on "
+        "which the fast plan costs more than 5 % above Ipopt's.")
+    parser.add_argument("scenario", metavar="SCENARIO", type=_scenario_name,
+                        help="scenario name, e.g. paper-mixed")
+    parser.add_argument("kind", metavar="KIND", choices=("explicit", "implicit"),
+                        help="explicit or implicit")
+    parser.add_argument("base", metavar="BASE", type=int, help="base seed (integer)")
+    parser.add_argument("runs", metavar="RUNS", type=int, help="episodes, >= 1")
+    args = parser.parse_args(argv)
+    if args.runs < 1:
+        parser.error(f"RUNS must be >= 1, got {args.runs}")
+    result = audit(args.scenario, args.kind, args.base, range(args.runs))
     print(json.dumps(asdict(result)))
     return 0
 

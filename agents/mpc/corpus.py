@@ -15,10 +15,10 @@ Regenerate the shipped file with ``python -m negotiation.agents.mpc.corpus OUT``
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,12 +188,15 @@ def load(path: Path) -> list[dict[str, Any]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m negotiation.agents.mpc.corpus OUT``: collect, save, check, print."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) != 1:
-        print("usage: python -m negotiation.agents.mpc.corpus OUT.json", file=sys.stderr)
-        return 2
+    parser = argparse.ArgumentParser(
+        prog="python -m negotiation.agents.mpc.corpus",
+        description="Log hard states from closed loops of both MPCs on paper-mixed and "
+        "paper-sfm, solve each with Ipopt from cold, save them to OUT and print how the "
+        "fast solver does on them (the shipped corpus: tests/data/mpc_hard_states.json).")
+    parser.add_argument("out", type=Path, metavar="OUT.json", help="file to write")
+    out = parser.parse_args(argv).out
     states = collect(["paper-mixed", "paper-sfm"], ["explicit", "implicit"])
-    save(states, Path(args[0]))
+    save(states, out)
     result = check(states)
     print(json.dumps(dataclasses.asdict(result) | {"share": result.share}))
     return 0
