@@ -10,6 +10,7 @@ moments, quantised to 256 colours to keep the files small.
 
 from __future__ import annotations
 
+import argparse
 import tempfile
 from pathlib import Path
 
@@ -25,8 +26,14 @@ SEED = 20
 MOMENTS = {"safe-zone": 0.4, "near-zone": 1.8, "passed": 2.7}  # [s] on the sim timeline
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     """Record the run and save its three screenshots into docs/."""
+    argparse.ArgumentParser(
+        prog="scripts/recording_screenshots.py",
+        description="Record paper-sfm seed 20 with the explicit MPC, open it in the real "
+        "Rerun viewer (on Xvfb if there is no display) and overwrite the README's three "
+        "screenshots in docs/ (safe zone 0.4 s, near zone 1.8 s, passed 2.7 s).",
+    ).parse_args(argv)
     with tempfile.TemporaryDirectory() as folder:
         recording = Path(folder) / "run.rrd"
         recorder = Recorder.to_file(recording)
