@@ -454,7 +454,6 @@ class MpcVehicle:
                           self.spec.comfort_bound)
         if self.controller.clear_acceleration:
             command = self.cleared_command(x, speed, command, observation["pedestrians"])
-        self._peak_acceleration = max(self._peak_acceleration, abs(command))
         if command != planned:
             rows = constant_acceleration_plan(x, speed, command, scenario)
         pedestrians = observation["pedestrians"]
