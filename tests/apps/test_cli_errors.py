@@ -185,11 +185,21 @@ def test_evaluate_python_api_rejects_a_string_of_controllers() -> None:
         evaluate(get_scenario("crossing"), ["cruise"])
 
 
+def _default_sigint() -> None:
+    """In the child: SIGINT as a terminal's Ctrl-C finds it.
+
+    A suite started as a background job of a non-interactive shell inherits SIGINT
+    ignored, and Python then installs no KeyboardInterrupt handler in the CLI either.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_during_evaluate_leaves_no_partial_output(tmp_path: Path) -> None:
     process = subprocess.Popen(
         [sys.executable, "-m", "negotiation.apps.cli", *EVALUATE, "--runs", "100000", "--out",
          "results"], cwd=tmp_path, env=NO_DISPLAY, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+        stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
+        preexec_fn=_default_sigint)
     try:
         deadline = time.monotonic() + 60
         while not list(tmp_path.glob(".results.staging-*")) and time.monotonic() < deadline:
