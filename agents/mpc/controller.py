@@ -399,6 +399,11 @@ class MpcVehicle:
                                  scenario.shield, self._shield_geometry)
         return verdict.reason == ShieldReason.NONE
 
+    def ahead_of_rear(self, x: float, pedestrians: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """``(N,)`` whether some of each pedestrian's body is ahead of the rear (not passed)."""
+        scenario = self.scenario
+        return pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length
+
     def clear_ahead(self, x: float, pedestrians: NDArray[np.float64]) -> bool:
         """Every pedestrian ahead of the rear is clear of the path band, not walking back.
 
@@ -406,7 +411,7 @@ class MpcVehicle:
         clear is ``|y| > W/2 + r + clear_margin`` with ``sign(y) vy >= -clear_return_speed``.
         """
         scenario, c = self.scenario, self.controller
-        ahead = pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length
+        ahead = self.ahead_of_rear(x, pedestrians)
         y, vy = pedestrians[:, 1], pedestrians[:, 3]
         band = scenario.vehicle.half_width + scenario.pedestrian.radius + c.clear_margin
         clear = (np.abs(y) > band) & (np.sign(y) * vy >= -c.clear_return_speed)
@@ -457,7 +462,7 @@ class MpcVehicle:
         if command != planned:
             rows = constant_acceleration_plan(x, speed, command, scenario)
         pedestrians = observation["pedestrians"]
-        ahead = pedestrians[:, 0] + scenario.pedestrian.radius > x - scenario.vehicle.half_length
+        ahead = self.ahead_of_rear(x, pedestrians)
         engaged = bool(
             (ahead & (np.abs(pedestrians[:, 0] - x) <= self.controller.interaction_range)).any()
         )
