@@ -321,9 +321,10 @@ def _belief(value: Any, scenario: Scenario) -> str:
     vehicle's reading of a pedestrian does; the probabilities are plotted per pedestrian
     (``series/belief``). Silent entries (all 0) say nothing.
     """
+    rows = np.asarray(value).tolist()  # plain floats: a row of three is faster in Python
     return ", ".join([
-        f"belief pedestrian_{k}: {BELIEF_HYPOTHESES[int(np.argmax(row))]}"
-        for k, row in enumerate(np.asarray(value)) if row.any()
+        f"belief pedestrian_{k}: {BELIEF_HYPOTHESES[row.index(max(row))]}"  # the first max
+        for k, row in enumerate(rows) if any(row)
     ])
 
 

@@ -26,9 +26,10 @@ recording work at all.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+import itertools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -39,9 +40,8 @@ from negotiation.actions import pedestrian_name, vehicle_names
 from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
-from negotiation.paths import vehicle_poses
+from negotiation.recording_blueprint import open_file
 from negotiation.recording_columns import ColumnBuffer, StaticComponents, static_components
-from negotiation.recording_file import open_in_background, wait_until_open
 from negotiation.recording_layout import (
     LABEL_COLOUR,
     NEAR_COLOUR,
@@ -150,13 +150,17 @@ class Recorder:
     """Logs the scenario once per episode and every step to a Rerun recording stream.
 
     A step observer of the env (``on_reset``, ``on_step``); the level messages follow the
-    signal table of the steps it is given.
+    signal table of the steps it is given. ``stream`` is the recording stream, or a function
+    that opens it when rows are first sent (``to_file``).
     """
 
-    def __init__(self, stream: rr.RecordingStream, params: RecorderParams | None = None) -> None:
-        self.stream = stream
+    def __init__(
+        self, stream: rr.RecordingStream | Callable[[], rr.RecordingStream],
+        params: RecorderParams | None = None,
+    ) -> None:
+        self._stream = stream
         self.params = params or RecorderParams()
-        self._buffer = ColumnBuffer(stream, TIMELINE)
+        self._buffer = ColumnBuffer(TIMELINE)
         # per (message, sender): the content and status of its last line
         self._last_line: dict[tuple[int, int], tuple[str, str]] = {}
         self._steps = 0
@@ -174,18 +178,23 @@ class Recorder:
     def to_file(cls, path: str | Path, params: RecorderParams | None = None) -> Recorder:
         """Record into an ``.rrd`` file (its folder is created), with the default blueprint.
 
-        The file and its blueprint (built once per process, ``recording_blueprint``) open
-        on a worker thread while the episode runs (``recording_file``); ``flush`` and
-        ``close`` wait for it and raise what opening raised. The stream's batcher never
-        flushes on its own: the rows are sent as columns at ``flush`` and ``close``, so a
-        timer thread would only add work.
+        The file opens, with its blueprint (built once per process,
+        ``recording_blueprint``), when rows are first sent: at ``close`` (or at a ``flush``),
+        after the episode. Opened beforehand, on this thread or a worker's, the same work
+        cost the episode more: Rerun's calls hold the GIL, and its threads ran beside the
+        controller (``negotiation bench recording``).
         """
         params = params or RecorderParams()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        stream = rr.RecordingStream(APPLICATION_ID, batcher_config=rr.ChunkBatcherConfig.NEVER())
-        open_in_background(stream, APPLICATION_ID, path, params.layout)
-        return cls(stream, params)
+        return cls(partial(open_file, APPLICATION_ID, path, params.layout), params)
+
+    @property
+    def stream(self) -> rr.RecordingStream:
+        """The recording stream; for a file, opened on first use (raising what opening raised)."""
+        if not isinstance(self._stream, rr.RecordingStream):
+            self._stream = self._stream()
+        return self._stream
 
     @classmethod
     def spawn(cls, params: RecorderParams = LIVE) -> Recorder:
@@ -204,9 +213,8 @@ class Recorder:
 
     def flush(self) -> None:
         """Send every buffered row and flush the stream to its sink."""
-        wait_until_open(self.stream)
         self._write_pending()
-        self._buffer.flush()
+        self._buffer.flush(self.stream)
         self.stream.flush()
 
     def close(self) -> None:
@@ -214,15 +222,15 @@ class Recorder:
 
         Disconnecting flushes the sink (for a file: writes it out with its footer and waits).
         """
-        wait_until_open(self.stream)
         self._write_pending()
-        self._buffer.flush()
+        self._buffer.flush(self.stream)
         self.stream.disconnect()
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
         """Static geometry and styles (zones, bodies' sizes, series names), then the start."""
         self._write_pending()
-        self._buffer.flush()  # rows of an earlier episode go with that episode's styles
+        if not self._buffer.empty:  # rows of an earlier episode go with that episode's styles
+            self._buffer.flush(self.stream)
         self._buffer.clear_styles()
         self._log_zones(scenario)
         style = self._buffer.style
@@ -248,7 +256,8 @@ class Recorder:
                   colors=colours)
         self._last_line.clear()
         self._belief_styled = False
-        self._log_bodies(scenario, world, None)
+        self._log_bodies(scenario, [world])
+        self._log_strips(world.time, [], [])  # no plans yet
         self._end_step()
 
     def log_belief(
@@ -299,15 +308,18 @@ class Recorder:
         self._steps += 1
         if self._steps % self.params.flush_steps == 0:
             self._write_pending()
-            self._buffer.flush()
+            self._buffer.flush(self.stream)
 
     def _write_pending(self) -> None:
         """The kept steps' rows into the buffer, in order."""
         records = self._pending
         if not records:
             return
+        for _, same in itertools.groupby(records, key=lambda record: id(record.scenario)):
+            steps = list(same)
+            self._log_bodies(steps[0].scenario, [record.world for record in steps])
         for record in records:
-            self._log_bodies(record.scenario, record.world, record)
+            self._log_plans(record)
             self._log_messages(record)
         self._log_series(records)
         self._pending = []
@@ -331,40 +343,59 @@ class Recorder:
         self._buffer.log_static("world/zones", _zone_components(
             tuple((y, h, c) for y, h, c, _ in strips), tuple(labels), layout))
 
-    def _log_bodies(self, scenario: Scenario, world: WorldState, record: StepRecord | None) -> None:
-        add = self._buffer.add
-        time = world.time
+    def _log_bodies(self, scenario: Scenario, worlds: Sequence[WorldState]) -> None:
+        """The vehicles and pedestrians of ``worlds`` (of ``scenario``): one block per entity."""
+        times = [world.time for world in worlds]
+        steps = len(worlds)
         paths = scenario.paths
+        along = np.zeros((steps, 2))  # (s, d = 0): a vehicle's centre on its path
+        centres = []
+        for j, path in enumerate(paths):
+            along[:, 0] = [world.vehicles[j, 0] for world in worlds]
+            centres.append(path.world_coordinates(along))
         m = len(paths)
-        poses = vehicle_poses(world.vehicles, paths)
-        add("world/vehicles", rr.Boxes2D, time, m, centers=poses[:, 0:2])
-        n = world.positions.shape[0]
-        zones_key = world.zones.tobytes()
-        labels = self._labels.get(zones_key)
-        if labels is None:
-            labels = self._labels[zones_key] = [
-                f"{pedestrian_name(k)} ({Zone(int(z)).name.lower()} zone)"
-                for k, z in enumerate(world.zones)]
-        add("world/pedestrians", rr.Points2D, time, n, positions=world.positions, labels=labels)
+        self._buffer.add_block("world/vehicles", rr.Boxes2D, times, [m] * steps,
+                               centers=np.stack(centres, axis=1).reshape(-1, 2))
+        n = worlds[0].positions.shape[0]
+        labels: list[str] = []
+        for world in worlds:
+            zones_key = world.zones.tobytes()
+            known = self._labels.get(zones_key)
+            if known is None:
+                known = self._labels[zones_key] = [
+                    f"{pedestrian_name(k)} ({Zone(int(z)).name.lower()} zone)"
+                    for k, z in enumerate(world.zones)]
+            labels += known
+        self._buffer.add_block(
+            "world/pedestrians", rr.Points2D, times, [n] * steps,
+            positions=np.concatenate([world.positions for world in worlds]), labels=labels)
+
+    def _log_plans(self, record: StepRecord) -> None:
+        """Each vehicle's tactical plan along its path and each pedestrian's path."""
+        world = record.world
+        paths = record.scenario.paths
         strips: list[np.ndarray] = []
         colours: list[tuple[int, int, int, int]] = []
-        if record is not None:
-            for j, sent_v in enumerate(record.vehicle_signals or (record.vehicle,)):
-                if sent_v.plan_length:
-                    along = np.zeros((sent_v.plan_length + 1, 2))  # (s, d = 0) on its path
-                    along[0, 0] = world.vehicles[j, 0]
-                    along[1:, 0] = sent_v.plan[: sent_v.plan_length, 0]
-                    strips.append(paths[j].world_coordinates(along))
-                    colours.append(vehicle_colour(j)[:3] + (PLAN_ALPHA,))
-            sent_p = record.pedestrians
-            for k in range(n):
-                length = int(sent_p.plan_length[k])
-                if length:
-                    strips.append(np.concatenate([world.positions[k : k + 1],
-                                                  sent_p.plan[k, :length]]))
-                    colours.append(pedestrian_colour(k)[:3] + (PLAN_ALPHA,))
-        add("world/plans", rr.LineStrips2D, time, len(strips), strips=strips, colors=colours,
-            radii=[PLAN_RADIUS] * len(strips))
+        for j, sent_v in enumerate(record.vehicle_signals or (record.vehicle,)):
+            if sent_v.plan_length:
+                along = np.zeros((sent_v.plan_length + 1, 2))  # (s, d = 0) on its path
+                along[0, 0] = world.vehicles[j, 0]
+                along[1:, 0] = sent_v.plan[: sent_v.plan_length, 0]
+                strips.append(paths[j].world_coordinates(along))
+                colours.append(vehicle_colour(j)[:3] + (PLAN_ALPHA,))
+        sent_p = record.pedestrians
+        for k, length in enumerate(sent_p.plan_length.tolist()):
+            if length:
+                strips.append(np.concatenate([world.positions[k : k + 1],
+                                              sent_p.plan[k, :length]]))
+                colours.append(pedestrian_colour(k)[:3] + (PLAN_ALPHA,))
+        self._log_strips(world.time, strips, colours)
+
+    def _log_strips(
+        self, time: float, strips: list[np.ndarray], colours: list[tuple[int, int, int, int]]
+    ) -> None:
+        self._buffer.add("world/plans", rr.LineStrips2D, time, len(strips), strips=strips,
+                         colors=colours, radii=[PLAN_RADIUS] * len(strips))
 
     def _log_messages(self, record: StepRecord) -> None:
         n = record.world.positions.shape[0]

@@ -49,4 +49,18 @@ def save_with_default_blueprint(
     ))
     memory = blueprint_stream.memory_recording()
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
-    bindings.save(str(path), default_blueprint=memory.storage, recording=stream.to_native())
+    recording = stream.to_native()
+    bindings.save(str(path), recording=recording)
+    bindings.send_blueprint(memory.storage, make_active=False, make_default=True,
+                            recording=recording)
+
+
+def open_file(application_id: str, path: Path, layout: SceneLayout) -> rr.RecordingStream:
+    """A stream of ``application_id`` saving to ``path``, opening with the default blueprint.
+
+    Its batcher never flushes on its own: the recorder sends whole columns at its flushes,
+    so a timer thread would only add work.
+    """
+    stream = rr.RecordingStream(application_id, batcher_config=rr.ChunkBatcherConfig.NEVER())
+    save_with_default_blueprint(stream, application_id, path, layout)
+    return stream

@@ -158,8 +158,7 @@ class _Style:
 class ColumnBuffer:
     """Rows per entity path, flushed as one ``send_columns`` call per entity."""
 
-    def __init__(self, stream: rr.RecordingStream, timeline: str) -> None:
-        self.stream = stream
+    def __init__(self, timeline: str) -> None:
         self.timeline = timeline
         self._columns: dict[str, _Column] = {}
         self._styles: dict[str, list[_Style]] = {}
@@ -221,24 +220,56 @@ class ColumnBuffer:
             column.fields[name].extend(values)
         self.rows += len(times)
 
+    def add_block(
+        self, path: str, archetype: Any, times: list[float], counts: list[int], **fields: Any,
+    ) -> None:
+        """Buffer several rows of ``path`` whose instances come as one value per field.
+
+        Row ``i`` at ``times[i]`` [s] holds ``counts[i]`` instances; each field's value holds
+        every row's instances in order (``sum(counts)``: an array with a row per instance,
+        or a list), as :meth:`add` of each row would.
+        """
+        column = self._columns.get(path) or self._new_column(path, archetype, fields)
+        column.times.extend(times)
+        column.counts.extend(counts)
+        for name, value in fields.items():
+            column.fields[name].append(value)
+        self.rows += len(times)
+
     def _new_column(self, path: str, archetype: Any, names: Iterable[str]) -> _Column:
         column = self._columns[path] = _Column(archetype, fields={name: [] for name in names})
         return column
 
-    def flush(self) -> None:
-        """Send every buffered row, one call per entity, and empty the buffer."""
-        recording = self.stream.to_native()
+    @property
+    def empty(self) -> bool:
+        """Whether nothing is buffered (no row, no static data)."""
+        return self.rows == 0 and not self._static
+
+    def flush(self, stream: rr.RecordingStream) -> None:
+        """Send every buffered row to ``stream``, one call per entity, and empty the buffer."""
+        recording = stream.to_native()
         for path, components in self._static.items():
             bindings.send_arrow_chunk(path, timelines={}, components=components,
                                       recording=recording)
         self._static.clear()
+        # entities logged at the same steps share their time and offset arrays
+        timelines: dict[tuple[float, ...], pa.Array] = {}
+        offsets: dict[tuple[int, ...], pa.Array] = {}
         for path, column in self._columns.items():
             if not column.times:
                 continue
-            nanos = (np.asarray(column.times) * 1e9).astype("timedelta64[ns]")
+            times = tuple(column.times)
+            timeline = timelines.get(times)
+            if timeline is None:
+                nanos = (np.asarray(times) * 1e9).astype("timedelta64[ns]")
+                timeline = timelines[times] = pa.array(nanos, pa.duration("ns"))
+            counts = tuple(column.counts)
+            row_offsets = offsets.get(counts)
+            if row_offsets is None:
+                row_offsets = offsets[counts] = pa.array(_offsets(counts))
             bindings.send_arrow_chunk(
-                path, timelines={self.timeline: pa.array(nanos, pa.duration("ns"))},
-                components=self._components(path, column), recording=recording,
+                path, timelines={self.timeline: timeline},
+                components=self._components(path, column, row_offsets), recording=recording,
             )
             column.times.clear()
             column.counts.clear()
@@ -246,9 +277,13 @@ class ColumnBuffer:
                 values.clear()
         self.rows = 0
 
-    def _components(self, path: str, column: _Column) -> dict[rr.ComponentDescriptor, pa.Array]:
-        """Every field's column: a list of the row's instances per row (styles repeated)."""
-        offsets = pa.array(_offsets(column.counts))
+    def _components(
+        self, path: str, column: _Column, offsets: pa.Array
+    ) -> dict[rr.ComponentDescriptor, pa.Array]:
+        """Every field's column: a list of the row's instances per row (styles repeated).
+
+        ``offsets`` are the rows' offsets into the instances (from ``column.counts``).
+        """
         components = {}
         for name, rows in column.fields.items():
             kind = column.types.get(name)

@@ -237,14 +237,14 @@ def test_columns_are_the_arrays_rerun_would_build(archetype: Any, fields: dict[s
 def test_rows_of_changing_size_become_one_column_each(tmp_path: Path) -> None:
     stream = rr.RecordingStream("negotiation-test")
     memory = stream.memory_recording()
-    buffer = ColumnBuffer(stream, "sim")
+    buffer = ColumnBuffer("sim")
     buffer.style("plans", rr.LineStrips2D, 1, draw_order=[20.0])
     strips = [[], [np.zeros((3, 2))], [np.zeros((2, 2)), np.ones((4, 2))]]
     for time, rows in enumerate(strips):
         buffer.add("plans", rr.LineStrips2D, float(time), len(rows), strips=rows,
                    radii=[0.08] * len(rows))
     assert buffer.rows == 3
-    buffer.flush()
+    buffer.flush(stream)
     assert buffer.rows == 0
     stream.flush()
     path = tmp_path / "plans.rrd"
@@ -253,7 +253,7 @@ def test_rows_of_changing_size_become_one_column_each(tmp_path: Path) -> None:
 
 
 def test_a_file_that_cannot_be_opened_fails_at_close(tmp_path: Path) -> None:
-    # the file opens on a worker thread while the episode runs; its error comes at close
+    # the file opens when the rows are first sent: its error comes at close
     recorder = Recorder.to_file(tmp_path)  # a folder, not a file
     env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
     agents = {VEHICLE: CruiseVehicle(env.scenario),
@@ -303,12 +303,15 @@ def test_bench_recording_times_both_controllers(capsys: pytest.CaptureFixture[st
 
     from negotiation.apps.cli import main
 
-    assert main(["bench", "recording", "--seeds", "1", "--json"]) == 0
+    assert main(["bench", "recording", "--seeds", "1", "--rounds", "2", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [row["controller"] for row in rows] == ["rule-based", "explicit-mpc"]
     for row in rows:
-        assert row["recorded_ms"] > row["open_ms"] > 0.0
+        assert row["rounds"] == 2 and row["steps"] > 0
+        assert row["recorded_ms"] > 0.0
         assert row["ratio"] == pytest.approx(row["recorded_ms"] / row["unrecorded_ms"])
+        low, high = row["ratio_quartiles"]
+        assert 0.0 < low <= high
     assert rows[1]["target_ratio"] == 1.2
 
 
@@ -353,7 +356,7 @@ def test_rows_added_at_once_are_the_rows_added_one_by_one(
     times = [0.0, 0.1, 0.2]
     chunks = []
     for at_once in (False, True):
-        buffer = ColumnBuffer(rr.RecordingStream("negotiation-test"), "sim")
+        buffer = ColumnBuffer("sim")
         buffer.style("series/speed", rr.SeriesLines, 1, names=["vehicle speed [m/s]"])
         if at_once:
             buffer.add_rows("series/speed", rr.Scalars, times, [len(r) for r in rows],
@@ -362,7 +365,7 @@ def test_rows_added_at_once_are_the_rows_added_one_by_one(
             for time, row in zip(times, rows, strict=True):
                 buffer.add("series/speed", rr.Scalars, time, len(row), scalars=row)
         assert buffer.rows == 3
-        buffer.flush()
+        buffer.flush(rr.RecordingStream("negotiation-test"))
         ((path, components),) = sent
         sent.clear()
         chunks.append(components)
@@ -377,13 +380,13 @@ def test_a_style_repeats_on_every_row_and_needs_one_value_per_instance(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     sent = sent_chunks(monkeypatch)
-    buffer = ColumnBuffer(rr.RecordingStream("negotiation-test"), "sim")
+    buffer = ColumnBuffer("sim")
     with pytest.raises(ValueError, match="needs 2 instances, got 1"):
         buffer.style("world/pedestrians", rr.Points2D, 2, radii=[0.3])
     buffer.style("world/pedestrians", rr.Points2D, 2, radii=[0.3, 0.25])
     for time in (0.0, 0.1, 0.2):
         buffer.add("world/pedestrians", rr.Points2D, time, 2, positions=np.zeros((2, 2)))
-    buffer.flush()
+    buffer.flush(rr.RecordingStream("negotiation-test"))
     ((_, components),) = sent
     (radii,) = [array for key, array in components.items()
                 if getattr(key, "component", "").endswith("radii")]
@@ -398,7 +401,7 @@ def test_static_components_are_one_row_sent_without_time(
     sent = sent_chunks(monkeypatch)
     components = static_components(rr.Points2D([[0.0, 1.0], [2.0, 3.0]], labels=["a", "b"]))
     assert all(len(array) == 1 for array in components.values())  # one row each
-    buffer = ColumnBuffer(rr.RecordingStream("negotiation-test"), "sim")
+    buffer = ColumnBuffer("sim")
     buffer.log_static("world/zones", components)
-    buffer.flush()
+    buffer.flush(rr.RecordingStream("negotiation-test"))
     assert sent == [("world/zones", components)]

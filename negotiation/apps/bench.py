@@ -200,32 +200,42 @@ def bench_mpc(seeds: int = 20, reference: bool = True, tuned: bool = False) -> l
 
 @dataclass(frozen=True, slots=True)
 class RecordingCost:
-    """Paired episodes of one controller, timed with and without a Rerun recording."""
+    """The same episodes of one controller, timed in blocks with and without recording."""
 
     controller: str
     scenario: str
-    episodes: int
-    steps: int  # over all episodes of one kind
+    episodes: int  # seeds, each played once per round and kind
+    rounds: int
+    steps: int  # of the seeds' episodes, once each
     unrecorded_ms: float  # mean wall time per episode
-    recorded_ms: float  # mean, from opening the .rrd file to closing it
-    open_ms: float  # mean time of ``Recorder.to_file`` (the file then opens on a worker thread)
-    ratio: float  # total recorded / total unrecorded time
-    ratio_without_open: float  # the same without the time of ``Recorder.to_file``
+    recorded_ms: float  # the same, each episode recorded to a file (Recorder.to_file)
+    ratio: float  # recorded / unrecorded, over all blocks
+    ratio_quartiles: tuple[float, float]  # first and third quartile of the blocks' ratios
     target_ratio: float | None
+
+
+RECORDING_KINDS = ("unrecorded", "recorded")
+"""The blocks of ``bench_recording``: no recorder; each episode recorded to its own file."""
 
 
 def bench_recording(
     episodes: int = 20,
     controllers: tuple[str, ...] = ("rule-based", "explicit-mpc"),
     scenario: str = "paper-sfm",
+    rounds: int = 4,
+    block: int = 4,
     targets: dict[str, float] | None = None,
 ) -> list[RecordingCost]:
-    """Time each seed's episode once unrecorded and once recorded to an ``.rrd`` file.
+    """Time short blocks of the same seeds, unrecorded and recorded to ``.rrd`` files.
 
-    The recorded time runs from ``Recorder.to_file`` to ``close`` (the file complete on
-    disk). The two runs of a seed alternate which goes first; one warm-up pair per
-    controller is not timed (compilation, caches). Files go to a temporary folder that is
-    removed afterwards.
+    The seeds ``0 .. episodes - 1`` go in blocks of ``block``; each round plays every block
+    unrecorded and recorded (``Recorder.to_file`` to ``close``, a file per episode), in an
+    order that turns block by block. A block holds what its episodes leave behind, which a
+    neighbouring episode of the other kind would otherwise absorb (alternating single
+    episodes hid about a tenth of the recording's cost in the unrecorded ones); short
+    interleaved blocks see the same machine speed (a shared machine drifts within
+    seconds). One warm-up block of each kind per controller is not timed. Files go to a
+    temporary folder removed afterwards.
     """
     import tempfile
 
@@ -233,63 +243,67 @@ def bench_recording(
     from negotiation.scenarios.setup import get_setup
 
     targets = {"explicit-mpc": 1.2} if targets is None else targets
+    blocks = [range(first, min(first + block, episodes)) for first in range(0, episodes, block)]
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-recording-") as folder:
         for controller in controllers:
             setup = get_setup(scenario)
             env = SharedSpaceEnv(setup.scenario)
             agents = build_agents(env, controller, setup=setup)
-
-            folder_path = Path(folder)
-            _unrecorded(env, agents, 10_000)
-            _recorded(env, agents, 10_000, folder_path / f"{controller}-warm-up.rrd")
-            plain = np.empty(episodes)
-            logged = np.empty(episodes)
-            opening = np.empty(episodes)
-            steps = 0
-            for i in range(episodes):
-                path = folder_path / f"{controller}-{i}.rrd"
-                if i % 2 == 0:
-                    plain[i] = _unrecorded(env, agents, i)
-                    logged[i], opening[i] = _recorded(env, agents, i, path)
-                else:
-                    logged[i], opening[i] = _recorded(env, agents, i, path)
-                    plain[i] = _unrecorded(env, agents, i)
-                steps += env.world.step
+            files = Path(folder) / controller
+            for kind in RECORDING_KINDS:
+                _timed_block(kind, env, agents, blocks[0], files / "warm-up")
+            times = {kind: np.empty((rounds, len(blocks))) for kind in RECORDING_KINDS}
+            for r in range(rounds):
+                for b, seeds in enumerate(blocks):
+                    turn = r * len(blocks) + b
+                    for kind in RECORDING_KINDS[:: 1 if turn % 2 == 0 else -1]:
+                        times[kind][r, b] = _timed_block(kind, env, agents, seeds,
+                                                         files / f"{kind}-{r}-{b}")
+            plain = times["unrecorded"]
+            per_block = (times["recorded"] / plain).ravel()
+            played = rounds * episodes
             rows.append(RecordingCost(
-                controller=controller, scenario=scenario, episodes=episodes, steps=steps,
-                unrecorded_ms=float(plain.mean() * 1e3), recorded_ms=float(logged.mean() * 1e3),
-                open_ms=float(opening.mean() * 1e3), ratio=float(logged.sum() / plain.sum()),
-                ratio_without_open=float((logged - opening).sum() / plain.sum()),
+                controller=controller, scenario=scenario, episodes=episodes, rounds=rounds,
+                steps=_steps(env, agents, range(episodes)),
+                unrecorded_ms=float(plain.sum() / played * 1e3),
+                recorded_ms=float(times["recorded"].sum() / played * 1e3),
+                ratio=float(times["recorded"].sum() / plain.sum()),
+                ratio_quartiles=(float(np.percentile(per_block, 25)),
+                                 float(np.percentile(per_block, 75))),
                 target_ratio=targets.get(controller),
             ))
     return rows
 
 
-def _unrecorded(env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int) -> float:
-    """Wall time of one episode without a recorder [s]."""
+def _steps(env: SharedSpaceEnv, agents: Mapping[str, Agent], seeds: range) -> int:
+    """Steps of the episodes of ``seeds`` (played once more, untimed)."""
     from negotiation.rollout import run_episode
 
     env.recorder = None
-    start = time.perf_counter()
-    run_episode(env, agents, seed)
-    return time.perf_counter() - start
+    steps = 0
+    for seed in seeds:
+        run_episode(env, agents, seed)
+        steps += env.world.step
+    return steps
 
 
-def _recorded(
-    env: SharedSpaceEnv, agents: Mapping[str, Agent], seed: int, path: Path
-) -> tuple[float, float]:
-    """Wall time of one episode recorded to ``path``, and of ``Recorder.to_file`` in it [s]."""
+def _timed_block(
+    kind: str, env: SharedSpaceEnv, agents: Mapping[str, Agent], seeds: range, folder: Path,
+) -> float:
+    """Wall time of the episodes of ``seeds`` as ``kind`` says, files into ``folder`` [s]."""
     from negotiation.recording import Recorder
     from negotiation.rollout import run_episode
 
-    clock = time.perf_counter
-    start = clock()
-    recorder = Recorder.to_file(path)
-    opened = clock()
-    env.recorder = recorder
-    run_episode(env, agents, seed)
-    recorder.close()
-    elapsed = clock() - start
-    env.recorder = None
-    return elapsed, opened - start
+    start = time.perf_counter()
+    for seed in seeds:
+        if kind == "unrecorded":
+            env.recorder = None
+            run_episode(env, agents, seed)
+            continue
+        recorder = Recorder.to_file(folder / f"{seed}.rrd")
+        env.recorder = recorder
+        run_episode(env, agents, seed)
+        env.recorder = None
+        recorder.close()
+    return time.perf_counter() - start

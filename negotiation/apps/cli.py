@@ -272,6 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "STEPS // 10 calls; scale: 60)")
     bench.add_argument("--seeds", type=integer_at_least(1), default=20, help="mpc: closed-loop "
                        "episodes per configuration (default: 20)")
+    bench.add_argument("--rounds", type=integer_at_least(1), default=4,
+                       help="recording: rounds of timed blocks of each kind (default: 4)")
     bench.add_argument("--no-reference", action="store_true",
                        help="mpc: skip the Ipopt reference")
     bench.add_argument("--tuned", action="store_true",

@@ -46,22 +46,22 @@ def bench_command(args: argparse.Namespace) -> int:
 def _bench_recording(args: argparse.Namespace) -> int:
     from negotiation.apps.bench import bench_recording
 
-    rows = bench_recording(episodes=args.seeds)
+    rows = bench_recording(episodes=args.seeds, rounds=args.rounds)
     if args.json:
         print(json.dumps([asdict(row) for row in rows], indent=2))
         return 0
-    print(f"{rows[0].scenario} episodes with and without a Rerun recording (.rrd file), "
-          f"{args.seeds} paired seeds each")
+    print(f"{rows[0].scenario}: seeds 0-{args.seeds - 1} in blocks of 4, each block unrecorded "
+          f"and recorded to .rrd files, interleaved, {args.rounds} rounds (mean wall time per "
+          f"episode; ratio of the total times)")
     for row in rows:
-        print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms, recorded "
-              f"{row.recorded_ms:7.2f} ms per episode ({row.steps // row.episodes} steps; "
-              f"Recorder.to_file {row.open_ms:.2f} ms of it)")
-        for what, ratio in (("recorded / unrecorded", row.ratio),
-                            ("without Recorder.to_file", row.ratio_without_open)):
-            verdict = ("" if row.target_ratio is None else
-                       f" -> target <= {row.target_ratio}: "
-                       f"{'met' if ratio <= row.target_ratio else 'MISSED'}")
-            print(f"      {what:<25} {ratio:.3f}{verdict}")
+        low, high = row.ratio_quartiles
+        verdict = ("" if row.target_ratio is None else
+                   f" -> target <= {row.target_ratio}: "
+                   f"{'met' if row.ratio <= row.target_ratio else 'MISSED'}")
+        print(f"  {row.controller:<13} unrecorded {row.unrecorded_ms:7.2f} ms "
+              f"({row.steps / row.episodes:.0f} steps per episode)")
+        print(f"      recorded, a file per episode  {row.recorded_ms:7.2f} ms, ratio "
+              f"{row.ratio:.3f} (blocks' quartiles {low:.3f}-{high:.3f}){verdict}")
     return 0
 
 
