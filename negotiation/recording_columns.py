@@ -229,12 +229,9 @@ class ColumnBuffer:
         every row's instances in order (``sum(counts)``: an array with a row per instance,
         or a list), as :meth:`add` of each row would.
         """
-        column = self._columns.get(path) or self._new_column(path, archetype, fields)
-        column.times.extend(times)
-        column.counts.extend(counts)
-        for name, value in fields.items():
-            column.fields[name].append(value)
-        self.rows += len(times)
+        # a field's values are joined in order at the flush: one value may hold many rows
+        self.add_rows(path, archetype, times, counts,
+                      **{name: [value] for name, value in fields.items()})
 
     def _new_column(self, path: str, archetype: Any, names: Iterable[str]) -> _Column:
         column = self._columns[path] = _Column(archetype, fields={name: [] for name in names})

@@ -263,6 +263,19 @@ def test_a_file_that_cannot_be_opened_fails_at_close(tmp_path: Path) -> None:
         recorder.close()
 
 
+def test_a_file_opens_when_its_rows_are_first_sent(tmp_path: Path) -> None:
+    # nothing of Rerun's runs beside the episode: the file opens at close
+    path = tmp_path / "run.rrd"
+    recorder = Recorder.to_file(path)
+    env = SharedSpaceEnv("crossing-deterministic", recorder=recorder)
+    agents = {VEHICLE: CruiseVehicle(env.scenario),
+              "pedestrian_0": ConstantSpeedPedestrian(env.scenario)}
+    run_episode(env, agents, seed=0)
+    assert not path.exists()
+    recorder.close()
+    assert entity_rows(path)["/series/speed"] == env.world.step
+
+
 def test_a_recorder_on_a_file_stream_waits_for_the_file(tmp_path: Path) -> None:
     # another recorder on the same stream (as the play app's) also finds the file complete
     path = tmp_path / "run.rrd"
@@ -348,19 +361,22 @@ def sent_chunks(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, dict[Any, An
     return sent
 
 
-def test_rows_added_at_once_are_the_rows_added_one_by_one(
+def test_rows_added_at_once_or_as_a_block_are_the_rows_added_one_by_one(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     sent = sent_chunks(monkeypatch)
     rows = [np.array([0.5, 1.0]), np.array([1.5]), np.array([2.0, 2.5, 3.0])]
     times = [0.0, 0.1, 0.2]
     chunks = []
-    for at_once in (False, True):
+    for how in ("one by one", "at once", "as a block"):
         buffer = ColumnBuffer("sim")
         buffer.style("series/speed", rr.SeriesLines, 1, names=["vehicle speed [m/s]"])
-        if at_once:
-            buffer.add_rows("series/speed", rr.Scalars, times, [len(r) for r in rows],
-                            scalars=rows)
+        counts = [len(r) for r in rows]
+        if how == "at once":
+            buffer.add_rows("series/speed", rr.Scalars, times, counts, scalars=rows)
+        elif how == "as a block":
+            buffer.add_block("series/speed", rr.Scalars, times, counts,
+                             scalars=np.concatenate(rows))
         else:
             for time, row in zip(times, rows, strict=True):
                 buffer.add("series/speed", rr.Scalars, time, len(row), scalars=row)
@@ -369,11 +385,12 @@ def test_rows_added_at_once_are_the_rows_added_one_by_one(
         ((path, components),) = sent
         sent.clear()
         chunks.append(components)
-    one_by_one, at_once_ = chunks
+    one_by_one, *others = chunks
     assert path == "series/speed"
-    assert one_by_one.keys() == at_once_.keys()
-    for key, array in one_by_one.items():
-        assert array.equals(at_once_[key]), key
+    for other in others:
+        assert one_by_one.keys() == other.keys()
+        for key, array in one_by_one.items():
+            assert array.equals(other[key]), key
 
 
 def test_a_style_repeats_on_every_row_and_needs_one_value_per_instance(
