@@ -348,11 +348,11 @@ class Recorder:
         times = [world.time for world in worlds]
         steps = len(worlds)
         paths = scenario.paths
-        along = np.zeros((steps, 2))  # (s, d = 0): a vehicle's centre on its path
         centres = []
         for j, path in enumerate(paths):
+            along = np.zeros((steps, 2))  # (s, d = 0): the vehicle's centre on its path
             along[:, 0] = [world.vehicles[j, 0] for world in worlds]
-            centres.append(path.world_coordinates(along))
+            centres.append(path.world_coordinates(along))  # may be ``along`` itself
         m = len(paths)
         self._buffer.add_block("world/vehicles", rr.Boxes2D, times, [m] * steps,
                                centers=np.stack(centres, axis=1).reshape(-1, 2))

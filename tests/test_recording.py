@@ -422,3 +422,39 @@ def test_static_components_are_one_row_sent_without_time(
     buffer.log_static("world/zones", components)
     buffer.flush(rr.RecordingStream("negotiation-test"))
     assert sent == [("world/zones", components)]
+
+
+def test_each_vehicle_is_drawn_at_its_pose_on_its_own_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    # two vehicles, the first on the identity path: one block of rows per entity must
+    # not let one vehicle's centres stand for the other's
+    import dataclasses
+    import math
+
+    from negotiation.paths import StraightPath, vehicle_poses
+    from negotiation.scenarios import get_scenario
+
+    sent = sent_chunks(monkeypatch)
+    scenario = dataclasses.replace(get_scenario("two-way"), paths=(
+        StraightPath(), StraightPath(origin=(0.0, 1.5), heading=math.pi)))
+    worlds: list[Any] = []
+
+    class Keep:
+        def on_reset(self, scenario: Any, world: Any) -> None:
+            worlds.append(world)
+
+        def on_step(self, record: Any) -> None:
+            worlds.append(record.world)
+
+    recorder, _ = Recorder.in_memory()
+    env = SharedSpaceEnv(scenario, observers=[Keep()], recorder=recorder)
+    agents: dict[str, Any] = {name: CruiseVehicle(env.scenario) for name in env.vehicle_agents}
+    agents |= {name: ConstantSpeedPedestrian(env.scenario) for name in env.pedestrian_agents}
+    run_episode(env, agents, seed=0)
+    recorder.flush()
+    (components,) = [components for path, components in sent if path == "world/vehicles"]
+    (centres,) = [array for key, array in components.items()
+                  if getattr(key, "component", "").endswith("centers")]
+    assert len(worlds) == len(centres) > 2
+    for world, row in zip(worlds, centres.to_pylist(), strict=True):
+        expected = vehicle_poses(world.vehicles, scenario.paths)[:, :2]
+        np.testing.assert_allclose(np.array(row), expected, atol=1e-9)
