@@ -49,10 +49,7 @@ def save_with_default_blueprint(
     ))
     memory = blueprint_stream.memory_recording()
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
-    recording = stream.to_native()
-    bindings.save(str(path), recording=recording)
-    bindings.send_blueprint(memory.storage, make_active=False, make_default=True,
-                            recording=recording)
+    bindings.save(str(path), default_blueprint=memory.storage, recording=stream.to_native())
 
 
 def open_file(application_id: str, path: Path, layout: SceneLayout) -> rr.RecordingStream:
