@@ -271,7 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="steps per configuration, >= 10 (default: 20000; pedestrians: "
                             "STEPS // 10 calls; scale: 60)")
     bench.add_argument("--seeds", type=integer_at_least(1), default=20, help="mpc: closed-loop "
-                       "episodes per configuration (default: 20)")
+                       "episodes per configuration; recording: seeds 0..SEEDS-1, in blocks "
+                       "of 4 (default: 20)")
     bench.add_argument("--rounds", type=integer_at_least(1), default=4,
                        help="recording: rounds of timed blocks of each kind (default: 4)")
     bench.add_argument("--no-reference", action="store_true",
