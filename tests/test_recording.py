@@ -325,6 +325,7 @@ def test_bench_recording_times_both_controllers(capsys: pytest.CaptureFixture[st
         assert row["ratio"] == pytest.approx(row["recorded_ms"] / row["unrecorded_ms"])
         low, high = row["ratio_quartiles"]
         assert 0.0 < low <= high
+        assert row["cpu_ratio"] > 0.0
     assert rows[1]["target_ratio"] == 1.2
 
 

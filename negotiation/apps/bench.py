@@ -211,6 +211,8 @@ class RecordingCost:
     recorded_ms: float  # the same, each episode recorded to a file (Recorder.to_file)
     ratio: float  # recorded / unrecorded, over all blocks
     ratio_quartiles: tuple[float, float]  # first and third quartile of the blocks' ratios
+    # recorded / unrecorded process CPU time (all threads): the work, without the waits
+    cpu_ratio: float
     target_ratio: float | None
 
 
@@ -254,12 +256,15 @@ def bench_recording(
             for kind in RECORDING_KINDS:
                 _timed_block(kind, env, agents, blocks[0], files / "warm-up")
             times = {kind: np.empty((rounds, len(blocks))) for kind in RECORDING_KINDS}
+            cpu = dict.fromkeys(RECORDING_KINDS, 0.0)
             for r in range(rounds):
                 for b, seeds in enumerate(blocks):
                     turn = r * len(blocks) + b
                     for kind in RECORDING_KINDS[:: 1 if turn % 2 == 0 else -1]:
+                        started = time.process_time()
                         times[kind][r, b] = _timed_block(kind, env, agents, seeds,
                                                          files / f"{kind}-{r}-{b}")
+                        cpu[kind] += time.process_time() - started
             plain = times["unrecorded"]
             per_block = (times["recorded"] / plain).ravel()
             played = rounds * episodes
@@ -271,6 +276,7 @@ def bench_recording(
                 ratio=float(times["recorded"].sum() / plain.sum()),
                 ratio_quartiles=(float(np.percentile(per_block, 25)),
                                  float(np.percentile(per_block, 75))),
+                cpu_ratio=cpu["recorded"] / cpu["unrecorded"],
                 target_ratio=targets.get(controller),
             ))
     return rows

@@ -62,6 +62,7 @@ def _bench_recording(args: argparse.Namespace) -> int:
               f"({row.steps / row.episodes:.0f} steps per episode)")
         print(f"      recorded, a file per episode  {row.recorded_ms:7.2f} ms, ratio "
               f"{row.ratio:.3f} (blocks' quartiles {low:.3f}-{high:.3f}){verdict}")
+        print(f"      process CPU time, recorded / unrecorded  {row.cpu_ratio:.3f}")
     return 0
 
 
