@@ -40,6 +40,7 @@ from negotiation.actions import pedestrian_name, vehicle_names
 from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
+from negotiation.paths import vehicle_poses
 from negotiation.recording_blueprint import open_file
 from negotiation.recording_columns import ColumnBuffer, StaticComponents, static_components
 from negotiation.recording_layout import (
@@ -348,14 +349,10 @@ class Recorder:
         times = [world.time for world in worlds]
         steps = len(worlds)
         paths = scenario.paths
-        centres = []
-        for j, path in enumerate(paths):
-            along = np.zeros((steps, 2))  # (s, d = 0): the vehicle's centre on its path
-            along[:, 0] = [world.vehicles[j, 0] for world in worlds]
-            centres.append(path.world_coordinates(along))  # may be ``along`` itself
-        m = len(paths)
-        self._buffer.add_block("world/vehicles", rr.Boxes2D, times, [m] * steps,
-                               centers=np.stack(centres, axis=1).reshape(-1, 2))
+        self._buffer.add_block(
+            "world/vehicles", rr.Boxes2D, times, [len(paths)] * steps,
+            centers=np.concatenate([vehicle_poses(world.vehicles, paths)[:, 0:2]
+                                    for world in worlds]))
         n = worlds[0].positions.shape[0]
         labels: list[str] = []
         for world in worlds:
