@@ -206,6 +206,7 @@ class RecordingCost:
     scenario: str
     episodes: int  # seeds, each played once per round and kind
     rounds: int
+    block: int  # seeds per block
     steps: int  # of the seeds' episodes, once each
     unrecorded_ms: float  # mean wall time per episode
     recorded_ms: float  # the same, each episode recorded to a file (Recorder.to_file)
@@ -257,20 +258,22 @@ def bench_recording(
                 _timed_block(kind, env, agents, blocks[0], files / "warm-up")
             times = {kind: np.empty((rounds, len(blocks))) for kind in RECORDING_KINDS}
             cpu = dict.fromkeys(RECORDING_KINDS, 0.0)
+            steps = 0  # of the seeds' episodes, counted in the first round's unrecorded blocks
             for r in range(rounds):
                 for b, seeds in enumerate(blocks):
                     turn = r * len(blocks) + b
                     for kind in RECORDING_KINDS[:: 1 if turn % 2 == 0 else -1]:
                         started = time.process_time()
-                        times[kind][r, b] = _timed_block(kind, env, agents, seeds,
-                                                         files / f"{kind}-{r}-{b}")
+                        times[kind][r, b], played_steps = _timed_block(
+                            kind, env, agents, seeds, files / f"{kind}-{r}-{b}")
                         cpu[kind] += time.process_time() - started
+                        steps += played_steps if r == 0 and kind == "unrecorded" else 0
             plain = times["unrecorded"]
             per_block = (times["recorded"] / plain).ravel()
             played = rounds * episodes
             rows.append(RecordingCost(
                 controller=controller, scenario=scenario, episodes=episodes, rounds=rounds,
-                steps=_steps(env, agents, range(episodes)),
+                block=block, steps=steps,
                 unrecorded_ms=float(plain.sum() / played * 1e3),
                 recorded_ms=float(times["recorded"].sum() / played * 1e3),
                 ratio=float(times["recorded"].sum() / plain.sum()),
@@ -282,34 +285,24 @@ def bench_recording(
     return rows
 
 
-def _steps(env: SharedSpaceEnv, agents: Mapping[str, Agent], seeds: range) -> int:
-    """Steps of the episodes of ``seeds`` (played once more, untimed)."""
-    from negotiation.rollout import run_episode
-
-    env.recorder = None
-    steps = 0
-    for seed in seeds:
-        run_episode(env, agents, seed)
-        steps += env.world.step
-    return steps
-
-
 def _timed_block(
     kind: str, env: SharedSpaceEnv, agents: Mapping[str, Agent], seeds: range, folder: Path,
-) -> float:
-    """Wall time of the episodes of ``seeds`` as ``kind`` says, files into ``folder`` [s]."""
+) -> tuple[float, int]:
+    """Wall time [s] and steps of the episodes of ``seeds``, recorded as ``kind`` says.
+
+    Recorded episodes go to a file each in ``folder``.
+    """
     from negotiation.recording import Recorder
     from negotiation.rollout import run_episode
 
     start = time.perf_counter()
+    steps = 0
     for seed in seeds:
-        if kind == "unrecorded":
-            env.recorder = None
-            run_episode(env, agents, seed)
-            continue
-        recorder = Recorder.to_file(folder / f"{seed}.rrd")
+        recorder = None if kind == "unrecorded" else Recorder.to_file(folder / f"{seed}.rrd")
         env.recorder = recorder
         run_episode(env, agents, seed)
+        steps += env.world.step
         env.recorder = None
-        recorder.close()
-    return time.perf_counter() - start
+        if recorder is not None:
+            recorder.close()
+    return time.perf_counter() - start, steps

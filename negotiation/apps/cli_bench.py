@@ -50,7 +50,8 @@ def _bench_recording(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps([asdict(row) for row in rows], indent=2))
         return 0
-    print(f"{rows[0].scenario}: seeds 0-{args.seeds - 1} in blocks of 4, each block unrecorded "
+    print(f"{rows[0].scenario}: seeds 0-{args.seeds - 1} in blocks of {rows[0].block}, each "
+          f"block unrecorded "
           f"and recorded to .rrd files, interleaved, {args.rounds} rounds (mean wall time per "
           f"episode; ratio of the total times)")
     for row in rows:
