@@ -41,7 +41,7 @@ from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
-from negotiation.recording_blueprint import open_file
+from negotiation.recording_blueprint import close_stream, open_file
 from negotiation.recording_columns import ColumnBuffer, StaticComponents, static_components
 from negotiation.recording_layout import (
     LABEL_COLOUR,
@@ -225,7 +225,7 @@ class Recorder:
         """
         self._write_pending()
         self._buffer.flush(self.stream)
-        self.stream.disconnect()
+        close_stream(self.stream)
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
         """Static geometry and styles (zones, bodies' sizes, series names), then the start."""

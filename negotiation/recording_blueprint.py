@@ -1,4 +1,6 @@
-"""The default blueprint, built once per process and layout, sent to each new recording.
+"""A file's recording stream: opened with the default blueprint, closed with its threads freed.
+
+The default blueprint is built once per process and layout and sent to each new file.
 
 Building a blueprint logs each of its views and containers from Python (about 40
 messages), and a blueprint's storage is emptied when it is sent, so building it for every
@@ -6,10 +8,16 @@ recording costs a few milliseconds each time. Here it is built once: saved to a 
 ``.rbl`` file and read back as chunks, which each file's own blueprint stream sends in a
 single call; the file's sink then starts with them, as ``RecordingStream.save(path,
 default_blueprint=...)`` does (the application's default, not made active).
+
+Rerun 0.41 never frees a Python recording stream on its own (rerun-io/rerun#2116): a closed
+file's stream and its blueprint stream keep two threads each. ``close_stream`` frees the
+streams nothing refers to any more every ``STREAMS_PER_CLEANUP`` closes, so a process that
+records many files holds at most that many files' threads.
 """
 
 from __future__ import annotations
 
+import itertools
 import tempfile
 from functools import cache
 from pathlib import Path
@@ -19,6 +27,12 @@ import rerun_bindings as bindings
 from rerun.chunk import Chunk, RrdReader
 
 from negotiation.recording_layout import SceneLayout, default_blueprint
+
+STREAMS_PER_CLEANUP = 64
+"""Closed recording streams between two sweeps of the unreferenced ones (a sweep takes
+about 10 ms: flushing every stream and joining the freed ones' threads)."""
+
+_closed_streams = itertools.count(1)
 
 
 @cache
@@ -50,6 +64,8 @@ def save_with_default_blueprint(
     memory = blueprint_stream.memory_recording()
     rr.send_chunks(blueprint_chunks(application_id, layout), recording=blueprint_stream)
     bindings.save(str(path), default_blueprint=memory.storage, recording=stream.to_native())
+    # the sink holds the blueprint's messages; disconnected, the blueprint stream can be freed
+    blueprint_stream.disconnect()
 
 
 def open_file(application_id: str, path: Path, layout: SceneLayout) -> rr.RecordingStream:
@@ -61,3 +77,15 @@ def open_file(application_id: str, path: Path, layout: SceneLayout) -> rr.Record
     stream = rr.RecordingStream(application_id, batcher_config=rr.ChunkBatcherConfig.NEVER())
     save_with_default_blueprint(stream, application_id, path, layout)
     return stream
+
+
+def close_stream(stream: rr.RecordingStream) -> None:
+    """Disconnect ``stream`` (a file is complete on return); now and then free closed streams.
+
+    Every ``STREAMS_PER_CLEANUP``-th call also frees every recording stream of the process
+    that is disconnected and no longer referenced, with its threads
+    (``flush_and_cleanup_orphaned_recordings``, what ``rr.init`` does; it flushes the others).
+    """
+    stream.disconnect()
+    if next(_closed_streams) % STREAMS_PER_CLEANUP == 0:
+        bindings.flush_and_cleanup_orphaned_recordings()

@@ -1,3 +1,4 @@
+import os
 import re
 import shutil
 import subprocess
@@ -13,6 +14,7 @@ from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import LIVE, Recorder, RecorderParams
+from negotiation.recording_blueprint import STREAMS_PER_CLEANUP
 from negotiation.recording_columns import ColumnBuffer, component_type, instances
 from negotiation.recording_layout import BELIEF_VIEW, SERIES_VIEWS, SceneLayout
 from negotiation.recording_tables import MESSAGES, SERIES, Owners
@@ -286,6 +288,24 @@ def test_a_recorder_on_a_file_stream_waits_for_the_file(tmp_path: Path) -> None:
     run_episode(env, agents, seed=0)
     other.close()
     assert entity_rows(path)["/series/speed"] == env.world.step
+
+
+def test_recording_many_files_keeps_a_bounded_number_of_threads(tmp_path: Path) -> None:
+    # Rerun keeps a closed stream's threads until swept (rerun-io/rerun#2116): four per file
+    # (a data and a blueprint stream) without the sweep, so 3 x 64 files would leave 768
+    def threads() -> int:
+        return len(os.listdir("/proc/self/task"))
+
+    Recorder.to_file(tmp_path / "warm.rrd").close()
+    before = threads()
+    for k in range(3 * STREAMS_PER_CLEANUP):
+        Recorder.to_file(tmp_path / f"{k % 4}.rrd").close()
+    assert threads() - before <= 4 * STREAMS_PER_CLEANUP + 8, (before, threads())
+    # each file is still complete, with its blueprint
+    verified = subprocess.run([rerun_cli(), "rrd", "verify", str(tmp_path / "3.rrd")],
+                              capture_output=True, text=True, check=False)
+    assert verified.returncode == 0, verified.stderr
+    assert "/viewport" in entity_rows(tmp_path / "3.rrd")
 
 
 def test_spawn_streams_every_step(monkeypatch: pytest.MonkeyPatch) -> None:
