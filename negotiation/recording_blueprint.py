@@ -10,9 +10,10 @@ single call; the file's sink then starts with them, as ``RecordingStream.save(pa
 default_blueprint=...)`` does (the application's default, not made active).
 
 Rerun 0.41 never frees a Python recording stream on its own (rerun-io/rerun#2116): a closed
-file's stream and its blueprint stream keep two threads each. ``close_stream`` frees the
-streams nothing refers to any more every ``STREAMS_PER_CLEANUP`` closes, so a process that
-records many files holds at most that many files' threads.
+file's stream and its blueprint stream keep two threads each and, with them, about 1.4 MB
+of memory a file. ``close_stream`` frees the streams nothing refers to any more every
+``STREAMS_PER_CLEANUP`` closes, so a process that records many files holds at most that many
+files' threads.
 """
 
 from __future__ import annotations
@@ -29,8 +30,9 @@ from rerun.chunk import Chunk, RrdReader
 from negotiation.recording_layout import SceneLayout, default_blueprint
 
 STREAMS_PER_CLEANUP = 64
-"""Closed recording streams between two sweeps of the unreferenced ones (a sweep takes
-about 10 ms: flushing every stream and joining the freed ones' threads)."""
+"""Closed recording streams between two sweeps of the unreferenced ones (a sweep of 64
+files' streams takes about 80 ms, 64 ms of it CPU: their threads end and their memory is
+freed; about 1 ms a file, whenever it is paid)."""
 
 _closed_streams = itertools.count(1)
 
