@@ -19,6 +19,7 @@ files' threads.
 from __future__ import annotations
 
 import itertools
+import os
 import tempfile
 from functools import cache
 from pathlib import Path
@@ -35,6 +36,10 @@ files' streams takes about 80 ms, 64 ms of it CPU: their threads end and their m
 freed; about 1 ms a file, whenever it is paid)."""
 
 _closed_streams = itertools.count(1)
+_SWEEPING_PID = os.getpid()
+"""The process that sweeps: a forked child inherits its parent's streams without their
+threads, and Rerun raises on flushing them ("Fork detected during flush"), so a forked
+child does not sweep (its closed streams stay, as without the sweep)."""
 
 
 @cache
@@ -86,8 +91,10 @@ def close_stream(stream: rr.RecordingStream) -> None:
 
     Every ``STREAMS_PER_CLEANUP``-th call also frees every recording stream of the process
     that is disconnected and no longer referenced, with its threads
-    (``flush_and_cleanup_orphaned_recordings``, what ``rr.init`` does; it flushes the others).
+    (``flush_and_cleanup_orphaned_recordings``, what ``rr.init`` does; it flushes the others);
+    not in a process forked from the one that imported this module.
     """
     stream.disconnect()
     if next(_closed_streams) % STREAMS_PER_CLEANUP == 0:
-        bindings.flush_and_cleanup_orphaned_recordings()
+        if os.getpid() == _SWEEPING_PID:
+            bindings.flush_and_cleanup_orphaned_recordings()

@@ -1,3 +1,4 @@
+import multiprocessing
 import os
 import re
 import shutil
@@ -306,6 +307,23 @@ def test_recording_many_files_keeps_a_bounded_number_of_threads(tmp_path: Path) 
                               capture_output=True, text=True, check=False)
     assert verified.returncode == 0, verified.stderr
     assert "/viewport" in entity_rows(tmp_path / "3.rrd")
+
+
+def _record_files(folder: Path, count: int) -> None:
+    for k in range(count):
+        Recorder.to_file(folder / f"{k % 2}.rrd").close()
+
+
+def test_a_forked_process_records_past_a_sweep(tmp_path: Path) -> None:
+    # a forked child inherits this process's streams without their threads; sweeping would
+    # flush them, which Rerun refuses ("Fork detected during flush")
+    Recorder.to_file(tmp_path / "parent.rrd").close()
+    child = multiprocessing.get_context("fork").Process(
+        target=_record_files, args=(tmp_path, STREAMS_PER_CLEANUP + 1))
+    child.start()
+    child.join(timeout=120)
+    assert child.exitcode == 0
+    assert "/viewport" in entity_rows(tmp_path / "1.rrd")
 
 
 def test_spawn_streams_every_step(monkeypatch: pytest.MonkeyPatch) -> None:
