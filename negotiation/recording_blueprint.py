@@ -21,6 +21,7 @@ from __future__ import annotations
 import itertools
 import os
 import tempfile
+import warnings
 from functools import cache
 from pathlib import Path
 
@@ -92,9 +93,15 @@ def close_stream(stream: rr.RecordingStream) -> None:
     Every ``STREAMS_PER_CLEANUP``-th call also frees every recording stream of the process
     that is disconnected and no longer referenced, with its threads
     (``flush_and_cleanup_orphaned_recordings``, what ``rr.init`` does; it flushes the others);
-    not in a process forked from the one that imported this module.
+    not in a process forked from the one that imported this module. A sweep that fails
+    (another stream's sink cannot flush: a live viewer that went away raises after about
+    6 s) is a ``RuntimeWarning``, not an error: this stream's file is complete anyway.
     """
     stream.disconnect()
-    if next(_closed_streams) % STREAMS_PER_CLEANUP == 0:
-        if os.getpid() == _SWEEPING_PID:
+    if next(_closed_streams) % STREAMS_PER_CLEANUP == 0 and os.getpid() == _SWEEPING_PID:
+        try:
             bindings.flush_and_cleanup_orphaned_recordings()
+        except RuntimeError as error:  # another stream's sink cannot flush (a viewer gone)
+            warnings.warn(f"closed Rerun streams not freed this time ({error}); the next "
+                          f"sweep, {STREAMS_PER_CLEANUP} closes on, tries again",
+                          RuntimeWarning, stacklevel=3)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import rerun as rr
 
+from negotiation import recording_blueprint
 from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
@@ -324,6 +325,22 @@ def test_a_forked_process_records_past_a_sweep(tmp_path: Path) -> None:
     child.join(timeout=120)
     assert child.exitcode == 0
     assert "/viewport" in entity_rows(tmp_path / "1.rrd")
+
+
+def test_a_failed_sweep_warns_and_the_file_is_complete(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Rerun raises from the sweep when another stream cannot flush (a live viewer gone)
+    def unreachable_viewer() -> None:
+        raise RuntimeError("gRPC has been unable to connect for 6s")
+
+    monkeypatch.setattr(recording_blueprint, "STREAMS_PER_CLEANUP", 1)
+    monkeypatch.setattr(recording_blueprint.bindings, "flush_and_cleanup_orphaned_recordings",
+                        unreachable_viewer)
+    path = tmp_path / "run.rrd"
+    with pytest.warns(RuntimeWarning, match="not freed this time .*unable to connect"):
+        record(path, n_pedestrians=1)
+    assert "/series/speed" in entity_rows(path)
 
 
 def test_spawn_streams_every_step(monkeypatch: pytest.MonkeyPatch) -> None:
