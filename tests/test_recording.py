@@ -302,6 +302,7 @@ def test_recording_many_files_keeps_a_bounded_number_of_threads(tmp_path: Path) 
     before = threads()
     for k in range(3 * STREAMS_PER_CLEANUP):
         Recorder.to_file(tmp_path / f"{k % 4}.rrd").close()
+    recording_blueprint.finish_sweep()
     assert threads() - before <= 4 * STREAMS_PER_CLEANUP + 8, (before, threads())
     # each file is still complete, with its blueprint
     verified = subprocess.run([rerun_cli(), "rrd", "verify", str(tmp_path / "3.rrd")],
@@ -340,6 +341,7 @@ def test_a_failed_sweep_warns_and_the_file_is_complete(
     path = tmp_path / "run.rrd"
     with pytest.warns(RuntimeWarning, match="not freed this time .*unable to connect"):
         record(path, n_pedestrians=1)
+        recording_blueprint.finish_sweep()  # the sweep runs on a thread of its own
     assert "/series/speed" in entity_rows(path)
 
 
