@@ -44,6 +44,7 @@ _SWEEPING_PID = os.getpid()
 threads, and Rerun raises on flushing them ("Fork detected during flush"), so a forked
 child does not sweep (its closed streams stay, as without the sweep)."""
 _sweep: threading.Thread | None = None  # the last sweep started
+_sweep_due = False  # a sweep fell due while the last one still ran
 
 
 @cache
@@ -93,9 +94,9 @@ def open_file(application_id: str, path: Path, layout: SceneLayout) -> rr.Record
 def close_stream(stream: rr.RecordingStream) -> None:
     """Disconnect ``stream`` (a file is complete on return); now and then free closed streams.
 
-    Every ``STREAMS_PER_CLEANUP``-th call also starts a sweep on a thread of its own, unless
-    the last one still runs: it frees every recording stream of the process that is
-    disconnected and no longer referenced, with its threads
+    Every ``STREAMS_PER_CLEANUP``-th call also starts a sweep on a thread of its own (if the
+    last one still runs, the first call after it ends does): it frees every recording
+    stream of the process that is disconnected and no longer referenced, with its threads
     (``flush_and_cleanup_orphaned_recordings``, what ``rr.init`` does; it flushes the
     others). Rerun releases the GIL meanwhile, so the caller goes on at once (on this
     thread the sweep cost the explicit MPC's recorded episode 0.07 of the recording ratio,
@@ -103,11 +104,14 @@ def close_stream(stream: rr.RecordingStream) -> None:
     this module. A sweep that fails (another stream's sink cannot flush: a live viewer that
     went away raises after about 6 s) is a ``RuntimeWarning``: the files are complete anyway.
     """
-    global _sweep
+    global _sweep, _sweep_due
     stream.disconnect()
-    if next(_closed_streams) % STREAMS_PER_CLEANUP or os.getpid() != _SWEEPING_PID:
+    if os.getpid() != _SWEEPING_PID:
         return
-    if _sweep is None or not _sweep.is_alive():
+    due = next(_closed_streams) % STREAMS_PER_CLEANUP == 0
+    _sweep_due = _sweep_due or due
+    if _sweep_due and (_sweep is None or not _sweep.is_alive()):
+        _sweep_due = False
         _sweep = threading.Thread(target=_free_closed_streams, name="rerun-stream-sweep",
                                   daemon=True)
         _sweep.start()
