@@ -41,7 +41,7 @@ from negotiation.levels.signals import Level
 from negotiation.levels.table import SIGNALS, SignalTable
 from negotiation.observers import StepRecord
 from negotiation.paths import vehicle_poses
-from negotiation.recording_blueprint import close_stream, open_file
+from negotiation.recording_blueprint import open_file
 from negotiation.recording_columns import ColumnBuffer, StaticComponents, static_components
 from negotiation.recording_layout import (
     LABEL_COLOUR,
@@ -55,6 +55,7 @@ from negotiation.recording_layout import (
     pedestrian_colour,
     vehicle_colour,
 )
+from negotiation.recording_streams import close_stream
 from negotiation.recording_tables import MESSAGES, SERIES, Message, Owners, messages
 from negotiation.zones import Zone
 

@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from negotiation import recording_blueprint
+from negotiation import recording_streams
 from negotiation.actions import VEHICLE
 from negotiation.agents.simple import ConstantSpeedPedestrian, CruiseVehicle
 from negotiation.env import SharedSpaceEnv
 from negotiation.recording import LIVE, Recorder, RecorderParams
-from negotiation.recording_blueprint import STREAMS_PER_CLEANUP
 from negotiation.recording_columns import ColumnBuffer, component_type, instances
 from negotiation.recording_layout import BELIEF_VIEW, SERIES_VIEWS, SceneLayout
+from negotiation.recording_streams import STREAMS_PER_CLEANUP
 from negotiation.recording_tables import MESSAGES, SERIES, Owners
 from negotiation.rollout import run_episode
 
@@ -302,7 +302,7 @@ def test_recording_many_files_keeps_a_bounded_number_of_threads(tmp_path: Path) 
     before = threads()
     for k in range(3 * STREAMS_PER_CLEANUP):
         Recorder.to_file(tmp_path / f"{k % 4}.rrd").close()
-    recording_blueprint.finish_sweep()
+    recording_streams.finish_sweep()
     assert threads() - before <= 4 * STREAMS_PER_CLEANUP + 8, (before, threads())
     # each file is still complete, with its blueprint
     verified = subprocess.run([rerun_cli(), "rrd", "verify", str(tmp_path / "3.rrd")],
@@ -335,13 +335,13 @@ def test_a_failed_sweep_warns_and_the_file_is_complete(
     def unreachable_viewer() -> None:
         raise RuntimeError("gRPC has been unable to connect for 6s")
 
-    monkeypatch.setattr(recording_blueprint, "STREAMS_PER_CLEANUP", 1)
-    monkeypatch.setattr(recording_blueprint.bindings, "flush_and_cleanup_orphaned_recordings",
+    monkeypatch.setattr(recording_streams, "STREAMS_PER_CLEANUP", 1)
+    monkeypatch.setattr(recording_streams.bindings, "flush_and_cleanup_orphaned_recordings",
                         unreachable_viewer)
     path = tmp_path / "run.rrd"
     with pytest.warns(RuntimeWarning, match="not freed this time .*unable to connect"):
         record(path, n_pedestrians=1)
-        recording_blueprint.finish_sweep()  # the sweep runs on a thread of its own
+        recording_streams.finish_sweep()  # the sweep runs on a thread of its own
     assert "/series/speed" in entity_rows(path)
 
 
