@@ -303,7 +303,9 @@ def test_recording_many_files_keeps_a_bounded_number_of_threads(tmp_path: Path) 
     for k in range(3 * STREAMS_PER_CLEANUP):
         Recorder.to_file(tmp_path / f"{k % 4}.rrd").close()
     recording_streams.finish_sweep()
-    assert threads() - before <= 4 * STREAMS_PER_CLEANUP + 8, (before, threads())
+    # at most one period's files are left (4 threads each), with slack for files closed while
+    # the last sweep ran; without the blueprint stream's disconnect 384 threads are left
+    assert threads() - before <= 4 * STREAMS_PER_CLEANUP + 32, (before, threads())
     # each file is still complete, with its blueprint
     verified = subprocess.run([rerun_cli(), "rrd", "verify", str(tmp_path / "3.rrd")],
                               capture_output=True, text=True, check=False)
