@@ -215,8 +215,7 @@ class Recorder:
 
     def flush(self) -> None:
         """Send every buffered row and flush the stream to its sink."""
-        self._write_pending()
-        self._buffer.flush(self.stream)
+        self._send()
         self.stream.flush()
 
     def close(self) -> None:
@@ -224,8 +223,7 @@ class Recorder:
 
         Disconnecting flushes the sink (for a file: writes it out with its footer and waits).
         """
-        self._write_pending()
-        self._buffer.flush(self.stream)
+        self._send()
         close_stream(self.stream)
 
     def log_scenario(self, scenario: Scenario, world: WorldState) -> None:
@@ -309,8 +307,12 @@ class Recorder:
     def _end_step(self) -> None:
         self._steps += 1
         if self._steps % self.params.flush_steps == 0:
-            self._write_pending()
-            self._buffer.flush(self.stream)
+            self._send()
+
+    def _send(self) -> None:
+        """The kept steps' rows into the buffer, then every buffered row to the stream."""
+        self._write_pending()
+        self._buffer.flush(self.stream)
 
     def _write_pending(self) -> None:
         """The kept steps' rows into the buffer, in order."""
