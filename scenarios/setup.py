@@ -189,10 +189,11 @@ PAPER_MIXED_RULES = RuleParams(
 )
 
 
-PAPER_MIXED_CONTROLLER = MpcControllerParams(clear_acceleration=True)
+PAPER_MIXED_CONTROLLER = MpcControllerParams(clear_acceleration=True, pass_ahead_margin=0.2)
 """paper-mixed's MPCs: once the pedestrians are clear of the path band, a yielding vehicle
-leaves at up to the episode's peak |acceleration| (chosen on training seeds, base 1000:
-see the README)."""
+leaves at up to the episode's peak |acceleration|; a walker the vehicle's rear passes at
+least 0.2 s before his observed velocity brings him into the path band does not make it
+stop (chosen on training seeds, base 1000: see the README)."""
 
 
 def _mixed(

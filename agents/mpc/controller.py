@@ -177,13 +177,16 @@ class MpcVehicle:
     def lowered(
         self, zones: NDArray[np.int64], intention: NDArray[np.float64],
         pedestrians: NDArray[np.float64], belief: NDArray[np.float64] | None = None,
+        passed_first: NDArray[np.bool_] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``w3`` scale and ``d_min`` [m] per pedestrian after eq. (7)-(8).
 
         Lowered are the pedestrians in the near zone who wait: decelerating at
         ``pedestrian_stop_deceleration`` they would reach the road edge no faster than
         ``lowering_max_speed``, and the belief ``(N, 3)`` (if given) puts at least
-        ``waiting_belief`` on the waiting hypothesis.
+        ``waiting_belief`` on the waiting hypothesis. Pedestrians in ``passed_first``
+        (``passes_first``) are lowered as far as eq. (8) goes, whatever their zone and
+        intention: the vehicle is past them before they reach its path.
         """
         n = zones.shape[0]
         c = self.controller
@@ -202,9 +205,35 @@ class MpcVehicle:
             # motion beats the signal: the intention of eq. (7)-(8) is capped by the belief
             # that the pedestrian keeps waiting (1 - P(waiting))
             factor = np.maximum(np.minimum(factor, 1.0 - p_wait), c.min_lowered_intention)
+        if passed_first is not None:
+            factor = np.where(passed_first & ~waiting, c.min_lowered_intention, factor)
+            waiting = waiting | passed_first
         scale = np.where(waiting, factor, 1.0)
         floor = min(self.lowered_distance_floor, self.spec.d_min)
         return scale, np.maximum(self.spec.d_min * scale, floor)
+
+    def passes_first(
+        self, x: float, speed: float, pedestrians: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """``(N,)`` walkers the vehicle passes before they reach its path band.
+
+        A walker outside the band ``|y| <= W/2 + r`` walking towards it whose observed
+        velocity, held, brings the body into the band no sooner than
+        ``pass_ahead_margin`` after the vehicle's rear, at its current speed, has passed
+        it. ``pedestrians`` are ``(N, 4)`` rows ``(x, y, vx, vy)`` in the path frame.
+        """
+        margin = self.controller.pass_ahead_margin
+        scenario = self.scenario
+        if math.isinf(margin):
+            return np.zeros(pedestrians.shape[0], dtype=bool)
+        band = scenario.vehicle.half_width + scenario.pedestrian.radius
+        y, vy = pedestrians[:, 1], pedestrians[:, 3]
+        heading = (y * vy < 0.0) & (np.abs(y) > band)
+        entry = np.where(heading, (np.abs(y) - band) / np.maximum(np.abs(vy), 1e-9), np.inf)
+        behind = pedestrians[:, 0] + scenario.pedestrian.radius - x + scenario.vehicle.half_length
+        steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.spec.dt)
+        passed = steps * self.spec.dt  # [s] until the rear is past, on the step grid
+        return heading & (behind > 0.0) & (entry >= passed + margin)
 
     def road_approach(
         self, pedestrians: NDArray[np.float64]
@@ -310,7 +339,10 @@ class MpcVehicle:
             self.interactive_velocity(x, speed, pedestrians, predicted),
             observation.get("decision"),
         )
-        scale, d_min = self.lowered(observation["zones"], intention, pedestrians, belief)
+        scale, d_min = self.lowered(
+            observation["zones"], intention, pedestrians, belief,
+            self.passes_first(x, speed, pedestrians),
+        )
         contingency: dict[str, Any] = {}
         if self.problem.mixed:
             p_nr = belief[:, NON_REACTIVE]

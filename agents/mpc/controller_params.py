@@ -6,6 +6,7 @@ parameter of the optimisation problem (``params.py``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from negotiation.validation import require_in_range, require_non_negative, require_positive
@@ -66,6 +67,13 @@ class MpcControllerParams:
     # one just across is not yet clear; he may dash or turn back (stress suite)
     clear_margin: float = 1.0
     clear_return_speed: float = 0.05  # [m/s] walking back towards the path at most this
+    # [s] go first past a walker the vehicle clears in time: one outside the path band
+    # (|y| > W/2 + r) walking towards it whose observed velocity, held, brings the body
+    # into the band no sooner than this after the vehicle's rear, at its current speed,
+    # has passed it, gets the lowered d_min and w3 of eq. (8) (``MpcVehicle.passes_first``)
+    # instead of a stop before a walker the vehicle will have passed; the shield still
+    # checks every step. inf: off, d_min holds for every walker heading for the road
+    pass_ahead_margin: float = math.inf
 
     def __post_init__(self) -> None:
         for name in ("least_braking_override", "non_reactive_waiting", "clear_acceleration"):
@@ -77,6 +85,11 @@ class MpcControllerParams:
             "MpcControllerParams.override_resolution", self.override_resolution, "m/s^2"
         )
         require_non_negative("MpcControllerParams.clear_margin", self.clear_margin, "m")
+        if not (self.pass_ahead_margin >= 0.0):  # also rejects NaN; inf: off
+            raise ValueError(
+                "MpcControllerParams.pass_ahead_margin must be >= 0 s (inf: off), got "
+                f"{self.pass_ahead_margin!r}"
+            )
         require_non_negative(
             "MpcControllerParams.clear_return_speed", self.clear_return_speed, "m/s"
         )

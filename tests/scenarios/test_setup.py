@@ -79,16 +79,19 @@ def test_the_mpcs_get_the_parameters_the_old_overrides_gave(name: str, kind: str
     assert isinstance(vehicle, MpcVehicle)
     assert vehicle.params == dataclasses.replace(MpcParams(), **old)
     assert vehicle.problem.mixed == mixed
-    # paper-mixed's MPCs leave briskly once the way is clear (on purpose: clear_acceleration);
+    # paper-mixed's MPCs leave briskly once the way is clear (on purpose: clear_acceleration)
+    # and go first past a walker they clear in time (pass_ahead_margin);
     # its explicit MPC has more controller choices of its own (kerb waiting, least braking)
     explicit_mixed = kind == "explicit" and name.startswith("paper-mixed")
     expected = (PAPER_MIXED_EXPLICIT_CONTROLLER if explicit_mixed
                 else PAPER_MIXED_CONTROLLER if name.startswith("paper-mixed")
                 else MpcControllerParams())
     assert vehicle.controller == expected
-    assert PAPER_MIXED_CONTROLLER == MpcControllerParams(clear_acceleration=True)
+    assert PAPER_MIXED_CONTROLLER == MpcControllerParams(
+        clear_acceleration=True, pass_ahead_margin=0.2)
     assert PAPER_MIXED_EXPLICIT_CONTROLLER == MpcControllerParams(
-        clear_acceleration=True, non_reactive_waiting=True, least_braking_override=True)
+        clear_acceleration=True, pass_ahead_margin=0.2, non_reactive_waiting=True,
+        least_braking_override=True)
     # ... and its own belief (filtered velocities, a prior that lowers at the first step)
     belief = PAPER_MIXED_EXPLICIT_BELIEF if explicit_mixed else BeliefParams()
     noise = max(belief.observation_std, setup.scenario.observation_noise.velocity_std)
