@@ -25,7 +25,8 @@ class MpcControllerParams:
     # [m/s] lowering applies only to a pedestrian who could still stand before the road edge
     # decelerating at ``pedestrian_stop_deceleration``, arriving no faster than this (the
     # paper lowers for any motion): a walker heading for the road is never lowered, whatever
-    # intention it signals; motion beats the signal
+    # intention it signals (motion beats the signal), unless the vehicle passes him first
+    # (``pass_ahead_margin``)
     lowering_max_speed: float = 0.3
     pedestrian_stop_deceleration: float = 1.0  # [m/s^2] a pedestrian's plausible stop
     # [-] lowering also needs the belief's P(waiting) to reach this; a pedestrian lowered
