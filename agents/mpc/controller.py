@@ -56,7 +56,7 @@ from negotiation.agents.social_force import (
 from negotiation.agents.vehicle_signals import constant_acceleration_plan, signalled_action
 from negotiation.road_frame import RoadFrame, road_of
 from negotiation.scenarios.base import Scenario
-from negotiation.shield import ShieldReason, geometry, shield_command
+from negotiation.shield import ShieldReason, entry_time, geometry, shield_command
 from negotiation.zones import Zone
 
 KINDS = ("explicit", "implicit")
@@ -212,28 +212,35 @@ class MpcVehicle:
         floor = min(self.lowered_distance_floor, self.spec.d_min)
         return scale, np.maximum(self.spec.d_min * scale, floor)
 
-    def passes_first(
+    def pass_steps(
         self, x: float, speed: float, pedestrians: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``(N,)`` steps until the vehicle's rear, at ``speed``, has passed each pedestrian.
+
+        ``x`` [m] and ``speed`` [m/s] are the vehicle's; ``pedestrians`` are ``(N, 4)`` rows
+        ``(x, y, vx, vy)`` in its path frame. 0 for a pedestrian already behind the rear.
+        """
+        behind = pedestrians[:, 0] + self.scenario.pedestrian.radius - x + (
+            self.scenario.vehicle.half_length)
+        return np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.spec.dt)
+
+    def passes_first(
+        self, pedestrians: NDArray[np.float64], pass_steps: NDArray[np.float64]
     ) -> NDArray[np.bool_]:
         """``(N,)`` walkers the vehicle passes before they reach its path band.
 
         A walker outside the band ``|y| <= W/2 + r`` walking towards it whose observed
-        velocity, held, brings the body into the band no sooner than
-        ``pass_ahead_margin`` after the vehicle's rear, at its current speed, has passed
-        it. ``pedestrians`` are ``(N, 4)`` rows ``(x, y, vx, vy)`` in the path frame.
+        velocity, held, brings the body into the band (``negotiation.shield.entry_time``)
+        no sooner than ``pass_ahead_margin`` after the vehicle's rear has passed it, in
+        ``pass_steps`` (``pass_steps``, at the current speed).
         """
         margin = self.controller.pass_ahead_margin
-        scenario = self.scenario
         if math.isinf(margin):
             return np.zeros(pedestrians.shape[0], dtype=bool)
-        band = scenario.vehicle.half_width + scenario.pedestrian.radius
-        y, vy = pedestrians[:, 1], pedestrians[:, 3]
-        heading = (y * vy < 0.0) & (np.abs(y) > band)
-        entry = np.where(heading, (np.abs(y) - band) / np.maximum(np.abs(vy), 1e-9), np.inf)
-        behind = pedestrians[:, 0] + scenario.pedestrian.radius - x + scenario.vehicle.half_length
-        steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.spec.dt)
-        passed = steps * self.spec.dt  # [s] until the rear is past, on the step grid
-        return heading & (behind > 0.0) & (entry >= passed + margin)
+        band = self.scenario.vehicle.half_width + self.scenario.pedestrian.radius
+        entry = np.array([entry_time(y, vy, band) for y, vy in pedestrians[:, [1, 3]].tolist()])
+        coming = (entry > 0.0) & np.isfinite(entry)  # outside the band, walking towards it
+        return coming & (pass_steps > 0) & (entry >= pass_steps * self.spec.dt + margin)
 
     def road_approach(
         self, pedestrians: NDArray[np.float64]
@@ -330,10 +337,7 @@ class MpcVehicle:
         )
         self._interactive_path = predicted
         self._observed = pedestrians
-        # [steps] until the vehicle's rear passes each pedestrian at the current speed
-        behind = pedestrians[:, 0] + self.scenario.pedestrian.radius - x + (
-            self.scenario.vehicle.half_length)
-        self._pass_steps = np.ceil(np.maximum(behind, 0.0) / max(speed, 0.1) / self.spec.dt)
+        self._pass_steps = self.pass_steps(x, speed, pedestrians)
         belief = self._belief.update(
             self.road.to_road(pedestrians[:, 0:2]), pedestrians[:, 2:4], intention,
             self.interactive_velocity(x, speed, pedestrians, predicted),
@@ -341,7 +345,7 @@ class MpcVehicle:
         )
         scale, d_min = self.lowered(
             observation["zones"], intention, pedestrians, belief,
-            self.passes_first(x, speed, pedestrians),
+            self.passes_first(pedestrians, self._pass_steps),
         )
         contingency: dict[str, Any] = {}
         if self.problem.mixed:

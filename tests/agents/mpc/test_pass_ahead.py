@@ -28,6 +28,11 @@ def vehicle(margin: float = 0.2) -> MpcVehicle:
     return MpcVehicle(SCENARIO, "explicit", controller=controller)
 
 
+def passes_first(v: MpcVehicle, pedestrians: np.ndarray) -> list[bool]:
+    """``v.passes_first`` for a vehicle at ``X`` and ``SPEED``."""
+    return v.passes_first(pedestrians, v.pass_steps(X, SPEED, pedestrians)).tolist()
+
+
 def walker(y: float, vy: float, x: float = 0.0) -> np.ndarray:
     return np.array([[x, y, 0.0, vy]])
 
@@ -35,7 +40,7 @@ def walker(y: float, vy: float, x: float = 0.0) -> np.ndarray:
 def test_a_walker_the_vehicle_passes_first_gets_the_lowered_d_min() -> None:
     v = vehicle()
     slow = walker(-3.5, 0.5)  # the band 4.66 s away; the rear is past after 2.4 s
-    first = v.passes_first(X, SPEED, slow)
+    first = v.passes_first(slow, v.pass_steps(X, SPEED, slow))
     assert first.tolist() == [True]
     scale, d_min = v.lowered(SAFE, np.array([1.0]), slow, None, first)
     assert d_min[0] == pytest.approx(v.lowered_distance_floor)
@@ -55,7 +60,7 @@ def test_a_walker_the_vehicle_passes_first_gets_the_lowered_d_min() -> None:
 )
 def test_a_walker_who_may_meet_the_vehicle_keeps_d_min(y: float, vy: float, why: str) -> None:
     v = vehicle()
-    first = v.passes_first(X, SPEED, walker(y, vy))
+    first = v.passes_first(walker(y, vy), v.pass_steps(X, SPEED, walker(y, vy)))
     assert first.tolist() == [False], why
     scale, d_min = v.lowered(SAFE, np.array([1.0]), walker(y, vy), None, first)
     assert scale[0] == 1.0 and d_min[0] == v.spec.d_min
@@ -63,21 +68,21 @@ def test_a_walker_who_may_meet_the_vehicle_keeps_d_min(y: float, vy: float, why:
 
 def test_a_walker_behind_the_rear_is_not_passed_first() -> None:
     v = vehicle()
-    assert v.passes_first(X, SPEED, walker(-3.5, 0.5, x=-16.0)).tolist() == [False]
+    assert passes_first(v, walker(-3.5, 0.5, x=-16.0)) == [False]
 
 
 def test_the_margin_is_measured_on_the_step_grid() -> None:
     # 14.77 m at 6.3 m/s is 2.34 s, counted as 24 steps: an entry 2.7 s away clears a margin
     # of 0.29 s, not one of 0.31 s
     coming = walker(-BAND - 2.7, 1.0)
-    assert vehicle(0.29).passes_first(X, SPEED, coming).tolist() == [True]
-    assert vehicle(0.31).passes_first(X, SPEED, coming).tolist() == [False]
+    assert passes_first(vehicle(0.29), coming) == [True]
+    assert passes_first(vehicle(0.31), coming) == [False]
 
 
 def test_off_by_default() -> None:
     v = MpcVehicle(SCENARIO, "explicit")
     assert math.isinf(v.controller.pass_ahead_margin)
-    assert v.passes_first(X, SPEED, walker(-3.5, 0.5)).tolist() == [False]
+    assert passes_first(v, walker(-3.5, 0.5)) == [False]
 
 
 @pytest.mark.parametrize("bad", [-0.1, math.nan])
