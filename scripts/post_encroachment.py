@@ -21,6 +21,7 @@ from negotiation.env import SharedSpaceEnv
 from negotiation.rollout import build_agents
 from negotiation.scenarios.setup import get_setup
 from negotiation.seeding import episode_seed, start_episode
+from negotiation.shield import entry_time
 
 
 def episode_pet(env: SharedSpaceEnv, agents: dict[str, Agent], seed: int) -> tuple[str, float]:
@@ -41,10 +42,9 @@ def episode_pet(env: SharedSpaceEnv, agents: dict[str, Agent], seed: int) -> tup
         if abs(y) <= band:
             pedestrian_times.append(world.time)
     if not pedestrian_times:  # extrapolate the entry from the last velocity
-        _, y = world.positions[0]
-        vy = world.velocities[0][1]
-        if y * vy < 0.0:
-            pedestrian_times.append(world.time + (abs(y) - band) / abs(vy))
+        entry = entry_time(float(world.positions[0][1]), float(world.velocities[0][1]), band)
+        if math.isfinite(entry):
+            pedestrian_times.append(world.time + entry)
     if not vehicle_times or not pedestrian_times:
         return "-", math.inf
     if max(vehicle_times) < min(pedestrian_times):
