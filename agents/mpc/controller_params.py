@@ -73,7 +73,8 @@ class MpcControllerParams:
     # into the band no sooner than this after the vehicle's rear, at its current speed,
     # has passed it, gets the lowered d_min and w3 of eq. (8) (``MpcVehicle.passes_first``)
     # instead of a stop before a walker the vehicle will have passed; the shield still
-    # checks every step. inf: off, d_min holds for every walker heading for the road
+    # checks every step. It is part of the lowering: with ``intention_lowering`` off it does
+    # nothing. inf: off, d_min holds for every walker heading for the road
     pass_ahead_margin: float = math.inf
 
     def __post_init__(self) -> None:
