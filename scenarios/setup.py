@@ -181,7 +181,9 @@ PAPER_SFM_RULES = RuleParams(
 # paper-mixed's implicit MPC: paper-sfm's weights but w_dist 160 (paper-sfm: 62.9). With a
 # weaker distance cost it comes so close to a constant-speed walker still in its path band
 # that its own on-path check brakes fully (|a_max| 6 m/s^2); chosen on training seeds, mean J
-# has a plateau for w_dist in [130, 300] and falls off below 100 (README, Table II)
+# has a plateau for w_dist in [130, 300] and falls off below 100 (README, Table II). With
+# band_stop the full braking is gone at 62.9 too, which then scores better on the clean
+# training seeds but worse with sensor noise, so 160 stays
 PAPER_MIXED_IMPLICIT = dataclasses.replace(PAPER_SFM_IMPLICIT, w_dist=160.0)
 PAPER_MIXED_RULES = RuleParams(
     target_speed=9.114044618430679, high_intention=0.9052164216791279,
@@ -204,12 +206,15 @@ def _mixed(
 
     Both MPCs keep it for each pedestrian the belief still holds plausibly non-reactive
     (paper Sec. IV-B), with ``params`` (paper-sfm's weights; the implicit MPC's w_dist
-    raised), a 2.5 m/s^2 comfort bound and an emergency-stop contingency for unlikely
-    non-reactive pedestrians; ``controller``: the controller's choices (default
+    raised), a 2.5 m/s^2 comfort bound, an emergency-stop contingency for unlikely
+    non-reactive pedestrians and the branch's stop short of a body in the path band
+    (``MpcParams.band_stop``: the on-path check's own test along the prediction, not tuned);
+    ``controller``: the controller's choices (default
     ``PAPER_MIXED_CONTROLLER``); ``belief``: the behaviour belief's (default ``BeliefParams()``).
     """
     return MpcConfig(
-        params=dataclasses.replace(params, a_comfort=-2.5, contingency_emergency_belief=0.5),
+        params=dataclasses.replace(params, a_comfort=-2.5, contingency_emergency_belief=0.5,
+                                   band_stop=True),
         controller=controller or PAPER_MIXED_CONTROLLER,
         mixed=True, belief=belief or BeliefParams(),
     )

@@ -111,6 +111,17 @@ class MpcVehicle:
         self.spec = ProblemSpec.for_scenario(scenario, self.params)
         self.controller = controller or MpcControllerParams()
         self.safety = safety or SafetyParams()
+        if self.params.band_stop and (
+                self.params.band_lateral_margin < self.safety.lateral_margin
+                or self.params.band_stop_margin < self.safety.stopping_margin):
+            raise ValueError(
+                "MpcParams.band_lateral_margin and band_stop_margin "
+                f"({self.params.band_lateral_margin!r}, {self.params.band_stop_margin!r} m) "
+                "must be at least the on-path check's SafetyParams.lateral_margin and "
+                f"stopping_margin ({self.safety.lateral_margin!r}, "
+                f"{self.safety.stopping_margin!r} m): a plan keeping narrower rows is "
+                "overridden by the check"
+            )
         self.prediction = synced_params(prediction or SocialForceParams(), scenario)
         if isinstance(solver, str):
             if solver not in SOLVERS:

@@ -17,7 +17,10 @@ pedestrian states are explicit functions of them in one CasADi SX graph:
 * terminal condition (``MpcParams.terminal_deceleration > 0``): at step N a branch (the
   one plan without a contingency branch) can stop short of the d_min circle of every
   pedestrian still within d_min of its path, unless it has passed it
-  (``Formulation.terminal_rows``).
+  (``Formulation.terminal_rows``);
+* band stop (``MpcParams.band_stop``, mixed): at every step at which a pedestrian's body is
+  in the path band, the contingency branch can stop short of it braking fully, as the
+  on-path check asks of every executed command (``Formulation.band_stop_rows``).
 """
 
 from __future__ import annotations
@@ -92,6 +95,7 @@ class Formulation:
         self.decision = DecisionLayout(
             n, n_pedestrians, self.mixed, min(prm.contingency_shared_steps, n),
             terminal=n_pedestrians * len(self.terminal_branches),
+            band_stop=self.mixed and prm.band_stop,
         )
 
     # ------------------------------------------------------------ model
@@ -199,6 +203,12 @@ class Formulation:
             elif s is not None and mode == "step":
                 row = row + s[self.spec.horizon_steps - 1]
             g_t.append(row)
+        for i, k, row in self.band_stop_rows(m, p):
+            if s is not None and mode == "linf":
+                row = row + s[k]
+            elif s is not None and mode == "step":
+                row = row + s[i]
+            g_t.append(row)
         g = ca.vertcat(*g_v, *g_d, *g_c, *g_t)
         f = ca.sumsqr(ca.vertcat(*m.linear))
         if m.distance:
@@ -238,6 +248,42 @@ class Formulation:
                 rows.append((k, ca.fmax(ca.fmax(stop, passed), off_path)))
         return rows
 
+    def band_stop_rows(self, m: Prediction, p: Any) -> list[tuple[int, int, Any]]:
+        """The contingency branch's stop short of a body in the band, ``(i, k, row >= 0)``.
+
+        With pedestrian k at ``(x_k, y_k)`` at the start of step i (observed at i = 0, then
+        its constant-velocity prediction), the branch's ``x, v`` at its end (step i + 1),
+        full braking ``b = -a_min``, ``L/2`` and ``r``::
+
+            max(2b (x_k - r - band_stop_margin - L/2 - x) - v^2,   # can stop short
+                2b (x + L/2 - x_k - r))                             # or its front has passed
+                >= 0   if |y_k| <= W/2 + r + band_lateral_margin and the branch is kept
+
+        and no row (1 >= 0) otherwise, the on-path check's test of each step's command
+        (``agents/safety.py``) along the prediction. The gate is a parameter, so the row
+        stays smooth in the inputs wherever it applies.
+        """
+        if not self.decision.band_stop:
+            return []
+        spec, lay = self.spec, self.parameters
+        prm, vehicle, radius = spec.params, spec.vehicle, spec.pedestrian.radius
+        b = -spec.a_min
+        band = vehicle.half_width + radius + prm.band_lateral_margin
+        reach = radius + prm.band_stop_margin + vehicle.half_length
+        rows = []
+        for i in range(spec.horizon_steps):
+            x, v = m.xc[i + 1], m.vc[i + 1]
+            for k in range(self.n_pedestrians):
+                ix, iy = (lay.slot(k, "x"), lay.slot(k, "y")) if i == 0 else lay.cv_predicted(
+                    k, i - 1)
+                x_k, y_k = p[ix], p[iy]
+                stop = 2.0 * b * (x_k - reach - x) - v * v
+                passed = 2.0 * b * (x + vehicle.half_length - x_k - radius)
+                applies = ca.logic_and(ca.fabs(y_k) <= band,
+                                       p[lay.slot(k, "d_min_contingency")] > 0.0)
+                rows.append((i, k, ca.if_else(applies, ca.fmax(stop, passed), 1.0)))
+        return rows
+
     def bounds(self, mode: SlackLayout) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """lbx, ubx (eq. 6e: a_min <= u <= a_max; s >= 0), lbg, ubg."""
         spec, dec = self.spec, self.decision
@@ -245,7 +291,7 @@ class Formulation:
         ns = dec.n_slacks(mode)
         lbx = np.concatenate([np.full(nu, spec.a_min), np.zeros(ns)])
         ubx = np.concatenate([np.full(nu, spec.a_max), np.full(ns, np.inf)])
-        nd, nt = n * dec.distance_rows, dec.terminal
+        nd, nt = n * dec.distance_rows, dec.terminal + dec.band_rows
         lbg = np.concatenate([np.full(n, spec.v_min), np.zeros(nd), np.full(nc, spec.v_min),
                               np.zeros(nt)])
         ubg = np.concatenate([np.full(n, spec.v_max), np.full(nd, np.inf), np.full(nc, spec.v_max),

@@ -93,9 +93,11 @@ class DecisionLayout:
 
     ``u_c`` (mixed only) are the contingency branch's own inputs: it shares the first
     ``shared`` inputs with the nominal plan. ``g = [v(1..N); N blocks of distance rows;
-    v_c(shared+1..N); terminal rows]``, a block holding per pedestrian one row per
-    prediction; ``terminal`` rows hold the terminal stop condition, one per pedestrian per
-    branch that carries it (without a contingency branch: the one plan).
+    v_c(shared+1..N); terminal rows; band-stop rows]``, a block holding per pedestrian one
+    row per prediction; ``terminal`` rows hold the terminal stop condition, one per
+    pedestrian per branch that carries it (without a contingency branch: the one plan);
+    ``band_stop`` adds N blocks of one row per pedestrian (the contingency branch's stop
+    short of a body in the path band, mixed only).
     """
 
     horizon_steps: int
@@ -103,6 +105,7 @@ class DecisionLayout:
     mixed: bool
     shared: int  # inputs the contingency branch shares with the nominal plan
     terminal: int = 0  # rows of the terminal stop condition (after the v_c rows)
+    band_stop: bool = False  # N blocks of one band-stop row per pedestrian (after those)
 
     @property
     def n_contingency(self) -> int:
@@ -128,7 +131,12 @@ class DecisionLayout:
     def n_constraints(self) -> int:
         """Rows of ``g``."""
         n = self.horizon_steps
-        return n + n * self.distance_rows + self.n_contingency + self.terminal
+        return n + n * self.distance_rows + self.n_contingency + self.terminal + self.band_rows
+
+    @property
+    def band_rows(self) -> int:
+        """Rows of the band-stop condition: one per step per pedestrian, if on."""
+        return self.horizon_steps * self.n_pedestrians if self.band_stop else 0
 
     def n_slacks(self, mode: SlackLayout) -> int:
         """Slacks in ``w`` of slack layout ``mode``."""

@@ -306,13 +306,18 @@ class Multistart:
         if att.lam_x is not None and att.lam_g is not None:
             lx, lg = att.lam_x, att.lam_g
             lam_x = self.shift_inputs(lx[:nu])
-            # g = [v(1..N); N blocks of m distance rows; v_c; terminal rows]: drop step 1,
-            # repeat step N; the terminal rows (one per pedestrian and branch) are kept
+            # g = [v(1..N); N blocks of m distance rows; v_c; terminal rows; N blocks of K
+            # band-stop rows]: drop step 1, repeat step N; the terminal rows (one per
+            # pedestrian and branch) are kept
             e, nc = n + n * m, self.decision.n_contingency
             parts = [lg[1:n], lg[n - 1 : n], lg[n + m : e], lg[e - m : e]]
             if nc:
                 parts += [lg[e + 1 : e + nc], lg[e + nc - 1 : e + nc]]
-            parts.append(lg[e + nc :])
+            t = e + nc + self.decision.terminal
+            parts.append(lg[e + nc : t])
+            k = self.decision.n_pedestrians if self.decision.band_rows else 0
+            if k:  # band-stop rows: N blocks of K, shifted like the distance rows
+                parts += [lg[t + k :], lg[len(lg) - k :]]
             lam_g = np.concatenate(parts)
         return Guess("warm", u, lam_x, lam_g)
 

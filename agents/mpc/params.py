@@ -42,6 +42,8 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "contingency_emergency_belief": (0.0, 1.0, True, True),
     "terminal_deceleration": (0.0, 15.0, True, True),
     "terminal_margin": (0.0, 10.0, True, True),
+    "band_lateral_margin": (0.0, 10.0, True, True),
+    "band_stop_margin": (0.0, 10.0, True, True),
 }
 
 TERMINAL_BRANCHES = ("nominal", "contingency", "both")
@@ -169,12 +171,26 @@ class MpcParams:
     # which branches carry it: "nominal", "contingency" or "both" (mixed problems; without a
     # contingency branch the one plan carries it)
     terminal_branch: str = "contingency"
+    # --- stop short of a body in the path band ---------------------------------
+    # mixed problems: at every step at which a pedestrian the contingency branch is kept for
+    # has its body in the path band (|y| <= W/2 + r + band_lateral_margin; observed at the
+    # first step, then its constant-velocity prediction), the branch's front can stop,
+    # braking fully (a_min), band_stop_margin short of the body, unless it has passed it
+    # (``Formulation.band_stop_rows``). The on-path check (``agents/safety.py``) asks this of
+    # every executed command: without the rows a plan that keeps d_min from a walker crossing
+    # ahead can come so close that the check brakes fully, |a_max| 6 m/s^2 in J. False: off
+    # (the paper has only d_min)
+    band_stop: bool = False
+    band_lateral_margin: float = 0.3  # [m]: at least the on-path check's (0.3 m)
+    # [m]: the on-path check's 0.2 m plus 0.05 m: a row the solver meets to its tolerance
+    # would otherwise fail the exact check by a few millimetres, and it brakes fully
+    band_stop_margin: float = 0.25
 
     def __post_init__(self) -> None:
         """Check every field's type and range; raise ValueError on a bad one."""
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate"):
+            if f.name in ("multistart", "soft_fallback", "accept_feasible_iterate", "band_stop"):
                 if not isinstance(value, bool):
                     raise ValueError(f"MpcParams.{f.name}={value!r} must be a bool")
                 continue

@@ -42,11 +42,13 @@ OLD_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
         "explicit-mpc": {"mixed": 1.0, "w_acc": 0.3378684968835466,
                          "w_speed": 0.08283466420360791, "w_dist": 131.81439290831884,
                          "a_comfort": -2.5, "contingency_emergency_belief": 0.5,
-                         "comfort_relaxation": (-3.5,)},
-        # w_dist 62.86 -> 160 on purpose (scenarios/setup.py, PAPER_MIXED_IMPLICIT)
+                         "comfort_relaxation": (-3.5,), "band_stop": True},
+        # w_dist 62.86 -> 160 on purpose (scenarios/setup.py, PAPER_MIXED_IMPLICIT); both
+        # MPCs' contingency branches stop short of a walker in the path band (band_stop)
         "implicit-mpc": {"mixed": 1.0, "w_acc": 0.45134018206952436,
                          "w_speed": 0.05825597698606011, "w_dist": 160.0,
-                         "a_comfort": -2.5, "contingency_emergency_belief": 0.5},
+                         "a_comfort": -2.5, "contingency_emergency_belief": 0.5,
+                         "band_stop": True},
         "rule-based": {"target_speed": 9.114044618430679, "high_intention": 0.9052164216791279,
                        "medium_intention": 0.025071179278694886, "stop_gain": 3.243823443301982},
     },
@@ -264,7 +266,12 @@ def test_paper_mixeds_implicit_mpc_yields_to_a_constant_speed_walker_within_its_
         metrics = run_episode(env, shipped, episode_seed(0, run))
         assert not metrics.collided and metrics.passed
         assert metrics.max_abs_acceleration <= -config.params.a_comfort + 1e-9
+    # paper-sfm's w_dist without the branch's stop short of a walker in the band: full
+    # braking; with it (band_stop, shipped), the comfort bound even at that weight
+    old = setup.with_values("implicit-mpc", {"w_dist": PAPER_SFM_IMPLICIT.w_dist,
+                                             "band_stop": False})
     weaker = setup.with_values("implicit-mpc", {"w_dist": PAPER_SFM_IMPLICIT.w_dist})
-    old = build_agents(env, "implicit-mpc", setup=weaker)
-    assert run_episode(env, old, episode_seed(0, 38)).max_abs_acceleration == pytest.approx(
-        -setup.scenario.vehicle.min_acceleration)
+    hard = run_episode(env, build_agents(env, "implicit-mpc", setup=old), episode_seed(0, 38))
+    assert hard.max_abs_acceleration == pytest.approx(-setup.scenario.vehicle.min_acceleration)
+    kept = run_episode(env, build_agents(env, "implicit-mpc", setup=weaker), episode_seed(0, 38))
+    assert kept.max_abs_acceleration <= -config.params.a_comfort + 1e-9
