@@ -34,6 +34,10 @@ from negotiation.agents.mpc.spec import ProblemSpec
 
 _ARRAYS = ("x", "y", "vy", "vx", "w3_scale", "d_min", "predicted", "d_min_contingency")
 
+WEIGHTS = ("w_acc", "w_speed", "w_dist", "a_comfort", "band_stop")
+"""The ``MpcParams`` fields a state keeps where its set-up's differ from the defaults: the
+tuned weights, the comfort bound and the band-stop rows (which change the NLP)."""
+
 
 @dataclass(frozen=True, slots=True)
 class CorpusConfig:
@@ -105,7 +109,7 @@ def collect(scenario_names: Sequence[str], kinds: Sequence[str],
         for kind in kinds:
             tuned = setup.config_as(f"{kind}-mpc", MpcConfig).params
             vehicle = build_mpc(scenario, kind, setup.config_as(f"{kind}-mpc", MpcConfig))
-            weights = {k: getattr(tuned, k) for k in ("w_acc", "w_speed", "w_dist", "a_comfort")
+            weights = {k: getattr(tuned, k) for k in WEIGHTS
                        if getattr(tuned, k) != getattr(MpcParams(), k)}
             reference = reference_problem(
                 vehicle.spec, kind, scenario.n_pedestrians, mixed=vehicle.problem.mixed)
