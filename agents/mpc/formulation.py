@@ -68,6 +68,15 @@ class Prediction:
     distance: list[Any]
 
 
+def softened(row: Any, s: Any | None, mode: SlackLayout, pedestrian: int, step: int) -> Any:
+    """``row`` (``>= 0``) plus its slack: pedestrian's (``linf``), step's (``step``) or none."""
+    if s is not None and mode == "linf":
+        return row + s[pedestrian]
+    if s is not None and mode == "step":
+        return row + s[step]
+    return row
+
+
 class Formulation:
     """The NLP of one problem shape (kind, K, mixed), shared by every backend."""
 
@@ -176,7 +185,7 @@ class Formulation:
     def constraints_and_cost(
         self, m: Prediction, p: Any, s: Any | None, mode: SlackLayout = "none"
     ) -> tuple[Any, Any]:
-        """Stack g = [v(1..N); distance rows; v_c; terminal rows] and the objective f.
+        """Stack g = [v(1..N); distance rows; v_c; terminal rows; band-stop rows] and f.
 
         ``mode`` is the slack layout: ``none``, ``linf`` (one slack per
         pedestrian, shared by all its rows) or ``step`` (one per step, shared
@@ -186,29 +195,15 @@ class Formulation:
         lay = self.parameters
         g_v = m.v[1:]  # eq. (6d): v_min <= v(i) <= v_max
         g_c = m.vc[self.decision.shared + 1 :] if self.mixed else []  # the same, contingency
+        n = self.spec.horizon_steps
         g_d = []
         for i, row in enumerate(m.rows):
             for k, e, contingency in row:
                 dmin = p[lay.slot(k, "d_min_contingency" if contingency else "d_min")]
-                gi = e - dmin * dmin  # eq. (6c): dx^2 + dy^2 >= d_min^2 (eq. 8 scales d_min)
-                if s is not None and mode == "linf":
-                    gi = gi + s[k]  # soft eq. (6c): dx^2 + dy^2 + s_k >= d_min^2
-                elif s is not None and mode == "step":
-                    gi = gi + s[i]  # dx^2 + dy^2 + s_i >= d_min^2
-                g_d.append(gi)
-        g_t = []
-        for k, row in self.terminal_rows(m, p):
-            if s is not None and mode == "linf":
-                row = row + s[k]
-            elif s is not None and mode == "step":
-                row = row + s[self.spec.horizon_steps - 1]
-            g_t.append(row)
-        for i, k, row in self.band_stop_rows(m, p):
-            if s is not None and mode == "linf":
-                row = row + s[k]
-            elif s is not None and mode == "step":
-                row = row + s[i]
-            g_t.append(row)
+                # eq. (6c): dx^2 + dy^2 >= d_min^2 (eq. 8 scales d_min), softened by s
+                g_d.append(softened(e - dmin * dmin, s, mode, k, i))
+        g_t = [softened(row, s, mode, k, n - 1) for k, row in self.terminal_rows(m, p)]
+        g_t += [softened(row, s, mode, k, i) for i, k, row in self.band_stop_rows(m, p)]
         g = ca.vertcat(*g_v, *g_d, *g_c, *g_t)
         f = ca.sumsqr(ca.vertcat(*m.linear))
         if m.distance:

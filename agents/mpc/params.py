@@ -183,7 +183,7 @@ class MpcParams:
     band_stop: bool = False
     band_lateral_margin: float = 0.3  # [m]: at least the on-path check's (0.3 m)
     # [m]: the on-path check's 0.2 m plus 0.05 m: a row the solver meets to its tolerance
-    # would otherwise fail the exact check by a few millimetres, and it brakes fully
+    # would otherwise fail the exact check by less than a millimetre, and it brakes fully
     band_stop_margin: float = 0.25
 
     def __post_init__(self) -> None:
