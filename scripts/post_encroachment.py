@@ -62,6 +62,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="base seed (default: 0)")
     parser.add_argument("--runs", type=int, default=100)
     args = parser.parse_args(argv)
+    if args.runs < 1:
+        parser.error(f"--runs must be >= 1, got {args.runs}")
     setup = get_setup(args.scenario)
     if setup.scenario.n_pedestrians != 1 or setup.scenario.n_vehicles != 1:
         parser.error(f"--scenario must have one vehicle and one pedestrian, got {args.scenario!r}")

@@ -47,3 +47,9 @@ def test_a_scenario_with_several_pedestrians_is_refused(
     assert "--scenario must have one vehicle and one pedestrian, got 'crowd'" in (
         capsys.readouterr().err
     )
+
+
+def test_no_runs_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        script().main(["--runs", "0"])
+    assert "--runs must be >= 1, got 0" in capsys.readouterr().err
